@@ -1,0 +1,391 @@
+"""Build ns-3 from source once and install it into a cache outside the clone.
+
+The install lives in ``$VTOPA_CACHE`` (default ``~/.cache/vtopa``) under
+``ns-<version>-<key>/``, where ``<key>`` hashes everything that changes the
+binaries: the source's checksum, the module list, the build profile, the
+Python bindings switch and the compiler.  A build is staged in a ``.partial``
+directory and renamed into place only once it finished and its marker file
+(``vtopa-ns3.json``) is written, so an interrupted or failed build is never
+mistaken for a finished one.  ccache (``$VTOPA_CACHE/ccache``) makes rebuilds
+after a cache miss cheap.
+
+Sources, in order of precedence: ``--ns3-source PATH`` or ``$VTOPA_NS3_SOURCE``
+(an ns-3 tree or a release tarball, e.g. ns-3.38), else Debian's ``ns3`` source
+package fetched with ``apt-get source`` and checked against its ``.dsc``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tarfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+#: Modules the project needs; ns-3 adds what they depend on.
+NS3_MODULES = (
+    "core",
+    "network",
+    "internet",
+    "applications",
+    "mobility",
+    "propagation",
+    "wifi",
+    "flow-monitor",
+)
+BUILD_PROFILE = "optimized"
+#: Bump when the build recipe changes in a way that changes the install.
+RECIPE_VERSION = 1
+MARKER = "vtopa-ns3.json"
+REPO_ROOT = Path(__file__).resolve().parent.parent
+#: Where the clone records which ns-3 install it was set up against.
+POINTER_FILE = REPO_ROOT / "build" / "ns3.json"
+
+
+class BuildError(RuntimeError):
+    """A step of the ns-3 set-up failed; the message says what and where."""
+
+
+def cache_root() -> Path:
+    return Path(os.environ.get("VTOPA_CACHE", Path.home() / ".cache" / "vtopa")).expanduser()
+
+
+@dataclass
+class Source:
+    """An ns-3 source: a tarball or a tree, with its version and checksum."""
+
+    kind: str  # "debian", "tarball" or "tree"
+    path: Path
+    version: str
+    sha256: str
+    origin: dict = field(default_factory=dict)
+
+
+def sha256_file(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _version_from_name(name: str) -> str | None:
+    match = re.search(r"ns-(?:allinone-)?(3\.\d+(?:\.\d+)?(?:-rc\d+)?)", name)
+    return match.group(1) if match else None
+
+
+def _tree_fingerprint(tree: Path) -> str:
+    """Hash of file names, sizes and modification times: cheap, and changes
+    whenever the user edits their tree."""
+    digest = hashlib.sha256()
+    for sub in ("CMakeLists.txt", "VERSION", "build-support", "src", "contrib", "bindings"):
+        root = tree / sub
+        if root.is_file():
+            files = [root]
+        elif root.is_dir():
+            files = sorted(p for p in root.rglob("*") if p.is_file())
+        else:
+            continue
+        for path in files:
+            stat = path.stat()
+            digest.update(f"{path.relative_to(tree)}\0{stat.st_size}\0{stat.st_mtime_ns}\n".encode())
+    return digest.hexdigest()
+
+
+def find_ns3_tree(root: Path) -> Path:
+    """The ns-3 source directory inside ``root`` (an allinone or a bare tree)."""
+    candidates = [root] + sorted(p for p in root.glob("*") if p.is_dir()) + sorted(root.glob("*/*"))
+    for candidate in candidates:
+        if (candidate / "src" / "core").is_dir() and (candidate / "CMakeLists.txt").is_file() and (candidate / "ns3").is_file():
+            return candidate
+    raise BuildError(
+        f"{root}: no ns-3 source tree found (expected a directory holding 'ns3', "
+        "'CMakeLists.txt' and 'src/core'). ns-3.36 or later is needed (CMake build)."
+    )
+
+
+def _parse_dsc(dsc: Path) -> tuple[str, dict[str, str]]:
+    """Upstream version and the SHA-256 of every file a Debian .dsc lists."""
+    text = dsc.read_text()
+    version = re.search(r"^Version:\s*(\S+)", text, re.M)
+    block = re.search(r"^Checksums-Sha256:\n((?: .*\n)+)", text, re.M)
+    if not version or not block:
+        raise BuildError(f"{dsc}: not a Debian source control file (no Version or Checksums-Sha256)")
+    sums = {}
+    for line in block.group(1).splitlines():
+        digest, _size, name = line.split()
+        sums[name] = digest
+    upstream = version.group(1).split(":")[-1].rsplit("-", 1)[0]
+    return upstream, sums
+
+
+def fetch_debian_source() -> Source:
+    """Download Debian's ns3 source package (once) and verify its checksums."""
+    downloads = cache_root() / "downloads" / "debian-ns3"
+    downloads.mkdir(parents=True, exist_ok=True)
+    if not list(downloads.glob("ns3_*.dsc")):
+        print("ns-3: fetching Debian's ns3 source package with apt-get source ...", flush=True)
+        proc = subprocess.run(
+            ["apt-get", "source", "--download-only", "ns3"],
+            cwd=downloads, capture_output=True, text=True,
+        )
+        if proc.returncode != 0:
+            raise BuildError(
+                "apt-get source ns3 failed:\n" + (proc.stderr or proc.stdout).strip() +
+                "\nIs a deb-src entry configured? ./setup.sh adds one derived from the "
+                "machine's own apt sources. Or give your own tree/tarball with "
+                "--ns3-source PATH (or VTOPA_NS3_SOURCE)."
+            )
+    dsc = sorted(downloads.glob("ns3_*.dsc"))[-1]
+    version, sums = _parse_dsc(dsc)
+    orig = None
+    for name, digest in sums.items():
+        path = downloads / name
+        if not path.is_file():
+            raise BuildError(f"{path}: listed in {dsc.name} but missing; delete {downloads} and retry")
+        actual = sha256_file(path)
+        if actual != digest:
+            raise BuildError(
+                f"{path}: SHA-256 {actual} does not match {digest} from {dsc.name}; "
+                f"the download is corrupt: delete {downloads} and retry"
+            )
+        if ".orig." in name:
+            orig = path
+    if orig is None:
+        raise BuildError(f"{dsc}: no upstream (.orig) tarball listed")
+    return Source("debian", orig, version, sums[orig.name], {"dsc": dsc.name, "checksums_verified": True})
+
+
+def resolve_source(user_source: str | None) -> Source:
+    """The source to build: the user's tree or tarball if given, else Debian's."""
+    if not user_source:
+        return fetch_debian_source()
+    path = Path(user_source).expanduser().resolve()
+    if path.is_dir():
+        tree = find_ns3_tree(path)
+        version_file = tree / "VERSION"
+        version = version_file.read_text().strip() if version_file.is_file() else _version_from_name(tree.name)
+        if not version:
+            raise BuildError(f"{tree}: cannot tell the ns-3 version (no VERSION file)")
+        version = version.removeprefix("ns-").replace("3-dev", "dev")
+        return Source("tree", tree, version, _tree_fingerprint(tree))
+    if path.is_file():
+        version = _version_from_name(path.name)
+        if not version:
+            raise BuildError(f"{path}: cannot tell the ns-3 version from the file name (expected ns-3.NN or ns-allinone-3.NN)")
+        return Source("tarball", path, version, sha256_file(path))
+    raise BuildError(f"--ns3-source {user_source}: no such file or directory")
+
+
+def compiler_id() -> str:
+    cxx = os.environ.get("CXX", "c++")
+    try:
+        out = subprocess.run([cxx, "--version"], capture_output=True, text=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError) as exc:
+        raise BuildError(f"no working C++ compiler ({cxx}): {exc}; run ./setup.sh") from exc
+    return out.splitlines()[0].strip()
+
+
+def build_options() -> dict:
+    return {
+        "modules": list(NS3_MODULES),
+        "profile": BUILD_PROFILE,
+        "python_bindings": True,
+        "examples": False,
+        "tests": False,
+        "compiler": compiler_id(),
+        "recipe": RECIPE_VERSION,
+    }
+
+
+def install_key(source: Source, options: dict) -> str:
+    blob = json.dumps({"source": source.sha256, "version": source.version, **options}, sort_keys=True)
+    return hashlib.sha256(blob.encode()).hexdigest()[:12]
+
+
+def prefix_for(source: Source, options: dict) -> Path:
+    return cache_root() / f"ns-{source.version}-{install_key(source, options)}"
+
+
+def read_marker(prefix: Path) -> dict | None:
+    marker = prefix / MARKER
+    if not marker.is_file():
+        return None
+    try:
+        return json.loads(marker.read_text())
+    except json.JSONDecodeError:
+        return None
+
+
+def _unpack(source: Source, dest: Path) -> Path:
+    dest.mkdir(parents=True)
+    if source.kind == "tree":
+        target = dest / source.path.name
+        shutil.copytree(source.path, target, symlinks=True,
+                        ignore=shutil.ignore_patterns("build", "cmake-cache", ".git", ".lock-ns3_*"))
+        return target
+    with tarfile.open(source.path) as archive:
+        archive.extractall(dest, filter="tar") if hasattr(tarfile, "data_filter") else archive.extractall(dest)
+    return find_ns3_tree(dest)
+
+
+def _first_error(log: Path, context: int = 30) -> str:
+    """The first compiler/CMake error of a build log, with some context."""
+    lines = log.read_text(errors="replace").splitlines()
+    pattern = re.compile(r"(error:|CMake Error|FAILED:|fatal error|undefined reference)")
+    for index, line in enumerate(lines):
+        if pattern.search(line):
+            return "\n".join(lines[max(0, index - 3): index + context])
+    return "\n".join(lines[-context:])
+
+
+def _run_logged(cmd: list[str], log, cwd: Path, env: dict, progress: bool = False) -> int:
+    """Run ``cmd`` appending its output to ``log``; with ``progress``, echo
+    ninja's ``[n/N]`` counter every few percent so a long build shows life."""
+    log.write(f"\n$ {' '.join(cmd)}\n")
+    log.flush()
+    proc = subprocess.Popen(cmd, cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    last_shown = -1.0
+    started = time.monotonic()
+    assert proc.stdout is not None
+    for line in proc.stdout:
+        log.write(line)
+        if progress:
+            match = re.match(r"\[(\d+)/(\d+)\]", line)
+            if match:
+                done, total = int(match.group(1)), int(match.group(2))
+                percent = 100.0 * done / total
+                if percent - last_shown >= 5 or done == total:
+                    last_shown = percent
+                    elapsed = time.monotonic() - started
+                    eta = elapsed / done * (total - done) if done else 0
+                    print(f"  ns-3 build {done}/{total} ({percent:3.0f} %), "
+                          f"{elapsed / 60:4.1f} min elapsed, ~{eta / 60:4.1f} min left", flush=True)
+    return proc.wait()
+
+
+def build_ns3(source: Source, options: dict, jobs: int) -> Path:
+    """Configure, build and install ns-3 into its cache prefix; return it."""
+    prefix = prefix_for(source, options)
+    staging = prefix.with_name(prefix.name + ".partial")
+    work = cache_root() / "build" / prefix.name
+    logs = cache_root() / "logs"
+    logs.mkdir(parents=True, exist_ok=True)
+    log_path = logs / f"{prefix.name}.log"
+    for stale in (staging, work):
+        if stale.exists():
+            shutil.rmtree(stale)
+
+    env = dict(os.environ)
+    env.setdefault("CCACHE_DIR", str(cache_root() / "ccache"))
+    env.setdefault("CCACHE_MAXSIZE", "5G")
+    # Precompiled headers and __DATE__ would defeat ccache otherwise.
+    env.setdefault("CCACHE_SLOPPINESS", "pch_defines,time_macros,include_file_mtime,include_file_ctime")
+
+    started = time.time()
+    print(f"ns-3 {source.version}: building into {prefix} with {jobs} jobs "
+          f"(log: {log_path}); about 20-30 min on 2 cores from an empty ccache", flush=True)
+    with open(log_path, "w") as log:
+        tree = _unpack(source, work / "src")
+        build_dir = work / "cmake-build"
+        configure = [
+            "cmake", "-S", str(tree), "-B", str(build_dir), "-G", "Ninja",
+            "-DCMAKE_BUILD_TYPE=release",
+            f"-DNS3_NATIVE_OPTIMIZATIONS={'ON' if options['profile'] == 'optimized' else 'OFF'}",
+            f"-DNS3_ENABLED_MODULES={';'.join(options['modules'])}",
+            "-DNS3_EXAMPLES=OFF", "-DNS3_TESTS=OFF",
+            "-DNS3_PYTHON_BINDINGS=ON",
+            # Relative: installed under the prefix (staging dir included).
+            "-DNS3_BINDINGS_INSTALL_DIR=lib/python",
+            f"-DPython3_EXECUTABLE={sys.executable}",
+            "-DNS3_WARNINGS_AS_ERRORS=OFF",
+            "-DNS3_GTK3=OFF", "-DNS3_VISUALIZER=OFF",
+            f"-DCMAKE_INSTALL_PREFIX={prefix}",
+        ]
+        steps = [
+            (configure, False),
+            (["cmake", "--build", str(build_dir), "-j", str(jobs)], True),
+            (["cmake", "--install", str(build_dir), "--prefix", str(staging)], False),
+        ]
+        for cmd, progress in steps:
+            if _run_logged(cmd, log, tree, env, progress) != 0:
+                log.flush()
+                shutil.rmtree(staging, ignore_errors=True)
+                raise BuildError(
+                    f"ns-3 build step failed: {' '.join(cmd[:3])} ...\n"
+                    f"---- first error ----\n{_first_error(log_path)}\n---------------------\n"
+                    f"Full log: {log_path}\nNothing was installed; the next run starts this build again."
+                )
+    # Installed bindings expect the installed libraries one level up.
+    if not (staging / "lib" / "python" / "ns" / "__init__.py").is_file():
+        shutil.rmtree(staging, ignore_errors=True)
+        raise BuildError(f"ns-3 installed no Python bindings (is cppyy importable by {sys.executable}?). Log: {log_path}")
+    marker = {
+        "version": source.version,
+        "key": install_key(source, options),
+        "source": {"kind": source.kind, "path": str(source.path), "sha256": source.sha256, **source.origin},
+        "options": options,
+        "build_seconds": round(time.time() - started, 1),
+        "jobs": jobs,
+        "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    }
+    (staging / MARKER).write_text(json.dumps(marker, indent=2) + "\n")
+    if prefix.exists():
+        shutil.rmtree(prefix)
+    staging.rename(prefix)
+    shutil.rmtree(work, ignore_errors=True)
+    print(f"ns-3 {source.version}: installed in {prefix} ({marker['build_seconds'] / 60:.1f} min)", flush=True)
+    return prefix
+
+
+def ensure_ns3(user_source: str | None = None, jobs: int | None = None, rebuild: bool = False) -> Path:
+    """Return the prefix of a finished ns-3 install, building it if needed,
+    and record it in ``build/ns3.json`` for the rest of the project."""
+    source = resolve_source(user_source or os.environ.get("VTOPA_NS3_SOURCE"))
+    options = build_options()
+    prefix = prefix_for(source, options)
+    if rebuild or read_marker(prefix) is None:
+        prefix = build_ns3(source, options, jobs or os.cpu_count() or 1)
+    else:
+        print(f"ns-3 {source.version}: found in cache {prefix}", flush=True)
+    POINTER_FILE.parent.mkdir(parents=True, exist_ok=True)
+    tmp = POINTER_FILE.with_suffix(".tmp")
+    tmp.write_text(json.dumps({"prefix": str(prefix), **(read_marker(prefix) or {})}, indent=2) + "\n")
+    tmp.replace(POINTER_FILE)
+    return prefix
+
+
+def installed_prefix() -> Path | None:
+    """The ns-3 install this clone was set up against, if it still exists."""
+    env = os.environ.get("VTOPA_NS3_PREFIX")
+    if env:
+        return Path(env)
+    if not POINTER_FILE.is_file():
+        return None
+    prefix = Path(json.loads(POINTER_FILE.read_text())["prefix"])
+    return prefix if read_marker(prefix) is not None else None
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m harness.ns3_install", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--ns3-source", help="an ns-3 source tree or release tarball (default: $VTOPA_NS3_SOURCE, else Debian's ns3 source package)")
+    parser.add_argument("-j", "--jobs", type=int, default=None, help="parallel compile jobs (default: all cores)")
+    parser.add_argument("--rebuild", action="store_true", help="build again even if the cache holds this install")
+    args = parser.parse_args(argv)
+    try:
+        ensure_ns3(args.ns3_source, args.jobs, args.rebuild)
+    except BuildError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

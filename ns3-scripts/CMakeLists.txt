@@ -1,0 +1,45 @@
+# The project's own ns-3 code, built against an installed ns-3 (3.37 or later):
+#   cmake -S ns3-scripts -B build/ns3-scripts -G Ninja -DCMAKE_PREFIX_PATH=<ns-3 prefix>
+# ./setup.sh does this with the ns-3 it built into the cache.
+cmake_minimum_required(VERSION 3.16)
+project(vtopa-ns3-scripts LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+find_package(ns3 REQUIRED)
+if(ns3_VERSION VERSION_LESS 3.37)
+  message(FATAL_ERROR "ns-3 ${ns3_VERSION} found; this code needs ns-3.37 or later")
+endif()
+find_package(nlohmann_json 3 REQUIRED)
+
+# Executables and the model library find ns-3's libraries without
+# LD_LIBRARY_PATH: RPATH (not RUNPATH) so that it also covers the libraries'
+# own dependencies.
+get_target_property(_ns3_core_location ns3::libcore LOCATION)
+get_filename_component(NS3_LIBRARY_DIR "${_ns3_core_location}" DIRECTORY)
+set(CMAKE_BUILD_RPATH "${NS3_LIBRARY_DIR};${CMAKE_CURRENT_BINARY_DIR}")
+add_link_options("LINKER:--disable-new-dtags")
+
+# The models, as a shared library so that Python (cppyy) can load them too.
+add_library(vtopa-models SHARED
+  model/building-prism.cc
+  model/obstacle-aware-propagation-loss-model.cc
+)
+target_include_directories(vtopa-models PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/model)
+target_link_libraries(vtopa-models PUBLIC ns3::libpropagation ns3::libmobility ns3::libcore)
+
+add_executable(vtopa-scenario
+  scenario/vtopa-scenario.cc
+  scenario/run-spec.cc
+  scenario/itu-parameters.cc
+)
+target_compile_definitions(vtopa-scenario PRIVATE VTOPA_NS3_VERSION="${ns3_VERSION}")
+target_link_libraries(vtopa-scenario PRIVATE
+  vtopa-models
+  ns3::libwifi ns3::libinternet ns3::libapplications ns3::libflow-monitor
+  nlohmann_json::nlohmann_json
+)

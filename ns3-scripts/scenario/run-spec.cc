@@ -1,0 +1,618 @@
+/*
+ * SPDX-License-Identifier: GPL-2.0-only
+ */
+#include "run-spec.h"
+
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <algorithm>
+#include <set>
+#include <sstream>
+
+namespace ns3
+{
+namespace vtopa
+{
+
+using json = nlohmann::json;
+
+namespace
+{
+
+const char* kRunFormat = "vtopa-run/1";
+const char* kSceneFormat = "vtopa-scene/1";
+
+std::string
+TypeName(const json& v)
+{
+    if (v.is_null())
+    {
+        return "null";
+    }
+    if (v.is_boolean())
+    {
+        return "a boolean";
+    }
+    if (v.is_number())
+    {
+        return "a number";
+    }
+    if (v.is_string())
+    {
+        return "a string";
+    }
+    if (v.is_array())
+    {
+        return "a list";
+    }
+    return "an object";
+}
+
+/// Reads typed fields of one JSON document, failing with "FILE: FIELD: problem".
+class Reader
+{
+  public:
+    explicit Reader(std::string file)
+        : m_file(std::move(file))
+    {
+    }
+
+    [[noreturn]] void Fail(const std::string& field, const std::string& problem) const
+    {
+        throw SpecError(m_file + ": " + field + ": " + problem);
+    }
+
+    const json& Require(const json& obj, const std::string& key, const std::string& where) const
+    {
+        if (!obj.is_object())
+        {
+            Fail(where, "expected an object, got " + TypeName(obj));
+        }
+        auto it = obj.find(key);
+        if (it == obj.end())
+        {
+            Fail(Join(where, key), "missing; add this field");
+        }
+        return *it;
+    }
+
+    double Number(const json& v, const std::string& field) const
+    {
+        if (!v.is_number() || v.is_boolean())
+        {
+            Fail(field, "expected a number, got " + TypeName(v) + " " + Snippet(v));
+        }
+        double x = v.get<double>();
+        if (!std::isfinite(x))
+        {
+            Fail(field, "is not a finite number; give a finite value");
+        }
+        return x;
+    }
+
+    std::string String(const json& v, const std::string& field) const
+    {
+        if (!v.is_string())
+        {
+            Fail(field, "expected a string, got " + TypeName(v) + " " + Snippet(v));
+        }
+        return v.get<std::string>();
+    }
+
+    int64_t Integer(const json& v, const std::string& field) const
+    {
+        double x = Number(v, field);
+        if (std::floor(x) != x)
+        {
+            Fail(field, "expected an integer, got " + Snippet(v));
+        }
+        return static_cast<int64_t>(x);
+    }
+
+    Vector Point3(const json& v, const std::string& field) const
+    {
+        if (!v.is_array() || v.size() != 3)
+        {
+            Fail(field, "expected a list of 3 numbers [x, y, z], got " + Snippet(v));
+        }
+        return Vector(Number(v[0], field + "[0]"), Number(v[1], field + "[1]"),
+                      Number(v[2], field + "[2]"));
+    }
+
+    const std::string& File() const
+    {
+        return m_file;
+    }
+
+    static std::string Join(const std::string& where, const std::string& key)
+    {
+        return where.empty() ? key : where + "." + key;
+    }
+
+    static std::string Snippet(const json& v)
+    {
+        std::string s = v.dump();
+        return s.size() > 60 ? s.substr(0, 57) + "..." : s;
+    }
+
+  private:
+    std::string m_file;
+};
+
+json
+ParseFile(const std::string& path, const std::string& what)
+{
+    std::ifstream in(path);
+    if (!in)
+    {
+        throw SpecError(path + ": cannot open the " + what + " file (does it exist and is it readable?)");
+    }
+    std::stringstream buffer;
+    buffer << in.rdbuf();
+    try
+    {
+        return json::parse(buffer.str());
+    }
+    catch (const json::parse_error& e)
+    {
+        std::string hint;
+        const std::string& text = buffer.str();
+        if (text.find("NaN") != std::string::npos || text.find("Infinity") != std::string::npos)
+        {
+            hint = " (NaN and Infinity are not valid JSON numbers: every value must be finite)";
+        }
+        throw SpecError(path + ": not valid JSON: " + e.what() + hint);
+    }
+}
+
+void
+CheckFormat(const Reader& r, const json& doc, const char* expected, const std::string& where)
+{
+    const json& f = r.Require(doc, "format", where);
+    std::string got = r.String(f, Reader::Join(where, "format"));
+    if (got != expected)
+    {
+        r.Fail(Reader::Join(where, "format"),
+               "unknown format '" + got + "'; this program reads '" + expected + "'");
+    }
+}
+
+std::string
+Describe(const std::string& list, size_t index, const std::string& id)
+{
+    std::string s = list + "[" + std::to_string(index) + "]";
+    return id.empty() ? s : s + " (id '" + id + "')";
+}
+
+void
+ReadScene(const Reader& r, const json& scene, const std::string& where, RunSpec& spec)
+{
+    CheckFormat(r, scene, kSceneFormat, where);
+    if (scene.contains("name"))
+    {
+        spec.sceneName = r.String(scene["name"], Reader::Join(where, "name"));
+    }
+    const std::string venueField = Reader::Join(where, "venue");
+    const json& venue = r.Require(scene, "venue", where);
+    const char* axes[3] = {"x", "y", "z"};
+    for (int k = 0; k < 3; ++k)
+    {
+        std::string field = venueField + "." + axes[k];
+        const json& range = r.Require(venue, axes[k], venueField);
+        if (!range.is_array() || range.size() != 2)
+        {
+            r.Fail(field, "expected [min, max], got " + Reader::Snippet(range));
+        }
+        spec.venue[k][0] = r.Number(range[0], field + "[0]");
+        spec.venue[k][1] = r.Number(range[1], field + "[1]");
+        if (spec.venue[k][1] <= spec.venue[k][0])
+        {
+            r.Fail(field, "max must be greater than min");
+        }
+    }
+    auto inVenue = [&spec](const Vector& p) {
+        return p.x >= spec.venue[0][0] && p.x <= spec.venue[0][1] && p.y >= spec.venue[1][0] &&
+               p.y <= spec.venue[1][1] && p.z >= spec.venue[2][0] && p.z <= spec.venue[2][1];
+    };
+
+    const std::string bField = Reader::Join(where, "buildings");
+    const json& buildings = r.Require(scene, "buildings", where);
+    if (!buildings.is_array())
+    {
+        r.Fail(bField, "expected a list of buildings, got " + TypeName(buildings));
+    }
+    std::set<std::string> ids;
+    for (size_t i = 0; i < buildings.size(); ++i)
+    {
+        const json& b = buildings[i];
+        std::string id;
+        if (b.is_object() && b.contains("id"))
+        {
+            id = r.String(b["id"], Describe(bField, i, "") + ".id");
+        }
+        std::string here = Describe(bField, i, id);
+        r.Require(b, "id", Describe(bField, i, ""));
+        if (!ids.insert(id).second)
+        {
+            r.Fail(here + ".id", "duplicated id '" + id + "'; give every building its own id");
+        }
+        const json& bottom = r.Require(b, "bottom_corners", here);
+        const json& top = r.Require(b, "top_corners", here);
+        if (!bottom.is_array())
+        {
+            r.Fail(here + ".bottom_corners", "expected a list of [x, y, z] corners");
+        }
+        if (!top.is_array())
+        {
+            r.Fail(here + ".top_corners", "expected a list of [x, y, z] corners");
+        }
+        std::vector<Vector2D> footprint;
+        for (size_t k = 0; k < bottom.size(); ++k)
+        {
+            std::string f = here + ".bottom_corners[" + std::to_string(k) + "]";
+            Vector p = r.Point3(bottom[k], f);
+            if (std::fabs(p.z) > 1e-6)
+            {
+                r.Fail(f, "z is " + std::to_string(p.z) + "; bottom corners lie on the ground (z = 0)");
+            }
+            footprint.emplace_back(p.x, p.y);
+        }
+        std::string problem = BuildingPrism::ValidateFootprint(footprint);
+        if (!problem.empty())
+        {
+            r.Fail(here + ".bottom_corners", "the footprint " + problem);
+        }
+        if (top.size() != bottom.size())
+        {
+            r.Fail(here + ".top_corners", "has " + std::to_string(top.size()) +
+                                              " corners but bottom_corners has " +
+                                              std::to_string(bottom.size()) +
+                                              "; give one top corner above each bottom corner");
+        }
+        double height = 0.0;
+        for (size_t k = 0; k < top.size(); ++k)
+        {
+            std::string f = here + ".top_corners[" + std::to_string(k) + "]";
+            Vector p = r.Point3(top[k], f);
+            if (std::hypot(p.x - footprint[k].x, p.y - footprint[k].y) > 1e-6)
+            {
+                r.Fail(f, "(x, y) differs from bottom_corners[" + std::to_string(k) +
+                              "]; top corners must lie above the bottom corners, in the same order");
+            }
+            if (k == 0)
+            {
+                height = p.z;
+            }
+            else if (std::fabs(p.z - height) > 1e-6)
+            {
+                r.Fail(f, "z " + std::to_string(p.z) + " differs from the roof height " +
+                              std::to_string(height) + " of top_corners[0]; roofs are flat: give all top corners the same z");
+            }
+        }
+        if (height <= 0)
+        {
+            r.Fail(here + ".top_corners", "the roof height is " + std::to_string(height) +
+                                              "; a building needs a height > 0");
+        }
+        for (const auto& p : footprint)
+        {
+            if (!inVenue(Vector(p.x, p.y, 0)) || height > spec.venue[2][1])
+            {
+                r.Fail(here, "lies (partly) outside the venue; move it inside or enlarge the venue");
+            }
+        }
+        spec.buildings.emplace_back(id, footprint, height);
+    }
+
+    const std::string uField = Reader::Join(where, "ues");
+    const json& ues = r.Require(scene, "ues", where);
+    if (!ues.is_array())
+    {
+        r.Fail(uField, "expected a list of UEs, got " + TypeName(ues));
+    }
+    std::set<std::string> ueIds;
+    for (size_t i = 0; i < ues.size(); ++i)
+    {
+        const json& u = ues[i];
+        r.Require(u, "id", Describe(uField, i, ""));
+        std::string id = r.String(u["id"], Describe(uField, i, "") + ".id");
+        std::string here = Describe(uField, i, id);
+        if (!ueIds.insert(id).second)
+        {
+            r.Fail(here + ".id", "duplicated id '" + id + "'; give every UE its own id");
+        }
+        Vector p = r.Point3(r.Require(u, "position", here), here + ".position");
+        if (p.z <= 0)
+        {
+            r.Fail(here + ".position[2]", "UE '" + id + "' has antenna height " + std::to_string(p.z) +
+                                              "; the ITU-R P.1411 models need z > 0 (e.g. 1.5)");
+        }
+        if (!inVenue(p))
+        {
+            r.Fail(here + ".position", "UE '" + id + "' lies outside the venue");
+        }
+        for (const auto& b : spec.buildings)
+        {
+            if (b.IsInside(p))
+            {
+                r.Fail(here + ".position", "UE '" + id + "' is inside building '" + b.GetId() +
+                                              "'; move it outside the footprint or above the roof");
+            }
+        }
+        spec.ues.push_back(UeSpec{id, p, 0.0});
+    }
+}
+
+void
+ReadRadio(const Reader& r, const json& radio, RunSpec& spec)
+{
+    if (!radio.is_object())
+    {
+        r.Fail("radio", "expected an object of overrides, got " + TypeName(radio));
+    }
+    RadioSpec& o = spec.radio;
+    static const std::set<std::string> known = {
+        "channel_number", "channel_width_mhz", "guard_interval_ns", "tx_power_dbm", "tx_gain_dbi",
+        "rx_gain_dbi", "rx_noise_figure_db", "packet_size_bytes", "station_manager", "frequency_hz",
+        "rooftop_level_m", "street_width_m", "building_separation_m", "street_orientation_deg",
+        "buildings_extend_m", "environment", "city_size"};
+    for (auto it = radio.begin(); it != radio.end(); ++it)
+    {
+        const std::string key = it.key();
+        const std::string f = "radio." + key;
+        const json& v = it.value();
+        if (!known.count(key))
+        {
+            std::string list;
+            for (const auto& k : known)
+            {
+                list += (list.empty() ? "" : ", ") + k;
+            }
+            r.Fail(f, "unknown radio parameter; known ones: " + list);
+        }
+        if (key == "channel_number")
+        {
+            o.channelNumber = static_cast<uint16_t>(r.Integer(v, f));
+        }
+        else if (key == "channel_width_mhz")
+        {
+            int64_t w = r.Integer(v, f);
+            if (w != 20 && w != 40 && w != 80 && w != 160)
+            {
+                r.Fail(f, "802.11ac channels are 20, 40, 80 or 160 MHz wide");
+            }
+            o.channelWidthMhz = static_cast<uint16_t>(w);
+        }
+        else if (key == "guard_interval_ns")
+        {
+            int64_t gi = r.Integer(v, f);
+            if (gi != 800 && gi != 400)
+            {
+                r.Fail(f, "802.11ac guard intervals are 800 or 400 ns");
+            }
+            o.guardIntervalNs = static_cast<uint16_t>(gi);
+        }
+        else if (key == "tx_power_dbm")
+        {
+            o.txPowerDbm = r.Number(v, f);
+        }
+        else if (key == "tx_gain_dbi")
+        {
+            o.txGainDbi = r.Number(v, f);
+        }
+        else if (key == "rx_gain_dbi")
+        {
+            o.rxGainDbi = r.Number(v, f);
+        }
+        else if (key == "rx_noise_figure_db")
+        {
+            o.rxNoiseFigureDb = r.Number(v, f);
+        }
+        else if (key == "packet_size_bytes")
+        {
+            int64_t size = r.Integer(v, f);
+            if (size < 12 || size > 65000)
+            {
+                r.Fail(f, "must be between 12 and 65000 bytes");
+            }
+            o.packetSizeBytes = static_cast<uint32_t>(size);
+        }
+        else if (key == "station_manager")
+        {
+            o.stationManager = r.String(v, f);
+        }
+        else if (key == "environment")
+        {
+            o.environment = r.String(v, f);
+            if (o.environment != "Urban" && o.environment != "SubUrban" && o.environment != "OpenAreas")
+            {
+                r.Fail(f, "must be Urban, SubUrban or OpenAreas");
+            }
+        }
+        else if (key == "city_size")
+        {
+            o.citySize = r.String(v, f);
+            if (o.citySize != "Small" && o.citySize != "Medium" && o.citySize != "Large")
+            {
+                r.Fail(f, "must be Small, Medium or Large");
+            }
+        }
+        else
+        {
+            double x = r.Number(v, f);
+            if (x < 0 || (key == "frequency_hz" && x <= 0))
+            {
+                r.Fail(f, "must be positive");
+            }
+            if (key == "frequency_hz")
+            {
+                o.frequencyHz = x;
+            }
+            else if (key == "rooftop_level_m")
+            {
+                if (x > 90)
+                {
+                    r.Fail(f, "ns-3's ItuR1411NlosOverRooftop accepts rooftop levels up to 90 m");
+                }
+                o.rooftopLevelM = x;
+            }
+            else if (key == "street_width_m")
+            {
+                o.streetWidthM = x;
+            }
+            else if (key == "building_separation_m")
+            {
+                o.buildingSeparationM = x;
+            }
+            else if (key == "street_orientation_deg")
+            {
+                if (x > 90)
+                {
+                    r.Fail(f, "must be in [0, 90] degrees");
+                }
+                o.streetOrientationDeg = x;
+            }
+            else if (key == "buildings_extend_m")
+            {
+                o.buildingsExtendM = x;
+            }
+        }
+    }
+}
+
+} // namespace
+
+RunSpec
+LoadRunSpec(const std::string& path)
+{
+    RunSpec spec;
+    spec.specPath = path;
+    Reader r(path);
+    json doc = ParseFile(path, "run spec");
+    if (!doc.is_object())
+    {
+        r.Fail("(top level)", "expected a JSON object, got " + TypeName(doc));
+    }
+    static const std::set<std::string> known = {"format", "scene", "uav", "demands_mbps", "run",
+                                                "seed", "duration_s", "warmup_s", "radio",
+                                                "metadata", "name", "note"};
+    for (auto it = doc.begin(); it != doc.end(); ++it)
+    {
+        if (!known.count(it.key()))
+        {
+            r.Fail(it.key(), "unknown field (a typo?); known fields: format, scene, uav, "
+                             "demands_mbps, run, seed, duration_s, warmup_s, radio, metadata, name, note");
+        }
+    }
+    CheckFormat(r, doc, kRunFormat, "");
+
+    const json& scene = r.Require(doc, "scene", "");
+    if (scene.is_string())
+    {
+        std::filesystem::path p(scene.get<std::string>());
+        if (p.is_relative())
+        {
+            p = std::filesystem::absolute(path).parent_path() / p;
+        }
+        spec.sceneSource = p.lexically_normal().string();
+        json sceneDoc = ParseFile(spec.sceneSource, "scene");
+        ReadScene(Reader(spec.sceneSource), sceneDoc, "", spec);
+    }
+    else if (scene.is_object())
+    {
+        spec.sceneSource = "<inline>";
+        ReadScene(r, scene, "scene", spec);
+    }
+    else
+    {
+        r.Fail("scene", "expected a path to a scene file or an inline scene object, got " +
+                            TypeName(scene));
+    }
+
+    spec.uav = r.Point3(r.Require(doc, "uav", ""), "uav");
+    if (spec.uav.z <= 0)
+    {
+        r.Fail("uav[2]", "the UAV's height must be > 0");
+    }
+    for (const auto& b : spec.buildings)
+    {
+        if (b.IsInside(spec.uav))
+        {
+            r.Fail("uav", "the UAV is inside building '" + b.GetId() + "'; move it outside or above the roof");
+        }
+    }
+
+    const json& demands = r.Require(doc, "demands_mbps", "");
+    if (!demands.is_object())
+    {
+        r.Fail("demands_mbps", "expected an object {\"UE id\": Mbit/s, ...}, got " + TypeName(demands));
+    }
+    for (auto it = demands.begin(); it != demands.end(); ++it)
+    {
+        const std::string f = "demands_mbps." + it.key();
+        auto ue = std::find_if(spec.ues.begin(), spec.ues.end(),
+                               [&it](const UeSpec& u) { return u.id == it.key(); });
+        if (ue == spec.ues.end())
+        {
+            std::string list;
+            for (const auto& u : spec.ues)
+            {
+                list += (list.empty() ? "" : ", ") + u.id;
+            }
+            r.Fail(f, "unknown UE '" + it.key() + "'; the scene's UEs are: " + list);
+        }
+        double d = r.Number(it.value(), f);
+        if (d < 0)
+        {
+            r.Fail(f, "a demand must be >= 0 Mbit/s");
+        }
+        ue->demandMbps = d;
+    }
+
+    if (doc.contains("run"))
+    {
+        int64_t run = r.Integer(doc["run"], "run");
+        if (run < 1 || run > 4294967295LL)
+        {
+            r.Fail("run", "must be a positive integer");
+        }
+        spec.run = static_cast<uint32_t>(run);
+    }
+    if (doc.contains("seed"))
+    {
+        int64_t seed = r.Integer(doc["seed"], "seed");
+        if (seed < 1 || seed > 4294967295LL)
+        {
+            r.Fail("seed", "must be a positive integer");
+        }
+        spec.seed = static_cast<uint32_t>(seed);
+    }
+    if (doc.contains("duration_s"))
+    {
+        spec.durationS = r.Number(doc["duration_s"], "duration_s");
+    }
+    if (doc.contains("warmup_s"))
+    {
+        spec.warmupS = r.Number(doc["warmup_s"], "warmup_s");
+    }
+    if (spec.warmupS < 0)
+    {
+        r.Fail("warmup_s", "must be >= 0");
+    }
+    if (spec.durationS <= spec.warmupS)
+    {
+        r.Fail("duration_s", "must be greater than warmup_s (" + std::to_string(spec.warmupS) +
+                                 "): it is the total simulated time, warm-up included");
+    }
+    if (doc.contains("radio"))
+    {
+        ReadRadio(r, doc["radio"], spec);
+    }
+    return spec;
+}
+
+} // namespace vtopa
+} // namespace ns3

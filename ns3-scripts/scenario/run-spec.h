@@ -1,0 +1,91 @@
+/*
+ * SPDX-License-Identifier: GPL-2.0-only
+ *
+ * The run spec (vtopa-run/1) read and validated into plain data.
+ */
+#ifndef VTOPA_RUN_SPEC_H
+#define VTOPA_RUN_SPEC_H
+
+#include "../model/building-prism.h"
+
+#include "ns3/vector.h"
+
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace ns3
+{
+namespace vtopa
+{
+
+/// A spec that cannot be run; the message names the file and the field.
+class SpecError : public std::runtime_error
+{
+  public:
+    using std::runtime_error::runtime_error;
+};
+
+/// One UE of the scene.
+struct UeSpec
+{
+    std::string id;
+    Vector position;
+    double demandMbps; //!< 0 when demands_mbps does not name it: it sends nothing
+};
+
+/// Radio settings: the paper's defaults, overridable by the spec's "radio" object.
+struct RadioSpec
+{
+    uint16_t channelNumber = 50;
+    uint16_t channelWidthMhz = 160;
+    uint16_t guardIntervalNs = 800;
+    double txPowerDbm = 20.0;
+    double txGainDbi = 0.0;
+    double rxGainDbi = 0.0;
+    double rxNoiseFigureDb = 7.0;
+    uint32_t packetSizeBytes = 1400;
+    std::string stationManager = "ns3::IdealWifiManager";
+    std::optional<double> frequencyHz; //!< propagation frequency; default: the channel's centre
+    // ITU-R P.1411 over-rooftop parameters; unset ones are derived from the scene.
+    std::optional<double> rooftopLevelM;
+    std::optional<double> streetWidthM;
+    std::optional<double> buildingSeparationM;
+    std::optional<double> streetOrientationDeg;
+    std::optional<double> buildingsExtendM;
+    std::string environment = "Urban";
+    std::string citySize = "Large";
+};
+
+/// Everything one simulation run needs.
+struct RunSpec
+{
+    std::string specPath;
+    std::string sceneSource; //!< the scene's file, or "<inline>"
+    std::string sceneName;
+    double venue[3][2];
+    std::vector<BuildingPrism> buildings;
+    std::vector<UeSpec> ues; //!< in the scene's order
+    Vector uav;
+    uint32_t run = 1;
+    uint32_t seed = 1;
+    double durationS = 10.0;
+    double warmupS = 1.0;
+    RadioSpec radio;
+};
+
+/**
+ * \brief Read and validate a run spec.
+ * \param path the spec file
+ * \return the spec
+ * \throws SpecError naming the file and field of the first problem found
+ */
+RunSpec LoadRunSpec(const std::string& path);
+
+} // namespace vtopa
+} // namespace ns3
+
+#endif /* VTOPA_RUN_SPEC_H */
