@@ -42,7 +42,7 @@ NS3_MODULES = (
 )
 BUILD_PROFILE = "optimized"
 #: Bump when the build recipe changes in a way that changes the install.
-RECIPE_VERSION = 1
+RECIPE_VERSION = 2
 MARKER = "vtopa-ns3.json"
 REPO_ROOT = Path(__file__).resolve().parent.parent
 #: Where the clone records which ns-3 install it was set up against.
@@ -286,6 +286,10 @@ def build_ns3(source: Source, options: dict, jobs: int) -> Path:
     env = dict(os.environ)
     env.setdefault("CCACHE_DIR", str(cache_root() / "ccache"))
     env.setdefault("CCACHE_MAXSIZE", "5G")
+    # Paths relative to the build area, so that builds of another key (or in
+    # another cache) reuse the same objects.
+    env.setdefault("CCACHE_BASEDIR", str(work))
+    env.setdefault("CCACHE_NOHASHDIR", "1")
     # Precompiled headers and __DATE__ would defeat ccache otherwise.
     env.setdefault("CCACHE_SLOPPINESS", "pch_defines,time_macros,include_file_mtime,include_file_ctime")
 
@@ -308,6 +312,8 @@ def build_ns3(source: Source, options: dict, jobs: int) -> Path:
             "-DNS3_WARNINGS_AS_ERRORS=OFF",
             "-DNS3_GTK3=OFF", "-DNS3_VISUALIZER=OFF",
             f"-DCMAKE_INSTALL_PREFIX={prefix}",
+            # The installed libraries find each other without LD_LIBRARY_PATH.
+            f"-DCMAKE_INSTALL_RPATH={prefix}/lib",
         ]
         steps = [
             (configure, False),
@@ -345,7 +351,8 @@ def build_ns3(source: Source, options: dict, jobs: int) -> Path:
     return prefix
 
 
-def ensure_ns3(user_source: str | None = None, jobs: int | None = None, rebuild: bool = False) -> Path:
+def ensure_ns3(user_source: str | None = None, jobs: int | None = None, rebuild: bool = False,
+               quiet: bool = False) -> Path:
     """Return the prefix of a finished ns-3 install, building it if needed,
     and record it in ``build/ns3.json`` for the rest of the project."""
     source = resolve_source(user_source or os.environ.get("VTOPA_NS3_SOURCE"))
@@ -353,7 +360,7 @@ def ensure_ns3(user_source: str | None = None, jobs: int | None = None, rebuild:
     prefix = prefix_for(source, options)
     if rebuild or read_marker(prefix) is None:
         prefix = build_ns3(source, options, jobs or os.cpu_count() or 1)
-    else:
+    elif not quiet:
         print(f"ns-3 {source.version}: found in cache {prefix}", flush=True)
     POINTER_FILE.parent.mkdir(parents=True, exist_ok=True)
     tmp = POINTER_FILE.with_suffix(".tmp")

@@ -157,10 +157,6 @@ BuildingPrism::ValidateFootprint(const std::vector<Vector2D>& fp)
                    "duplicate";
         }
     }
-    if (std::fabs(SignedArea(fp)) < 1e-6)
-    {
-        return "has zero area (its vertices are collinear): it is not a closed polygon";
-    }
     for (size_t i = 0; i < n; ++i)
     {
         for (size_t j = i + 1; j < n; ++j)
@@ -178,6 +174,10 @@ BuildingPrism::ValidateFootprint(const std::vector<Vector2D>& fp)
                        "; list the vertices in order around the building";
             }
         }
+    }
+    if (std::fabs(SignedArea(fp)) < 1e-6)
+    {
+        return "has zero area (its vertices are collinear): it is not a closed polygon";
     }
     return "";
 }

@@ -25,6 +25,15 @@ namespace
 const char* kRunFormat = "vtopa-run/1";
 const char* kSceneFormat = "vtopa-scene/1";
 
+/// A number as a person writes it (no trailing zeros).
+std::string
+Num(double x)
+{
+    std::ostringstream os;
+    os << x;
+    return os.str();
+}
+
 std::string
 TypeName(const json& v)
 {
@@ -142,6 +151,31 @@ class Reader
     std::string m_file;
 };
 
+/// " (field 'k')" for the quoted literal an error message names, if found.
+std::string
+NearestKey(const std::string& text, const std::string& message)
+{
+    size_t open = message.find('\'');
+    size_t close = message.find('\'', open + 1);
+    if (open == std::string::npos || close == std::string::npos)
+    {
+        return "";
+    }
+    size_t at = text.find(message.substr(open + 1, close - open - 1));
+    if (at == std::string::npos)
+    {
+        return "";
+    }
+    size_t colon = text.rfind(':', at);
+    size_t keyEnd = colon == std::string::npos ? std::string::npos : text.rfind('"', colon);
+    size_t keyStart = keyEnd == std::string::npos || keyEnd == 0 ? std::string::npos : text.rfind('"', keyEnd - 1);
+    if (keyStart == std::string::npos)
+    {
+        return "";
+    }
+    return " (field '" + text.substr(keyStart + 1, keyEnd - keyStart - 1) + "')";
+}
+
 json
 ParseFile(const std::string& path, const std::string& what)
 {
@@ -156,15 +190,17 @@ ParseFile(const std::string& path, const std::string& what)
     {
         return json::parse(buffer.str());
     }
-    catch (const json::parse_error& e)
+    catch (const json::exception& e)
     {
         std::string hint;
         const std::string& text = buffer.str();
-        if (text.find("NaN") != std::string::npos || text.find("Infinity") != std::string::npos)
+        if (text.find("NaN") != std::string::npos || text.find("Infinity") != std::string::npos ||
+            std::string(e.what()).find("overflow") != std::string::npos)
         {
-            hint = " (NaN and Infinity are not valid JSON numbers: every value must be finite)";
+            hint = " (NaN, Infinity and numbers beyond the double range are not allowed: every "
+                   "value must be a finite number)";
         }
-        throw SpecError(path + ": not valid JSON: " + e.what() + hint);
+        throw SpecError(path + ": not valid JSON: " + e.what() + NearestKey(text, e.what()) + hint);
     }
 }
 
@@ -256,7 +292,7 @@ ReadScene(const Reader& r, const json& scene, const std::string& where, RunSpec&
             Vector p = r.Point3(bottom[k], f);
             if (std::fabs(p.z) > 1e-6)
             {
-                r.Fail(f, "z is " + std::to_string(p.z) + "; bottom corners lie on the ground (z = 0)");
+                r.Fail(f, "z is " + Num(p.z) + "; bottom corners lie on the ground (z = 0)");
             }
             footprint.emplace_back(p.x, p.y);
         }
@@ -288,13 +324,13 @@ ReadScene(const Reader& r, const json& scene, const std::string& where, RunSpec&
             }
             else if (std::fabs(p.z - height) > 1e-6)
             {
-                r.Fail(f, "z " + std::to_string(p.z) + " differs from the roof height " +
-                              std::to_string(height) + " of top_corners[0]; roofs are flat: give all top corners the same z");
+                r.Fail(f, "z " + Num(p.z) + " differs from the roof height " +
+                              Num(height) + " of top_corners[0]; roofs are flat: give all top corners the same z");
             }
         }
         if (height <= 0)
         {
-            r.Fail(here + ".top_corners", "the roof height is " + std::to_string(height) +
+            r.Fail(here + ".top_corners", "the roof height is " + Num(height) +
                                               "; a building needs a height > 0");
         }
         for (const auto& p : footprint)
@@ -327,7 +363,7 @@ ReadScene(const Reader& r, const json& scene, const std::string& where, RunSpec&
         Vector p = r.Point3(r.Require(u, "position", here), here + ".position");
         if (p.z <= 0)
         {
-            r.Fail(here + ".position[2]", "UE '" + id + "' has antenna height " + std::to_string(p.z) +
+            r.Fail(here + ".position[2]", "UE '" + id + "' has antenna height " + Num(p.z) +
                                               "; the ITU-R P.1411 models need z > 0 (e.g. 1.5)");
         }
         if (!inVenue(p))
@@ -604,7 +640,7 @@ LoadRunSpec(const std::string& path)
     }
     if (spec.durationS <= spec.warmupS)
     {
-        r.Fail("duration_s", "must be greater than warmup_s (" + std::to_string(spec.warmupS) +
+        r.Fail("duration_s", "must be greater than warmup_s (" + Num(spec.warmupS) +
                                  "): it is the total simulated time, warm-up included");
     }
     if (doc.contains("radio"))

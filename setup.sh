@@ -1,0 +1,90 @@
+#!/usr/bin/env bash
+# Set up everything this project needs, doing only what is missing:
+#   1. Debian build dependencies (apt-get),
+#   2. the Python virtual environment .venv/ with the pinned requirements,
+#   3. ns-3 built from source into $VTOPA_CACHE (default ~/.cache/vtopa),
+#   4. the project's own ns-3 code (ns3-scripts/) built into build/ns3-scripts.
+# A second call finishes in seconds.
+#
+# Options:
+#   --ns3-source PATH   build ns-3 from this tree or release tarball instead of
+#                       Debian's ns3 source package (also: VTOPA_NS3_SOURCE)
+#   -j, --jobs N        parallel compile jobs (default: all cores)
+#   --rebuild-ns3       rebuild ns-3 even if the cache holds it
+#   --quiet             print only what is being done, not what is already there
+set -euo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+cd "$ROOT"
+
+NS3_ARGS=()
+QUIET=0
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --ns3-source) NS3_ARGS+=(--ns3-source "$2"); export VTOPA_NS3_SOURCE="$2"; shift 2 ;;
+    --ns3-source=*) NS3_ARGS+=(--ns3-source "${1#*=}"); export VTOPA_NS3_SOURCE="${1#*=}"; shift ;;
+    -j|--jobs) NS3_ARGS+=(--jobs "$2"); shift 2 ;;
+    --rebuild-ns3) NS3_ARGS+=(--rebuild); shift ;;
+    --quiet) QUIET=1; shift ;;
+    -h|--help) sed -n '2,16p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    *) echo "setup.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
+  esac
+done
+
+say() { [ "$QUIET" = 1 ] || echo "$@"; }
+as_root() { if [ "$(id -u)" = 0 ]; then "$@"; else sudo "$@"; fi; }
+
+# ---- 1. Debian packages ----------------------------------------------------
+DEB_PACKAGES=(cmake ninja-build g++ ccache pkg-config python3-dev python3-venv
+              nlohmann-json3-dev libsqlite3-dev libxml2-dev dpkg-dev bzip2 xz-utils)
+missing=()
+for pkg in "${DEB_PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || missing+=("$pkg")
+done
+APT_UPDATED=0
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "setup: installing Debian packages: ${missing[*]}"
+  as_root apt-get update -qq
+  APT_UPDATED=1
+  DEBIAN_FRONTEND=noninteractive as_root apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+else
+  say "setup: Debian packages present"
+fi
+
+# deb-src entries for 'apt-get source ns3', derived from the machine's own
+# apt sources (only when ns-3 comes from Debian and none exist yet).
+if [ -z "${VTOPA_NS3_SOURCE:-}" ] && ! grep -rqsE '^(deb-src|Types:.*deb-src)' /etc/apt/sources.list /etc/apt/sources.list.d/; then
+  echo "setup: adding deb-src entries derived from the apt sources"
+  tmp="$(mktemp)"
+  for f in /etc/apt/sources.list.d/*.sources; do
+    [ -f "$f" ] && sed -E 's/^Types:.*\bdeb\b.*$/Types: deb-src/' "$f" >> "$tmp" && echo >> "$tmp"
+  done
+  grep -qs '^Types: deb-src' "$tmp" && as_root cp "$tmp" /etc/apt/sources.list.d/vtopa-deb-src.sources
+  if [ -f /etc/apt/sources.list ] && grep -qE '^deb ' /etc/apt/sources.list; then
+    sed -n -E 's/^deb (.*)$/deb-src \1/p' /etc/apt/sources.list > "$tmp"
+    as_root cp "$tmp" /etc/apt/sources.list.d/vtopa-deb-src.list
+  fi
+  rm -f "$tmp"
+  as_root apt-get update -qq
+  APT_UPDATED=1
+fi
+
+# ---- 2. Python virtual environment ------------------------------------------
+PYTHON="${PYTHON:-python3}"
+stamp=".venv/.requirements.sha256"
+want="$(sha256sum requirements.txt | cut -d' ' -f1)"
+if [ ! -x .venv/bin/python ] || [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
+  echo "setup: creating .venv with the pinned requirements (a few minutes the first time)"
+  [ -x .venv/bin/python ] || "$PYTHON" -m venv .venv
+  .venv/bin/python -m pip install -q --upgrade pip
+  .venv/bin/python -m pip install -q -r requirements.txt
+  echo "$want" > "$stamp"
+else
+  say "setup: .venv up to date"
+fi
+
+# ---- 3 and 4. ns-3 and the project's ns-3 code -------------------------------
+export PYTHONPATH="$ROOT${PYTHONPATH:+:$PYTHONPATH}"
+BUILD_ARGS=("${NS3_ARGS[@]}")
+[ "$QUIET" = 1 ] && BUILD_ARGS+=(--quiet)
+.venv/bin/python -m harness build "${BUILD_ARGS[@]}"

@@ -1,0 +1,113 @@
+"""Every kind of bad run spec is rejected before simulating, with a message
+that names the file and the field."""
+
+from __future__ import annotations
+
+import copy
+import json
+
+import pytest
+
+from simkit import building, cli_simulate, scene, spec
+
+pytestmark = pytest.mark.ns3
+
+GOOD_SCENE = scene(
+    [building("B1", [(10, 10), (30, 10), (30, 25), (10, 25)], 18.0)],
+    {"UE1": (45, 12.5, 1.5), "UE2": (50, 50, 1.5)},
+)
+GOOD = spec(GOOD_SCENE, (40, 40, 30), {"UE1": 58.5, "UE2": 58.5}, duration=1.2, warmup=1.0)
+
+
+def mutate(fn):
+    doc = copy.deepcopy(GOOD)
+    fn(doc)
+    return doc
+
+
+def set_footprint(doc, footprint, height=18.0):
+    doc["scene"]["buildings"][0] = building("B1", footprint, height)
+
+
+CASES = {
+    "missing-uav": (lambda d: d.pop("uav"), ["uav", "missing"]),
+    "missing-scene-ues": (lambda d: d["scene"].pop("ues"), ["scene.ues", "missing"]),
+    "mistyped-duration": (lambda d: d.update(duration_s="ten"), ["duration_s", "expected a number"]),
+    "mistyped-uav": (lambda d: d.update(uav=[40, 40]), ["uav", "3 numbers"]),
+    "unknown-format": (lambda d: d.update(format="vtopa-run/9"), ["format", "vtopa-run/9", "vtopa-run/1"]),
+    "unknown-scene-format": (lambda d: d["scene"].update(format="scene/0"), ["scene.format", "scene/0"]),
+    "unknown-field": (lambda d: d.update(warmup=1.0), ["warmup", "unknown field"]),
+    "non-closed-footprint": (lambda d: set_footprint(d, [(10, 10), (30, 10), (30, 25), (10, 25), (10, 10)]),
+                             ["B1", "bottom_corners", "drop the last vertex"]),
+    "degenerate-footprint": (lambda d: set_footprint(d, [(10, 10), (20, 10), (30, 10)]),
+                             ["B1", "bottom_corners", "not a closed polygon"]),
+    "self-intersecting-footprint": (lambda d: set_footprint(d, [(10, 10), (30, 25), (30, 10), (10, 25)]),
+                                    ["B1", "bottom_corners", "self-intersecting"]),
+    "too-few-vertices": (lambda d: set_footprint(d, [(10, 10), (30, 10)]), ["B1", "at least 3"]),
+    "top-bottom-disagree": (lambda d: d["scene"]["buildings"][0]["top_corners"][2].__setitem__(2, 12.0),
+                            ["B1", "top_corners[2]", "same z"]),
+    "zero-height": (lambda d: set_footprint(d, [(10, 10), (30, 10), (30, 25), (10, 25)], 0.0), ["B1", "height"]),
+    "ue-inside-building": (lambda d: d["scene"]["ues"][1].update(position=[20, 20, 1.5]),
+                           ["ues[1]", "UE2", "inside building 'B1'"]),
+    "uav-inside-building": (lambda d: d.update(uav=[20, 20, 10]), ["uav", "inside building 'B1'"]),
+    "ue-height-zero": (lambda d: d["scene"]["ues"][0].update(position=[45, 12.5, 0]),
+                       ["ues[0]", "UE1", "z > 0"]),
+    "unknown-ue-in-demands": (lambda d: d["demands_mbps"].update(UE9=10), ["demands_mbps.UE9", "unknown UE", "UE1, UE2"]),
+    "ue-outside-venue": (lambda d: d["scene"]["ues"][0].update(position=[145, 12.5, 1.5]), ["UE1", "outside the venue"]),
+    "duplicate-ue-id": (lambda d: d["scene"]["ues"][1].update(id="UE1"), ["ues[1]", "duplicated id"]),
+    "unknown-radio-key": (lambda d: d.update(radio={"tx_power": 10}), ["radio.tx_power", "known ones"]),
+    "warmup-not-before-end": (lambda d: d.update(warmup_s=5.0), ["duration_s", "warmup_s"]),
+}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_bad_spec_is_rejected_with_file_and_field(tmp_path, case):
+    fn, needles = CASES[case]
+    spec_path = tmp_path / "bad.json"
+    spec_path.write_text(json.dumps(mutate(fn)))
+    out = tmp_path / "out.json"
+    proc = cli_simulate(spec_path, out)
+    assert proc.returncode == 2, proc.stderr
+    assert str(spec_path) in proc.stderr
+    for needle in needles:
+        assert needle in proc.stderr, (needle, proc.stderr)
+    assert not out.exists(), "a rejected spec must not leave a result"
+
+
+@pytest.mark.parametrize("literal", ["NaN", "Infinity"])
+def test_non_finite_numbers_are_rejected(tmp_path, literal):
+    text = json.dumps(GOOD).replace('"uav": [40.0, 40.0, 30.0]', f'"uav": [40.0, {literal}, 30.0]')
+    assert literal in text
+    spec_path = tmp_path / "nan.json"
+    spec_path.write_text(text)
+    proc = cli_simulate(spec_path, tmp_path / "out.json")
+    assert proc.returncode == 2
+    assert str(spec_path) in proc.stderr and "finite" in proc.stderr
+
+
+def test_overflowing_number_is_not_finite(tmp_path):
+    text = json.dumps(GOOD).replace('"duration_s": 1.2', '"duration_s": 1e999')
+    spec_path = tmp_path / "inf.json"
+    spec_path.write_text(text)
+    proc = cli_simulate(spec_path, tmp_path / "out.json")
+    assert proc.returncode == 2 and "duration_s" in proc.stderr and "finite" in proc.stderr
+
+
+def test_errors_in_a_scene_file_name_the_scene_file(tmp_path):
+    bad_scene = copy.deepcopy(GOOD_SCENE)
+    bad_scene["ues"][0]["position"][2] = -1.0
+    (tmp_path / "scene.json").write_text(json.dumps(bad_scene))
+    doc = dict(copy.deepcopy(GOOD), scene="scene.json")
+    spec_path = tmp_path / "spec.json"
+    spec_path.write_text(json.dumps(doc))
+    proc = cli_simulate(spec_path, tmp_path / "out.json")
+    assert proc.returncode == 2
+    assert str(tmp_path / "scene.json") in proc.stderr and "UE1" in proc.stderr
+
+
+def test_missing_scene_file_is_named(tmp_path):
+    doc = dict(copy.deepcopy(GOOD), scene="nowhere.json")
+    spec_path = tmp_path / "spec.json"
+    spec_path.write_text(json.dumps(doc))
+    proc = cli_simulate(spec_path, tmp_path / "out.json")
+    assert proc.returncode == 2 and "nowhere.json" in proc.stderr and "cannot open" in proc.stderr

@@ -1,0 +1,104 @@
+"""The simulated radio: PHY settings read back from ns-3, path loss equal to
+ns-3's own ITU-R P.1411 models, throughput behaviour, determinism."""
+
+from __future__ import annotations
+
+import pytest
+
+from simkit import building, scene, simulate, spec
+
+pytestmark = pytest.mark.ns3
+
+TOWER = building("T", [(40, 40), (60, 40), (60, 60), (40, 60)], 20.0)
+OTHER = building("O", [(70, 10), (90, 10), (80, 30)], 12.0)
+
+
+@pytest.fixture(scope="module")
+def mixed_result(tmp_path_factory):
+    """One run with a LoS and an NLoS UE."""
+    sc = scene([TOWER, OTHER], {"near": (30, 50, 1.5), "hidden": (70, 50, 1.5)})
+    doc = spec(sc, (20, 50, 30), {"near": 10.0, "hidden": 10.0}, duration=1.5, warmup=1.0)
+    return simulate(tmp_path_factory.mktemp("mixed"), doc)
+
+
+def mobility(ns, pos):
+    m = ns.CreateObject("ConstantPositionMobilityModel")
+    m.SetPosition(ns.Vector(*map(float, pos)))
+    return m
+
+
+def test_phy_really_operates_on_channel_50_at_160_mhz(mixed_result):
+    phy = mixed_result["phy"]
+    assert phy["channel_number"] == 50
+    assert phy["channel_width_mhz"] == 160
+    assert phy["frequency_mhz"] == 5250
+    assert phy["guard_interval_ns"] == 800
+    assert phy["tx_power_dbm"] == 20
+    assert phy["noise_dbm"] == pytest.approx(-84.96, abs=0.01)
+
+
+def test_path_loss_is_what_ns3s_itu_models_give(ns, mixed_result):
+    by_id = {u["id"]: u for u in mixed_result["ues"]}
+    assert by_id["near"]["los"] and not by_id["hidden"]["los"]
+    uav = mobility(ns, mixed_result["uav"])
+    prop = mixed_result["propagation"]
+
+    los = ns.CreateObject("ItuR1411LosPropagationLossModel")
+    los.SetAttribute("Frequency", ns.DoubleValue(5.25e9))
+    near = mobility(ns, by_id["near"]["position"])
+    assert by_id["near"]["path_loss_db"] == pytest.approx(los.GetLoss(uav, near), abs=1e-3)
+
+    nlos = ns.CreateObject("ItuR1411NlosOverRooftopPropagationLossModel")
+    nlos.SetAttribute("Frequency", ns.DoubleValue(5.25e9))
+    nlos.SetAttribute("RooftopLevel", ns.DoubleValue(prop["rooftop_level_m"]))
+    nlos.SetAttribute("StreetsWidth", ns.DoubleValue(prop["street_width_m"]))
+    nlos.SetAttribute("BuildingSeparation", ns.DoubleValue(prop["building_separation_m"]))
+    nlos.SetAttribute("BuildingsExtend", ns.DoubleValue(prop["buildings_extend_m"]))
+    nlos.SetAttribute("StreetsOrientation", ns.DoubleValue(prop["street_orientation_deg"]))
+    hidden = mobility(ns, by_id["hidden"]["position"])
+    assert by_id["hidden"]["path_loss_db"] == pytest.approx(nlos.GetLoss(uav, hidden), abs=1e-3)
+    for ue in mixed_result["ues"]:
+        assert ue["rx_power_dbm"] == pytest.approx(20 - ue["path_loss_db"], abs=1e-3)
+        assert ue["snr_db"] == pytest.approx(ue["rx_power_dbm"] - mixed_result["phy"]["noise_dbm"], abs=1e-3)
+
+
+def test_itu_parameters_follow_the_scene_rule_and_spec_overrides(tmp_path, mixed_result):
+    prop = mixed_result["propagation"]
+    assert prop["rooftop_level_m"] == pytest.approx((20 + 12) / 2)
+    assert prop["buildings_extend_m"] == pytest.approx(50.0)  # x from 40 to 90
+    sc = scene([TOWER, OTHER], {"near": (30, 50, 1.5)})
+    doc = spec(sc, (20, 50, 30), {"near": 1.0}, duration=1.1, warmup=1.0,
+               radio={"rooftop_level_m": 7.5, "street_width_m": 12.0})
+    prop = simulate(tmp_path, doc)["propagation"]
+    assert prop["rooftop_level_m"] == 7.5 and prop["street_width_m"] == 12.0
+
+
+def test_a_close_los_ue_receives_its_whole_demand(tmp_path):
+    sc = scene([TOWER], {"UE1": (30, 50, 1.5)})
+    result = simulate(tmp_path, spec(sc, (30, 45, 25), {"UE1": 58.5}, duration=3.0, warmup=1.0))
+    ue = result["ues"][0]
+    assert ue["los"]
+    assert ue["throughput_mbps"] == pytest.approx(58.5, rel=0.02)
+    assert result["aggregate"]["throughput_mbps"] == pytest.approx(ue["throughput_mbps"])
+    assert ue["tx_packets"] > 0 and ue["mean_delay_ms"] > 0
+
+
+def test_throughput_falls_as_the_uav_moves_away(tmp_path):
+    sc = scene([], {"UE1": (10, 10, 1.5)}, size=1000.0)
+    demand = {"UE1": 400.0}  # more than the far links can carry
+    throughputs = []
+    for x in (20, 200, 450):
+        result = simulate(tmp_path, spec(sc, (x, 10, 30), demand, duration=1.6, warmup=1.0), name=f"x{x}")
+        throughputs.append(result["ues"][0]["throughput_mbps"])
+    assert throughputs[0] > throughputs[1] > throughputs[2], throughputs
+
+
+def test_same_spec_and_run_give_identical_numbers(tmp_path):
+    sc = scene([TOWER], {"A": (30, 50, 1.5), "B": (35, 30, 1.5), "C": (65, 70, 1.5)})
+    doc = spec(sc, (30, 40, 30), {"A": 58.5, "B": 117.0, "C": 58.5}, duration=1.5, warmup=1.0, run=3)
+    first = simulate(tmp_path, doc, name="first")
+    second = simulate(tmp_path, doc, name="second")
+    strip = ("wall_seconds", "simulation_seconds", "spec")
+    assert {k: v for k, v in first.items() if k not in strip} == {k: v for k, v in second.items() if k not in strip}
+    other = simulate(tmp_path, dict(doc, run=4), name="other")
+    assert other["run"] == 4 and first["run"] == 3
