@@ -1,0 +1,308 @@
+"""Campaign files (``vtopa-campaign/1``): what to simulate, validated and resolved.
+
+A campaign names scenes, use cases (or MCS mixes, or demands), UAV positions,
+runs, durations and radio overrides.  Every list expands to a product, so a
+sweep is one file.  ``load_campaign`` validates a file (YAML or JSON) and
+returns a :class:`Campaign`; errors name the file, the field and the fix.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+FORMAT = "vtopa-campaign/1"
+REPO_ROOT = Path(__file__).resolve().parent.parent
+
+#: Offset directions (as in the authors' earlier public code): left = -y,
+#: right = +y, back = -x, front = +x, up = +z (down = -z for sweeps).
+OFFSETS = {
+    "left": (0.0, -1.0, 0.0),
+    "right": (0.0, 1.0, 0.0),
+    "front": (1.0, 0.0, 0.0),
+    "back": (-1.0, 0.0, 0.0),
+    "up": (0.0, 0.0, 1.0),
+    "down": (0.0, 0.0, -1.0),
+}
+METHODS = ("pso", "exhaustive", "centroid")
+
+#: The paper's evaluation (Section 5.2): the default of run_experiments.py.
+DEFAULT_CAMPAIGN: dict[str, Any] = {
+    "format": FORMAT,
+    "name": "paper-porto",
+    "description": "The paper's evaluation on the shipped Porto-like block: use cases A, B and C, "
+                   "30 runs at VTOPA's position and 10 m left, right, front, back and up.",
+    "scenes": ["scenes/porto.json"],
+    "cases": ["A", "B", "C"],
+    "positions": ["optimal", "left", "right", "front", "back", "up"],
+    "offset_m": 10.0,
+    "optimizer": {"method": "pso", "model": "paper", "seed": 0},
+    "runs": 30,
+    "duration_s": 5.0,
+    "warmup_s": 1.0,
+    "radio": [{}],
+    "timeout_s": 600.0,
+}
+#: What --quick changes: every case and position, 2 runs, short runs.
+QUICK = {"runs": 2, "duration_s": 1.5, "warmup_s": 1.0, "name_suffix": "-quick"}
+
+KNOWN_FIELDS = {"format", "name", "description", "scenes", "cases", "mcs", "demands", "cases_file",
+                "positions", "offset_m", "optimizer", "runs", "first_run", "seed", "duration_s",
+                "warmup_s", "radio", "timeout_s"}
+
+
+class CampaignError(ValueError):
+    """An invalid campaign; the message names the file and the field."""
+
+
+@dataclass(frozen=True)
+class Position:
+    """A UAV position of the campaign, resolved per scene and case later.
+
+    kind: "method" (an optimiser method's answer), "offset" (another
+    position plus a vector) or "at" (fixed coordinates).
+    """
+
+    name: str
+    kind: str
+    method: str | None = None
+    base: str | None = None
+    offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    at: tuple[float, float, float] | None = None
+
+
+@dataclass(frozen=True)
+class Workload:
+    """One traffic mix: a use case of the scene, an MCS mix or explicit demands."""
+
+    name: str
+    kind: str  # "case", "mcs" or "demands"
+    value: Any
+
+
+@dataclass
+class Campaign:
+    name: str
+    description: str
+    source: str
+    base_dir: Path
+    scenes: list[Path]
+    workloads: list[Workload]
+    cases_file: Path | None
+    positions: list[Position]
+    optimizer: dict[str, Any]
+    runs: int
+    first_run: int
+    seed: int
+    duration_s: float
+    warmup_s: float
+    radio: list[dict[str, Any]]
+    timeout_s: float
+    raw: dict[str, Any] = field(default_factory=dict)
+
+    def resolved(self) -> dict[str, Any]:
+        """The campaign as it will run, for the manifest."""
+        return {
+            "format": FORMAT,
+            "name": self.name,
+            "description": self.description,
+            "source": self.source,
+            "scenes": [str(p) for p in self.scenes],
+            "workloads": [{"name": w.name, "kind": w.kind, "value": w.value} for w in self.workloads],
+            "cases_file": str(self.cases_file) if self.cases_file else None,
+            "positions": [p.__dict__ for p in self.positions],
+            "optimizer": self.optimizer,
+            "runs": self.runs,
+            "first_run": self.first_run,
+            "seed": self.seed,
+            "duration_s": self.duration_s,
+            "warmup_s": self.warmup_s,
+            "radio": self.radio,
+            "timeout_s": self.timeout_s,
+        }
+
+
+def _fail(source: str, field_name: str, problem: str) -> CampaignError:
+    return CampaignError(f"{source}: {field_name}: {problem}")
+
+
+def _as_list(v: Any) -> list:
+    return list(v) if isinstance(v, (list, tuple)) else [v]
+
+
+def _number(source: str, name: str, v: Any, low: float | None = None, integer: bool = False,
+            strict_low: bool = False) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
+        raise _fail(source, name, f"expected a finite number, got {v!r}")
+    if integer and float(v) != int(v):
+        raise _fail(source, name, f"expected an integer, got {v!r}")
+    if low is not None and (float(v) < low or (strict_low and float(v) <= low)):
+        raise _fail(source, name, f"must be {'>' if strict_low else '>='} {low:g}, got {v!r}")
+    return int(v) if integer else float(v)
+
+
+def _position(source: str, i: int, entry: Any, offset_m: float) -> Position:
+    where = f"positions[{i}]"
+    if isinstance(entry, str):
+        if entry == "optimal":
+            return Position("optimal", "method", method=None)
+        if entry in OFFSETS:
+            d = OFFSETS[entry]
+            return Position(entry, "offset", base="optimal", offset=tuple(offset_m * c for c in d))
+        if entry in METHODS:
+            return Position(entry, "method", method=entry)
+        raise _fail(source, where, f"unknown position {entry!r}; use optimal, one of "
+                    f"{', '.join(OFFSETS)}, a method ({', '.join(METHODS)}), or an object "
+                    '{"name": ..., "at": [x, y, z]} / {"name": ..., "method": ...} / '
+                    '{"name": ..., "from": ..., "offset": [dx, dy, dz]}')
+    if not isinstance(entry, Mapping):
+        raise _fail(source, where, f"expected a name or an object, got {entry!r}")
+    name = entry.get("name")
+    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_.+-]+", name):
+        raise _fail(source, f"{where}.name", "give each position a name of letters, digits, . _ + -")
+    keys = set(entry) - {"name"}
+    if keys == {"at"}:
+        at = entry["at"]
+        if not isinstance(at, (list, tuple)) or len(at) != 3:
+            raise _fail(source, f"{where}.at", "expected [x, y, z]")
+        return Position(name, "at", at=tuple(_number(source, f"{where}.at", v) for v in at))
+    if keys == {"method"}:
+        if entry["method"] not in METHODS:
+            raise _fail(source, f"{where}.method", f"unknown method {entry['method']!r}; choose one of {', '.join(METHODS)}")
+        return Position(name, "method", method=entry["method"])
+    if keys <= {"from", "offset"} and "offset" in keys:
+        off = entry["offset"]
+        if not isinstance(off, (list, tuple)) or len(off) != 3:
+            raise _fail(source, f"{where}.offset", "expected [dx, dy, dz] in metres")
+        base = entry.get("from", "optimal")
+        return Position(name, "offset", base=str(base),
+                        offset=tuple(_number(source, f"{where}.offset", v) for v in off))
+    raise _fail(source, where, "expected exactly one of: at, method, or offset (with optional from)")
+
+
+def parse_campaign(data: Mapping[str, Any], source: str = "<campaign>", base_dir: Path | None = None) -> Campaign:
+    """Validate a campaign mapping; relative paths are relative to ``base_dir``."""
+    base_dir = base_dir or REPO_ROOT
+    if not isinstance(data, Mapping):
+        raise _fail(source, "(top level)", "expected a mapping of campaign fields")
+    unknown = set(data) - KNOWN_FIELDS
+    if unknown:
+        raise _fail(source, sorted(unknown)[0], f"unknown field; known fields: {', '.join(sorted(KNOWN_FIELDS))}")
+    if data.get("format") != FORMAT:
+        raise _fail(source, "format", f"unknown format {data.get('format')!r}; expected {FORMAT!r}")
+    d = dict(data)
+    name = d.get("name", "campaign")
+    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_.+-]+", name):
+        raise _fail(source, "name", "use letters, digits, . _ + - (it names the results folder)")
+
+    scenes = []
+    # Without "scenes", the shipped default (relative to the project, not the file).
+    scene_dir = base_dir if "scenes" in d else REPO_ROOT
+    for i, s in enumerate(_as_list(d.get("scenes", DEFAULT_CAMPAIGN["scenes"]))):
+        if not isinstance(s, str):
+            raise _fail(source, f"scenes[{i}]", "expected a path to a vtopa-scene/1 file")
+        p = (scene_dir / s).resolve() if not Path(s).is_absolute() else Path(s)
+        if not p.is_file():
+            raise _fail(source, f"scenes[{i}]", f"{p} does not exist")
+        scenes.append(p)
+
+    workloads: list[Workload] = []
+    for i, c in enumerate(_as_list(d.get("cases", [])) if "cases" in d else []):
+        if not isinstance(c, str):
+            raise _fail(source, f"cases[{i}]", "expected a case name of the scene's cases file")
+        workloads.append(Workload(c, "case", c))
+    for i, m in enumerate(d.get("mcs", []) or []):
+        where = f"mcs[{i}]"
+        if not isinstance(m, (list, tuple, Mapping)) or not m:
+            raise _fail(source, where, "expected a list of MCS indices (one per UE in the scene's order) or {UE id: MCS}")
+        vals = m.values() if isinstance(m, Mapping) else m
+        for v in vals:
+            if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= 9:
+                raise _fail(source, where, f"{v!r} is not an MCS index 0-9")
+        label = "mcs-" + "".join(str(v) for v in vals)
+        workloads.append(Workload(label, "mcs", copy.deepcopy(m)))
+    for i, dm in enumerate(d.get("demands", []) or []):
+        if not isinstance(dm, Mapping) or not dm:
+            raise _fail(source, f"demands[{i}]", "expected {UE id: Mbit/s}")
+        for uid, v in dm.items():
+            _number(source, f"demands[{i}].{uid}", v, 0.0, strict_low=True)
+        workloads.append(Workload(f"demands-{i + 1}", "demands", dict(dm)))
+    if not workloads:
+        raise _fail(source, "cases", "no traffic: give cases, mcs or demands")
+    names = [w.name for w in workloads]
+    if len(set(names)) != len(names):
+        raise _fail(source, "cases", "the same workload appears twice")
+
+    cases_file = d.get("cases_file")
+    if cases_file is not None:
+        cases_file = (base_dir / cases_file).resolve()
+        if not cases_file.is_file():
+            raise _fail(source, "cases_file", f"{cases_file} does not exist")
+
+    offset_m = _number(source, "offset_m", d.get("offset_m", DEFAULT_CAMPAIGN["offset_m"]), 0.0)
+    positions = [_position(source, i, e, offset_m)
+                 for i, e in enumerate(_as_list(d.get("positions", DEFAULT_CAMPAIGN["positions"])))]
+    pnames = [p.name for p in positions]
+    if len(set(pnames)) != len(pnames):
+        raise _fail(source, "positions", f"duplicated position names: {pnames}")
+    for p in positions:
+        if p.kind == "offset" and p.base not in pnames:
+            raise _fail(source, "positions", f"position {p.name!r} is an offset from {p.base!r}, "
+                        "which is not in the list (add it)")
+
+    opt = dict(DEFAULT_CAMPAIGN["optimizer"])
+    given = d.get("optimizer", {}) or {}
+    if not isinstance(given, Mapping):
+        raise _fail(source, "optimizer", "expected {method, model, seed}")
+    for k in given:
+        if k not in ("method", "model", "seed", "nlos_loss_db"):
+            raise _fail(source, f"optimizer.{k}", "unknown key; known: method, model, seed, nlos_loss_db")
+    opt.update(given)
+    if opt["method"] not in METHODS:
+        raise _fail(source, "optimizer.method", f"choose one of {', '.join(METHODS)}")
+    if opt["model"] not in ("paper", "itu"):
+        raise _fail(source, "optimizer.model", "choose paper or itu")
+
+    runs = _number(source, "runs", d.get("runs", DEFAULT_CAMPAIGN["runs"]), 1, integer=True)
+    first_run = _number(source, "first_run", d.get("first_run", 1), 1, integer=True)
+    seed = _number(source, "seed", d.get("seed", 1), 1, integer=True)
+    duration = _number(source, "duration_s", d.get("duration_s", DEFAULT_CAMPAIGN["duration_s"]), 0.0, strict_low=True)
+    warmup = _number(source, "warmup_s", d.get("warmup_s", DEFAULT_CAMPAIGN["warmup_s"]), 0.0)
+    if duration <= warmup:
+        raise _fail(source, "duration_s", f"must exceed warmup_s ({warmup:g}): it includes the warm-up")
+    timeout = _number(source, "timeout_s", d.get("timeout_s", DEFAULT_CAMPAIGN["timeout_s"]), 0.0, strict_low=True)
+    radio = _as_list(d.get("radio", [{}]))
+    for i, r in enumerate(radio):
+        if not isinstance(r, Mapping):
+            raise _fail(source, f"radio[{i}]", "expected an object of radio overrides (see docs/simulator.md)")
+
+    return Campaign(name=name, description=str(d.get("description", "")), source=source, base_dir=base_dir,
+                    scenes=scenes, workloads=workloads, cases_file=cases_file, positions=positions,
+                    optimizer=opt, runs=int(runs), first_run=int(first_run), seed=int(seed),
+                    duration_s=duration, warmup_s=warmup, radio=[dict(r) for r in radio],
+                    timeout_s=timeout, raw=dict(data))
+
+
+def load_campaign(path: str | Path) -> Campaign:
+    """Read and validate a campaign file (``.yaml``, ``.yml`` or ``.json``)."""
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as exc:
+        raise CampaignError(f"{p}: cannot read the campaign file: {exc.strerror}") from exc
+    try:
+        data = json.loads(text) if p.suffix == ".json" else yaml.safe_load(text)
+    except (json.JSONDecodeError, yaml.YAMLError) as exc:
+        raise CampaignError(f"{p}: not valid {'JSON' if p.suffix == '.json' else 'YAML'}: {exc}") from exc
+    return parse_campaign(data, str(p), p.resolve().parent)
+
+
+def default_campaign() -> Campaign:
+    return parse_campaign(DEFAULT_CAMPAIGN, "<default campaign>", REPO_ROOT)

@@ -1,0 +1,172 @@
+"""From a campaign to the list of runs: demands, the optimiser's positions,
+offsets, and one self-contained run spec per run, keyed by a hash of what
+determines its numbers.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+from .campaign import Campaign, CampaignError, Workload
+from .project_build import SCRIPTS_SOURCE
+
+SPEC_FORMAT = "vtopa-run/1"
+
+
+@dataclass(frozen=True)
+class PlannedRun:
+    """One simulation: its key, its spec and the labels it is reported under."""
+
+    key: str
+    spec: dict[str, Any]
+    scene: str
+    workload: str
+    radio: int
+    position: str
+    run: int
+
+
+@dataclass
+class Group:
+    """The runs that share a scene, a workload and a radio variant."""
+
+    scene: str
+    workload: str
+    radio: int
+    demands: dict[str, float]
+    positions: dict[str, list[float]]
+    placements: dict[str, dict[str, Any]] = field(default_factory=dict)
+    predictions: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+
+@dataclass
+class Plan:
+    runs: list[PlannedRun]
+    groups: list[Group]
+    simulator_id: str
+
+
+def canonical(obj: Any) -> str:
+    """JSON with sorted keys and shortest round-trip floats: equal specs, equal text."""
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+def simulator_id(ns3_prefix: str | None = None) -> str:
+    """Identity of the simulator that produces results: the ns-3 install and
+    the project's ns-3 sources.  A change to either is a change of results."""
+    digest = hashlib.sha256()
+    digest.update((ns3_prefix or "").encode())
+    for path in sorted(SCRIPTS_SOURCE.rglob("*")):
+        if path.is_file() and path.suffix in {".cc", ".h", ".txt"}:
+            digest.update(path.relative_to(SCRIPTS_SOURCE).as_posix().encode())
+            digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def run_key(spec: dict[str, Any], sim_id: str) -> str:
+    """The hash a run is stored under: the spec minus its metadata, and the simulator."""
+    core = {k: v for k, v in spec.items() if k not in ("metadata", "note", "name")}
+    return hashlib.sha256(canonical({"spec": core, "simulator": sim_id}).encode()).hexdigest()[:20]
+
+
+def _demands(workload: Workload, scene_path: Path, scene_obj, cases_file: Path | None) -> dict[str, float]:
+    from scenes import VHT160_RATES_MBPS, SceneError, cases_path_for, load_cases
+
+    if workload.kind == "case":
+        path = cases_file or cases_path_for(scene_path)
+        try:
+            cases = load_cases(path, scene_obj)
+        except SceneError as exc:
+            raise CampaignError(str(exc)) from exc
+        if workload.value not in cases:
+            raise CampaignError(f"{path}: cases: no case {workload.value!r} (it has {', '.join(cases)}); "
+                                "add it there or choose another")
+        return dict(cases[workload.value].demands_mbps)
+    if workload.kind == "mcs":
+        mix = workload.value
+        ids = scene_obj.ue_ids
+        if isinstance(mix, dict):
+            unknown = set(mix) - set(ids)
+            if unknown:
+                raise CampaignError(f"mcs mix {workload.name}: UEs {sorted(unknown)} are not in {scene_path}")
+            return {uid: VHT160_RATES_MBPS[m] for uid, m in mix.items()}
+        if len(mix) != len(ids):
+            raise CampaignError(f"mcs mix {workload.name}: {len(mix)} values for the {len(ids)} UEs of "
+                                f"{scene_path}; give one MCS index per UE in the scene's order")
+        return {uid: VHT160_RATES_MBPS[m] for uid, m in zip(ids, mix)}
+    unknown = set(workload.value) - set(scene_obj.ue_ids)
+    if unknown:
+        raise CampaignError(f"demands {workload.name}: UEs {sorted(unknown)} are not in {scene_path}")
+    return dict(workload.value)
+
+
+def make_plan(campaign: Campaign, sim_id: str,
+              progress: Callable[[str], None] = lambda message: None) -> Plan:
+    """Resolve every scene x workload x radio variant x position x run."""
+    from optimizer import evaluate_at, place
+    from scenes import SceneError, load_scene
+
+    opt = campaign.optimizer
+    runs: list[PlannedRun] = []
+    groups: list[Group] = []
+    for scene_path in campaign.scenes:
+        try:
+            scene_obj = load_scene(scene_path)
+        except SceneError as exc:
+            raise CampaignError(str(exc)) from exc
+        scene_dict = json.loads(scene_path.read_text())
+        scene_label = scene_obj.name or scene_path.stem
+        for workload in campaign.workloads:
+            demands = _demands(workload, scene_path, scene_obj, campaign.cases_file)
+            for radio_index, radio in enumerate(campaign.radio):
+                group = Group(scene_label, workload.name, radio_index, demands, {})
+                methods_needed = {p.method or opt["method"] for p in campaign.positions if p.kind == "method"}
+                for method in sorted(methods_needed):
+                    progress(f"optimising {scene_label} {workload.name} with {method}")
+                    placement = place(scene_obj, demands, method=method, model=opt["model"],
+                                      seed=int(opt.get("seed", 0)),
+                                      nlos_loss_db=float(opt.get("nlos_loss_db", 20.0)))
+                    group.placements[method] = placement.to_dict()
+                for pos in campaign.positions:
+                    if pos.kind == "method":
+                        xyz = group.placements[pos.method or opt["method"]]["position"]
+                    elif pos.kind == "at":
+                        xyz = list(pos.at)
+                    else:
+                        base = group.positions.get(pos.base)
+                        if base is None:
+                            raise CampaignError(f"{campaign.source}: positions: {pos.name!r} is an offset "
+                                                f"from {pos.base!r}, which must come before it in the list")
+                        xyz = [b + o for b, o in zip(base, pos.offset)]
+                    group.positions[pos.name] = [float(v) for v in xyz]
+                for name, xyz in group.positions.items():
+                    try:
+                        group.predictions[name] = evaluate_at(scene_obj, demands, xyz, model=opt["model"],
+                                                              nlos_loss_db=float(opt.get("nlos_loss_db", 20.0))).to_dict()
+                    except ValueError as exc:
+                        raise CampaignError(f"{scene_path}: {workload.name}: position {name} {xyz}: {exc}") from exc
+                groups.append(group)
+                for name, xyz in group.positions.items():
+                    for run in range(campaign.first_run, campaign.first_run + campaign.runs):
+                        spec = {
+                            "format": SPEC_FORMAT,
+                            "scene": scene_dict,
+                            "uav": xyz,
+                            "demands_mbps": demands,
+                            "run": run,
+                            "seed": campaign.seed,
+                            "duration_s": campaign.duration_s,
+                            "warmup_s": campaign.warmup_s,
+                            "metadata": {"campaign": campaign.name, "scene": scene_label,
+                                         "workload": workload.name, "radio": radio_index,
+                                         "position": name},
+                        }
+                        if radio:
+                            spec["radio"] = radio
+                        runs.append(PlannedRun(run_key(spec, sim_id), spec, scene_label, workload.name,
+                                               radio_index, name, run))
+    return Plan(runs, groups, sim_id)

@@ -1,0 +1,230 @@
+"""Run a campaign: plan, execute what the store lacks, retry failures once,
+then write the tables, figures and manifest.
+
+Stopping it (Ctrl-C, a kill, a crash) loses at most the runs in flight: every
+finished run is already in the store, and the next invocation runs only the
+missing ones.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import json
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import pandas as pd
+
+from . import aggregate, figures
+from .campaign import Campaign
+from .executors import LocalExecutor, DaskExecutor, Outcome
+from .ns3_install import POINTER_FILE, REPO_ROOT, installed_prefix
+from .plan import Plan, PlannedRun, canonical, make_plan, simulator_id
+from .store import ResultStore, write_json_atomic
+
+MANIFEST = "manifest.json"
+
+
+@dataclass
+class Report:
+    out_dir: Path
+    runs_total: int = 0
+    runs_reused: int = 0
+    runs_executed: int = 0
+    runs_failed: int = 0
+    failures: list[dict[str, Any]] = field(default_factory=list)
+    interrupted: bool = False
+    summary: pd.DataFrame | None = None
+    headline: pd.DataFrame | None = None
+    figures: list[Path] = field(default_factory=list)
+
+
+def git_commit() -> dict[str, Any]:
+    def git(*args: str) -> str:
+        return subprocess.run(["git", *args], cwd=REPO_ROOT, capture_output=True, text=True).stdout.strip()
+
+    commit = git("rev-parse", "HEAD")
+    return {"commit": commit or None, "dirty": bool(git("status", "--porcelain", "--untracked-files=no"))}
+
+
+def _ns3_info() -> dict[str, Any]:
+    if POINTER_FILE.is_file():
+        info = json.loads(POINTER_FILE.read_text())
+        return {"version": info.get("version"), "prefix": info.get("prefix"), "key": info.get("key")}
+    return {"version": None}
+
+
+class _Progress:
+    """A tqdm bar with ETA over the runs to execute (plain lines without a TTY)."""
+
+    def __init__(self, total: int, enabled: bool):
+        self.bar = None
+        if enabled and total:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, unit="run", desc="simulating", dynamic_ncols=True,
+                            mininterval=0.5, file=sys.stderr)
+
+    def update(self, failed: int) -> None:
+        if self.bar is not None:
+            self.bar.set_postfix(failed=failed, refresh=False)
+            self.bar.update(1)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _failure_record(run: PlannedRun, errors: list[dict[str, Any]]) -> dict[str, Any]:
+    return {"key": run.key, "scene": run.scene, "workload": run.workload, "radio": run.radio,
+            "position": run.position, "run": run.run, "attempts": len(errors),
+            "message": errors[-1]["message"], "stderr": errors[-1].get("stderr", ""),
+            "bad_spec": errors[-1].get("bad_spec", False), "errors": errors,
+            "when": dt.datetime.now().isoformat(timespec="seconds")}
+
+
+def execute(plan: Plan, store: ResultStore, executor: LocalExecutor | DaskExecutor, timeout: float | None,
+            report: Report, show_progress: bool = True) -> None:
+    """Run every planned run without a result; retry each failure once."""
+    unique: dict[str, PlannedRun] = {}
+    for run in plan.runs:
+        unique.setdefault(run.key, run)
+    report.runs_total = len(unique)
+    missing = [run for run in unique.values() if not store.has_result(run.key)]
+    report.runs_reused = report.runs_total - len(missing)
+    for run in missing:
+        store.save_spec(run.key, run.spec)
+    progress = _Progress(len(missing), show_progress)
+    errors: dict[str, list[dict[str, Any]]] = {}
+    try:
+        pending = missing
+        for attempt in (1, 2):
+            retry = []
+            outcomes = executor.run(((r.key, r.spec) for r in pending), timeout)
+            for key, result, error, _seconds in outcomes:
+                run = unique[key]
+                if result is not None:
+                    store.save_result(key, result)
+                    report.runs_executed += 1
+                    progress.update(report.runs_failed)
+                    continue
+                errors.setdefault(key, []).append(error)
+                if attempt == 1:
+                    retry.append(run)
+                else:
+                    record = _failure_record(run, errors[key])
+                    store.save_failure(key, record)
+                    report.failures.append(record)
+                    report.runs_failed += 1
+                    report.runs_executed += 1
+                    progress.update(report.runs_failed)
+            if not retry:
+                break
+            pending = retry
+    except KeyboardInterrupt:
+        report.interrupted = True
+    finally:
+        progress.close()
+
+
+def write_outputs(plan: Plan, store: ResultStore, out_dir: Path, report: Report) -> None:
+    """Consolidated tables, figures and the optimiser's placements."""
+    labelled = [(run, store.load_result(run.key)) for run in plan.runs if store.has_result(run.key)]
+    runs, ues = aggregate.run_rows(labelled)
+    tables = out_dir / "tables"
+    tables.mkdir(parents=True, exist_ok=True)
+    runs.to_csv(tables / "runs.csv", index=False)
+    ues.to_csv(tables / "ues.csv", index=False)
+    report.summary = aggregate.summary_table(runs)
+    report.summary.to_csv(tables / "summary.csv", index=False)
+    improvement = aggregate.improvement_table(runs)
+    improvement.to_csv(tables / "improvement.csv", index=False)
+    report.headline = aggregate.headline_table(improvement) if not improvement.empty else pd.DataFrame()
+    report.headline.to_csv(tables / "headline.csv", index=False)
+    prediction = aggregate.prediction_table(plan.groups, ues)
+    prediction.to_csv(tables / "prediction.csv", index=False)
+    md = ["# Results", "", "## Per position", "", aggregate.to_markdown(report.summary),
+          "## Improvement of the optimal position (% , 95 % bootstrap CI over runs)", "",
+          aggregate.to_markdown(_compact_improvement(improvement)),
+          "## Largest gains beside the paper's headline numbers", "", aggregate.to_markdown(report.headline),
+          "## Optimiser's prediction vs ns-3", "", aggregate.to_markdown(prediction, ".2f")]
+    (tables / "results.md").write_text("\n".join(md))
+    (tables / "improvement.md").write_text(aggregate.to_markdown(_compact_improvement(improvement)))
+    (tables / "prediction.md").write_text(aggregate.to_markdown(prediction, ".2f"))
+    report.figures = figures.campaign_figures(runs, out_dir / "figures") if not runs.empty else []
+    for g in plan.groups:
+        name = f"{g.scene}-{g.workload}" + (f"-radio{g.radio}" if len({x.radio for x in plan.groups}) > 1 else "")
+        write_json_atomic(out_dir / "placements" / f"{name}.json",
+                          {"positions": g.positions, "placements": g.placements, "predictions": g.predictions})
+
+
+def _compact_improvement(improvement: pd.DataFrame) -> pd.DataFrame:
+    if improvement.empty:
+        return improvement
+    out = improvement[["scene", "workload", "radio", "position", "runs_optimal", "runs_other"]].copy()
+    for col, label in (("median_throughput_gain", "thr gain median"), ("mean_throughput_gain", "thr gain mean"),
+                       ("median_delay_reduction", "delay red. median"), ("mean_delay_reduction", "delay red. mean")):
+        out[label] = [f"{v:+.1f} [{lo:+.1f}, {hi:+.1f}]" if pd.notna(v) else "n/a"
+                      for v, lo, hi in zip(improvement[f"{col}_pct"], improvement[f"{col}_ci_low"],
+                                           improvement[f"{col}_ci_high"])]
+    return out
+
+
+def write_manifest(campaign: Campaign, plan: Plan | None, out_dir: Path, report: Report,
+                   executor_info: dict[str, Any], started: float, command: list[str]) -> None:
+    path = out_dir / MANIFEST
+    previous = json.loads(path.read_text()) if path.is_file() else {}
+    invocation = {
+        "started": dt.datetime.fromtimestamp(started).isoformat(timespec="seconds"),
+        "seconds": round(time.time() - started, 2),
+        "command": command,
+        "executor": executor_info,
+        "runs_total": report.runs_total,
+        "runs_executed": report.runs_executed,
+        "runs_reused": report.runs_reused,
+        "runs_failed": report.runs_failed,
+        "interrupted": report.interrupted,
+    }
+    manifest = {
+        "format": "vtopa-manifest/1",
+        "campaign": campaign.resolved(),
+        "git": git_commit(),
+        "ns3": _ns3_info(),
+        "simulator_id": plan.simulator_id if plan else None,
+        "optimiser": ({f"{g.scene}/{g.workload}/radio{g.radio}": {"positions": g.positions,
+                                                                  "placements": g.placements}
+                       for g in plan.groups} if plan else {}),
+        "runs_total": report.runs_total,
+        "runs_executed": report.runs_executed,
+        "runs_reused": report.runs_reused,
+        "runs_failed": report.runs_failed,
+        "failures": [{k: v for k, v in f.items() if k != "errors"} for f in report.failures],
+        "interrupted": report.interrupted,
+        "invocations": previous.get("invocations", []) + [invocation],
+    }
+    write_json_atomic(path, manifest)
+
+
+def run_campaign(campaign: Campaign, out_dir: Path, executor: LocalExecutor | DaskExecutor,
+                 show_progress: bool = True, log: Callable[[str], None] = print,
+                 command: list[str] | None = None) -> Report:
+    started = time.time()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    report = Report(out_dir)
+    store = ResultStore(out_dir)
+    prefix = installed_prefix()
+    plan = make_plan(campaign, simulator_id(str(prefix) if prefix else None), progress=log)
+    write_json_atomic(out_dir / "campaign.json", json.loads(canonical(campaign.resolved())))
+    try:
+        log(f"{campaign.name}: {len(plan.runs)} runs planned "
+            f"({len(plan.groups)} scene/workload groups x {len(campaign.positions)} positions x {campaign.runs} runs)")
+        execute(plan, store, executor, campaign.timeout_s, report, show_progress)
+        if not report.interrupted:
+            write_outputs(plan, store, out_dir, report)
+    finally:
+        write_manifest(campaign, plan, out_dir, report, executor.describe(), started, command or sys.argv)
+    return report

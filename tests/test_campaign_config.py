@@ -1,0 +1,90 @@
+"""Campaign files are validated like scenes, and expand to the runs they name."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from harness.campaign import CampaignError, default_campaign, load_campaign, parse_campaign
+from run_experiments import parse_args, resolve_campaign
+
+
+def write(tmp_path, text: str, name: str = "c.yaml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_default_campaign_is_the_papers_evaluation():
+    c = default_campaign()
+    assert [w.name for w in c.workloads] == ["A", "B", "C"]
+    assert [p.name for p in c.positions] == ["optimal", "left", "right", "front", "back", "up"]
+    assert c.runs == 30
+    offsets = {p.name: p.offset for p in c.positions if p.kind == "offset"}
+    assert offsets == {"left": (0, -10, 0), "right": (0, 10, 0), "front": (10, 0, 0),
+                       "back": (-10, 0, 0), "up": (0, 0, 10)}
+
+
+def test_quick_and_flags_override_the_file(tmp_path):
+    path = write(tmp_path, "format: vtopa-campaign/1\nname: mine\nscenes: [%s]\ncases: [A, B]\nruns: 7\n"
+                 % (json.dumps(str(default_campaign().scenes[0]))))
+    c = resolve_campaign(parse_args([str(path), "--quick", "--cases", "C", "--positions", "optimal,up"]))
+    assert c.name == "mine-quick" and c.runs == 2 and [w.name for w in c.workloads] == ["C"]
+    assert [p.name for p in c.positions] == ["optimal", "up"]
+    c = resolve_campaign(parse_args([str(path), "--runs", "3", "--duration", "2.5"]))
+    assert c.runs == 3 and c.duration_s == 2.5
+
+
+def test_sweep_lists_and_position_kinds(tmp_path):
+    scene = json.dumps(str(default_campaign().scenes[0]))
+    path = write(tmp_path, f"""
+format: vtopa-campaign/1
+scenes: [{scene}]
+mcs: [[0, 0, 0, 0, 1, 1, 1, 1], {{UE1: 3}}]
+demands: [{{UE2: 20.0}}]
+positions:
+  - optimal
+  - centroid
+  - {{name: fixed, at: [50, 50, 40]}}
+  - {{name: higher, from: centroid, offset: [0, 0, 5]}}
+radio: [{{}}, {{tx_power_dbm: 15}}]
+""")
+    c = load_campaign(path)
+    assert [w.kind for w in c.workloads] == ["mcs", "mcs", "demands"]
+    assert [p.kind for p in c.positions] == ["method", "method", "at", "offset"]
+    assert len(c.radio) == 2
+
+
+@pytest.mark.parametrize(
+    ("body", "needles"),
+    [
+        ("format: vtopa-campaign/2\ncases: [A]\n", ["format", "vtopa-campaign/1"]),
+        ("format: vtopa-campaign/1\ncases: [A]\nrun: 3\n", ["run", "unknown field"]),
+        ("format: vtopa-campaign/1\ncases: [A]\nruns: 0\n", ["runs", ">= 1"]),
+        ("format: vtopa-campaign/1\ncases: [A]\nduration_s: 1\nwarmup_s: 2\n", ["duration_s", "warmup_s"]),
+        ("format: vtopa-campaign/1\ncases: [A]\npositions: [sideways]\n", ["positions[0]", "sideways"]),
+        ("format: vtopa-campaign/1\ncases: [A]\npositions: [left]\n", ["positions", "optimal"]),
+        ("format: vtopa-campaign/1\ncases: [A]\nscenes: [nowhere.json]\n", ["scenes[0]", "does not exist"]),
+        ("format: vtopa-campaign/1\nmcs: [[0, 12]]\n", ["mcs[0]", "MCS index"]),
+        ("format: vtopa-campaign/1\n", ["cases", "no traffic"]),
+        ("format: vtopa-campaign/1\ncases: [A]\noptimizer: {method: magic}\n", ["optimizer.method"]),
+        ("format: vtopa-campaign/1\ncases: [A\n", ["not valid YAML"]),
+    ],
+)
+def test_invalid_campaign_names_file_and_field(tmp_path, body, needles):
+    path = write(tmp_path, body)
+    with pytest.raises(CampaignError) as err:
+        load_campaign(path)
+    assert str(path) in str(err.value)
+    for needle in needles:
+        assert needle in str(err.value)
+
+
+def test_unknown_case_is_reported_with_the_cases_file():
+    from harness.plan import make_plan
+
+    c = parse_campaign({"format": "vtopa-campaign/1", "cases": ["Z"], "runs": 1})
+    with pytest.raises(CampaignError) as err:
+        make_plan(c, "sim")
+    assert "cases.json" in str(err.value) and "'Z'" in str(err.value)
