@@ -15,7 +15,6 @@ import argparse
 import json
 import os
 import platform
-import resource
 import statistics
 import subprocess
 import sys
@@ -29,7 +28,8 @@ sys.path.insert(0, str(REPO))
 from harness import ns3_install  # noqa: E402
 from harness.simulate import find_scenario  # noqa: E402
 
-OUT = REPO / "bench" / "results" / "simulator.md"
+sys.path.insert(0, str(REPO / "bench"))
+from _report import write_report  # noqa: E402
 
 
 def bench_run(repetitions: int) -> list[dict]:
@@ -122,10 +122,7 @@ def main() -> int:
                   f"{os.cpu_count()} jobs):", "", "| case | wall time |", "|---|---|"]
         lines += [f"| {label} | {seconds / 60:.1f} min |" if seconds > 60 else f"| {label} | {seconds:.1f} s |"
                   for label, seconds in timings.items()]
-    lines += ["", "Command: `./vtopa bench simulator" + (" --build" if args.build else "") + "`", ""]
-    OUT.parent.mkdir(parents=True, exist_ok=True)
-    OUT.write_text("\n".join(lines))
-    print("\n".join(lines))
+    write_report("simulator", lines, "./vtopa bench simulator" + (" --build" if args.build else ""))
     return 0
 
 

@@ -99,6 +99,21 @@ def _tree_fingerprint(tree: Path) -> str:
     return digest.hexdigest()
 
 
+def _version_in_tarball(path: Path) -> str:
+    """The ns-3 version from the VERSION file inside a release tarball."""
+    try:
+        with tarfile.open(path) as archive:
+            for member in archive:
+                parts = member.name.split("/")
+                if parts[-1] == "VERSION" and member.isfile() and len(parts) <= 3:
+                    text = archive.extractfile(member).read().decode().strip()
+                    if re.fullmatch(r"3\.\d+(\.\d+)?(-rc\d+)?|3-dev", text):
+                        return text
+    except (tarfile.TarError, OSError) as exc:
+        raise BuildError(f"{path}: not a readable tarball ({exc})") from exc
+    raise BuildError(f"{path}: no ns-3 VERSION file found in the tarball; is it an ns-3 release?")
+
+
 def find_ns3_tree(root: Path) -> Path:
     """The ns-3 source directory inside ``root`` (an allinone or a bare tree)."""
     candidates = [root] + sorted(p for p in root.glob("*") if p.is_dir()) + sorted(root.glob("*/*"))
@@ -177,9 +192,7 @@ def resolve_source(user_source: str | None) -> Source:
         version = version.removeprefix("ns-").replace("3-dev", "dev")
         return Source("tree", tree, version, _tree_fingerprint(tree))
     if path.is_file():
-        version = _version_from_name(path.name)
-        if not version:
-            raise BuildError(f"{path}: cannot tell the ns-3 version from the file name (expected ns-3.NN or ns-allinone-3.NN)")
+        version = _version_from_name(path.name) or _version_in_tarball(path)
         return Source("tarball", path, version, sha256_file(path))
     raise BuildError(f"--ns3-source {user_source}: no such file or directory")
 

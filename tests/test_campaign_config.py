@@ -88,3 +88,18 @@ def test_unknown_case_is_reported_with_the_cases_file():
     with pytest.raises(CampaignError) as err:
         make_plan(c, "sim")
     assert "cases.json" in str(err.value) and "'Z'" in str(err.value)
+
+
+@pytest.mark.parametrize("name", ["paper-porto.yaml", "sweep-mcs-height.yaml"])
+def test_shipped_campaign_files_are_valid(name):
+    from simkit import REPO
+
+    c = load_campaign(REPO / "campaigns" / name)
+    assert c.scenes and c.workloads and c.positions
+
+
+def test_paper_campaign_file_equals_the_default():
+    from simkit import REPO
+
+    assert load_campaign(REPO / "campaigns" / "paper-porto.yaml").resolved() | {"source": None, "description": None} \
+        == default_campaign().resolved() | {"source": None, "description": None}

@@ -40,13 +40,13 @@ def test_phy_really_operates_on_channel_50_at_160_mhz(mixed_result):
 def test_path_loss_is_what_ns3s_itu_models_give(ns, mixed_result):
     by_id = {u["id"]: u for u in mixed_result["ues"]}
     assert by_id["near"]["los"] and not by_id["hidden"]["los"]
-    uav = mobility(ns, mixed_result["uav"])
+    uav = mobility(ns, mixed_result["uav"])  # the receiver: the traffic is uplink
     prop = mixed_result["propagation"]
 
     los = ns.CreateObject("ItuR1411LosPropagationLossModel")
     los.SetAttribute("Frequency", ns.DoubleValue(5.25e9))
     near = mobility(ns, by_id["near"]["position"])
-    assert by_id["near"]["path_loss_db"] == pytest.approx(los.GetLoss(uav, near), abs=1e-3)
+    assert by_id["near"]["path_loss_db"] == pytest.approx(los.GetLoss(near, uav), abs=1e-3)
 
     nlos = ns.CreateObject("ItuR1411NlosOverRooftopPropagationLossModel")
     nlos.SetAttribute("Frequency", ns.DoubleValue(5.25e9))
@@ -56,7 +56,7 @@ def test_path_loss_is_what_ns3s_itu_models_give(ns, mixed_result):
     nlos.SetAttribute("BuildingsExtend", ns.DoubleValue(prop["buildings_extend_m"]))
     nlos.SetAttribute("StreetsOrientation", ns.DoubleValue(prop["street_orientation_deg"]))
     hidden = mobility(ns, by_id["hidden"]["position"])
-    assert by_id["hidden"]["path_loss_db"] == pytest.approx(nlos.GetLoss(uav, hidden), abs=1e-3)
+    assert by_id["hidden"]["path_loss_db"] == pytest.approx(nlos.GetLoss(hidden, uav), abs=1e-3)
     for ue in mixed_result["ues"]:
         assert ue["rx_power_dbm"] == pytest.approx(20 - ue["path_loss_db"], abs=1e-3)
         assert ue["snr_db"] == pytest.approx(ue["rx_power_dbm"] - mixed_result["phy"]["noise_dbm"], abs=1e-3)
@@ -102,3 +102,23 @@ def test_same_spec_and_run_give_identical_numbers(tmp_path):
     assert {k: v for k, v in first.items() if k not in strip} == {k: v for k, v in second.items() if k not in strip}
     other = simulate(tmp_path, dict(doc, run=4), name="other")
     assert other["run"] == 4 and first["run"] == 3
+
+
+def test_nlos_loss_is_taken_in_the_uplink_direction(ns, tmp_path):
+    """Below the rooftop level ns-3's over-rooftop model depends on which node
+    transmits; the result reports the uplink (UE -> UAV) loss the PHY used."""
+    sc = scene([TOWER, OTHER], {"hidden": (70, 50, 1.5)})
+    result = simulate(tmp_path, spec(sc, (20, 50, 10), {"hidden": 1.0}, duration=1.1, warmup=1.0))
+    ue = result["ues"][0]
+    prop = result["propagation"]
+    assert not ue["los"] and result["uav"][2] < prop["rooftop_level_m"]
+    nlos = ns.CreateObject("ItuR1411NlosOverRooftopPropagationLossModel")
+    nlos.SetAttribute("Frequency", ns.DoubleValue(5.25e9))
+    for attr, key in (("RooftopLevel", "rooftop_level_m"), ("StreetsWidth", "street_width_m"),
+                      ("BuildingSeparation", "building_separation_m"), ("BuildingsExtend", "buildings_extend_m"),
+                      ("StreetsOrientation", "street_orientation_deg")):
+        nlos.SetAttribute(attr, ns.DoubleValue(prop[key]))
+    uav, hidden = mobility(ns, result["uav"]), mobility(ns, ue["position"])
+    uplink, downlink = nlos.GetLoss(hidden, uav), nlos.GetLoss(uav, hidden)
+    assert abs(uplink - downlink) > 1.0, "the case must tell the directions apart"
+    assert ue["path_loss_db"] == pytest.approx(uplink, abs=1e-3)

@@ -296,7 +296,9 @@ Run(const vtopa::RunSpec& spec)
     {
         const FlowMonitor::FlowStats& st = flows[i];
         Ptr<MobilityModel> ueMob = stas.Get(i)->GetObject<MobilityModel>();
-        double pathLoss = loss->GetLoss(uavMob, ueMob);
+        // Uplink: the UE transmits (ns-3 passes the sender first; it matters for
+        // ItuR1411NlosOverRooftop when the UAV is below the rooftop level).
+        double pathLoss = loss->GetLoss(ueMob, uavMob);
         double rxPower = radio.txPowerDbm + radio.txGainDbi + radio.rxGainDbi - pathLoss;
         double throughput = st.rxPackets * payloadBits / window / 1e6;
         double meanDelayMs = st.rxPackets ? st.delaySum.GetSeconds() / st.rxPackets * 1e3 : 0.0;
