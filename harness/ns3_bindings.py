@@ -31,7 +31,8 @@ def load_ns() -> ModuleType:
     extra = [str(libdir)] + [d for d in _SYSTEM_LIBRARY_DIRS if Path(d).is_dir()]
     saved = {key: os.environ.get(key) for key in ("LD_LIBRARY_PATH", "PATH")}
     os.environ["LD_LIBRARY_PATH"] = ":".join(extra)
-    os.environ["PATH"] = str(Path(sys.executable).parent)
+    # cling runs the compiler driver (and sed) to find the standard headers.
+    os.environ["PATH"] = ":".join([str(Path(sys.executable).parent), "/usr/bin", "/bin"])
     sys.path.insert(0, str(libdir / "python"))
     cwd = os.getcwd()
     os.chdir(libdir)  # ... and the working directory too

@@ -122,3 +122,29 @@ def test_nlos_loss_is_taken_in_the_uplink_direction(ns, tmp_path):
     uplink, downlink = nlos.GetLoss(hidden, uav), nlos.GetLoss(uav, hidden)
     assert abs(uplink - downlink) > 1.0, "the case must tell the directions apart"
     assert ue["path_loss_db"] == pytest.approx(uplink, abs=1e-3)
+
+
+@pytest.mark.parametrize("which", ["porto", "random"])
+def test_simulator_and_optimiser_derive_the_same_itu_parameters(tmp_path, which):
+    import json
+
+    import numpy as np
+
+    from optimizer.itu import derive_itu_params
+    from scenes import load_scene
+    from simkit import REPO
+    from test_sim_geometry import random_star_polygon
+
+    if which == "porto":
+        sc = json.loads((REPO / "scenes" / "porto.json").read_text())
+    else:
+        rng = np.random.default_rng(11)
+        sc = scene([building(f"S{i}", random_star_polygon(rng, c, 9, 8), h)
+                    for i, (c, h) in enumerate((((20, 20), 12.0), ((60, 30), 25.0), ((35, 70), 18.0), ((80, 80), 9.0)))],
+                   {"UE1": (50, 50, 1.5)})
+    first = sc["ues"][0]["id"]
+    prop = simulate(tmp_path, spec(sc, (50, 50, 40), {first: 1.0}, duration=1.05, warmup=1.0))["propagation"]
+    expected = derive_itu_params(load_scene(sc))
+    for key in ("rooftop_level_m", "street_width_m", "building_separation_m", "buildings_extend_m",
+                "street_orientation_deg", "environment", "city_size"):
+        assert prop[key] == pytest.approx(expected[key], abs=1e-5), key

@@ -1,0 +1,13 @@
+"""VTOPA's optimiser: where to put the UAV (Algorithm 1 of the paper), and how good it is.
+
+``place(scene, demands_mbps, method="pso", model="paper", seed=0)`` returns a
+:class:`Placement` whose ``to_dict()`` is ``vtopa-placement/1``;
+``evaluate_at`` scores a given position.  ``python -m optimizer --help`` is
+the command line.  See docs/optimizer.md.
+"""
+
+from .api import build_problem, evaluate_at, place
+from .methods import METHODS
+from .placement import FORMAT, Placement
+
+__all__ = ["place", "evaluate_at", "build_problem", "Placement", "METHODS", "FORMAT"]

@@ -1,0 +1,127 @@
+"""The optimiser's Python API: ``place`` searches, ``evaluate_at`` scores a given position."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+
+import numpy as np
+
+from scenes import Scene, load_scene
+
+from . import mcs
+from .geometry import inside_buildings
+from .links import LinkModel, Radio, make_model
+from .methods import METHODS, MethodResult
+from .placement import Placement
+from .problem import Problem
+
+#: Tied positions listed in the output (the counts cover all of them).
+MAX_LISTED_TIES = 20
+
+
+def _scene(scene: Scene | str | Mapping) -> Scene:
+    return scene if isinstance(scene, Scene) else load_scene(scene)
+
+
+def _placement(problem: Problem, point: np.ndarray, method: str, res: MethodResult | None,
+               seconds: float, seed: int | None, count_ties: bool) -> Placement:
+    ev = problem.evaluate(point[None, :])
+    in_pa = problem.in_pa
+    z = float(point[2])
+    dmax = problem.model.dmax_m(problem.snr_req_db, problem.ue_pos, z)
+    covered = problem.model.covered(point[None, :], problem.ue_pos, problem.snr_req_db)[0]
+    ues = []
+    for j, uid in enumerate(problem.ue_ids):
+        ues.append({
+            "id": uid,
+            "demand_mbps": float(problem.demands[j]),
+            "mcs": int(problem.mcs_idx[j]),
+            "snr_req_db": round(float(problem.snr_req_db[j]), 4),
+            "d_max_m": round(float(dmax[j]), 4),
+            "in_pa": bool(in_pa[j]),
+            "covered": bool(covered[j]),
+            "los": bool(ev.los[0, j]),
+            "distance_m": round(float(ev.distance_m[0, j]), 4),
+            "snr_db": round(float(ev.snr_db[0, j]), 4),
+            "capacity_mbps": round(float(ev.capacity_mbps[0, j]), 4),
+            "rate_mbps": round(float(ev.rate_mbps[0, j]), 6),
+        })
+    names = problem.ue_ids
+    inter = [{"ues": [names[j] for j in i.ues], "points": i.points}
+             for i in problem.intersections]
+    tied_total = r_tied = None
+    if res is not None:
+        keys = res.all_keys
+        if keys is None and count_ties:
+            keys, _ = problem.evaluate_all()
+        if keys is not None:
+            best = ev.keys()[0]
+            tied_total = int(np.all(keys[:, :2] == best[None, :2], axis=1).sum())
+            r_tied = int((keys[:, 0] == best[0]).sum())
+    ties = problem.grid.points(res.ties[:MAX_LISTED_TIES]) if res is not None else point[None, :]
+    g = problem.grid
+    extra = {"mcs_table": mcs.SOURCE, "demand_total_mbps": float(problem.demands.sum())}
+    if res is not None and res.info:
+        extra["pso"] = {k: v for k, v in res.info.items()}
+    return Placement(
+        method=method, position=point, aggregate_mbps=float(ev.R[0]),
+        optimal_positions=ties, pa_ues=[names[j] for j in problem.pa.ues],
+        candidates=int(len(problem.valid_idx)),
+        evaluations=res.evaluations if res is not None else 1, seconds=seconds,
+        model=problem.model.describe(), ues=ues,
+        scene=problem.scene.name, seed=seed,
+        tied_visited=int(len(res.ties)) if res is not None else None,
+        tied_total=tied_total, r_tied_total=r_tied, intersections=inter,
+        search_space={"bounds": {k: [round(float(x), 6) for x in v] for k, v in g.bounds.items()},
+                      "step_m": g.step, "grid_points": g.size,
+                      "shape": list(g.shape)},
+        extra=extra)
+
+
+def build_problem(scene: Scene | str | Mapping, demands_mbps: Mapping[str, float],
+                  model: str | LinkModel = "paper", radio: Radio | None = None,
+                  nlos_loss_db: float = 20.0) -> Problem:
+    """Algorithm 1's set-up (spheres, P_a, valid positions) for a scene and demands."""
+    sc = _scene(scene)
+    lm = model if isinstance(model, LinkModel) else make_model(model, sc, radio, nlos_loss_db)
+    return Problem.build(sc, dict(demands_mbps), lm)
+
+
+def place(scene: Scene | str | Mapping, demands_mbps: Mapping[str, float],
+          method: str = "pso", model: str | LinkModel = "paper", seed: int = 0,
+          count_ties: bool = False, radio: Radio | None = None, nlos_loss_db: float = 20.0,
+          **options: object) -> Placement:
+    """Where VTOPA puts the UAV for ``demands_mbps`` (UE id -> Mbit/s).
+
+    method : one of :data:`optimizer.methods.METHODS`; model : "paper" or "itu"
+    (or a LinkModel); seed seeds the method's numpy Generator; count_ties
+    also counts the whole tied set for methods that do not score every
+    position (costs one exhaustive evaluation); options go to the method
+    (e.g. PSO's particles, iterations, w, c1, c2, patience).
+    """
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+    t0 = time.perf_counter()
+    problem = build_problem(scene, demands_mbps, model, radio, nlos_loss_db)
+    res = METHODS[method](problem, seed=seed, **options)
+    point = problem.grid.points(np.array([res.best]))[0]
+    seconds = time.perf_counter() - t0
+    return _placement(problem, point, method, res, seconds, seed, count_ties)
+
+
+def evaluate_at(scene: Scene | str | Mapping, demands_mbps: Mapping[str, float],
+                position: np.ndarray | list[float], model: str | LinkModel = "paper",
+                radio: Radio | None = None, nlos_loss_db: float = 20.0) -> Placement:
+    """Score a given UAV position (anywhere in the venue, outside buildings); method "at"."""
+    t0 = time.perf_counter()
+    problem = build_problem(scene, demands_mbps, model, radio, nlos_loss_db)
+    p = np.asarray(position, float).reshape(3)
+    v = problem.scene.venue
+    for k, axis in enumerate("xyz"):
+        if not v[axis][0] <= p[k] <= v[axis][1]:
+            raise ValueError(f"position {axis} = {p[k]:g} lies outside the venue {list(v[axis])}")
+    if p[2] <= 0 or inside_buildings(p[None, :], problem.scene)[0]:
+        raise ValueError(f"position ({p[0]:g}, {p[1]:g}, {p[2]:g}) is inside a building or "
+                         "not above the ground")
+    return _placement(problem, p, "at", None, time.perf_counter() - t0, None, False)

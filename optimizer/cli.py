@@ -1,0 +1,110 @@
+"""Command line: ``python -m optimizer SCENE (--case A | --mcs 0,0,1,...) [options]``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+from scenes import SceneError, cases_path_for, load_cases, load_scene
+
+from . import mcs
+from .api import evaluate_at, place
+from .links import MODELS
+from .methods import METHODS
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="python -m optimizer",
+        description="Place the UAV as VTOPA does (the paper's Algorithm 1) for a scene and "
+                    "the UEs' demands; print a table, or vtopa-placement/1 JSON with --json.",
+        epilog="example: python -m optimizer scenes/porto.json --case A --method exhaustive")
+    ap.add_argument("scene", type=Path, help="scene file (vtopa-scene/1)")
+    demand = ap.add_mutually_exclusive_group(required=True)
+    demand.add_argument("--case", help="use case name from the cases file (e.g. A, B, C)")
+    demand.add_argument("--mcs", help="one 802.11ac MCS index (0-9) per UE, in the scene's "
+                                      "order, comma-separated; -1 = the UE sends nothing")
+    ap.add_argument("--cases", type=Path, default=None,
+                    help="cases file (vtopa-cases/1); default: <scene>.cases.json or "
+                         "cases.json beside the scene")
+    ap.add_argument("--method", choices=sorted(METHODS), default="pso",
+                    help="search method (default pso)")
+    ap.add_argument("--model", choices=MODELS, default="paper",
+                    help="link model: paper (Friis + L_obs, Eq. 2) or itu (ITU-R P.1411 as "
+                         "ns-3); default paper")
+    ap.add_argument("--nlos-loss-db", type=float, default=20.0,
+                    help="L_obs of the paper model (dB, default 20)")
+    ap.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    ap.add_argument("--at", help="evaluate this position X,Y,Z instead of searching")
+    ap.add_argument("--count-ties", action="store_true",
+                    help="also count the whole tied set for pso/centroid (one exhaustive "
+                         "evaluation, ~1-3 s on porto)")
+    ap.add_argument("--plot", type=Path, help="write a top-view figure (PNG) here")
+    ap.add_argument("--json", action="store_true", help="print vtopa-placement/1 JSON")
+    return ap
+
+
+def _demands(args: argparse.Namespace, scene) -> dict[str, float]:
+    if args.mcs is not None:
+        try:
+            vals = [int(v) for v in args.mcs.split(",")]
+        except ValueError:
+            raise SystemExit(f"--mcs: expected comma-separated integers, got {args.mcs!r}")
+        if len(vals) != len(scene.ues):
+            raise SystemExit(f"--mcs: {len(vals)} values for {len(scene.ues)} UEs "
+                             f"({', '.join(scene.ue_ids)}); give one per UE in order")
+        out = {}
+        for uid, m in zip(scene.ue_ids, vals):
+            if m == -1:
+                continue
+            if not 0 <= m < len(mcs.RATES_MBPS):
+                raise SystemExit(f"--mcs: {m} for {uid} is not an MCS index 0-9 (or -1)")
+            out[uid] = mcs.RATES_MBPS[m]
+        return out
+    path = args.cases or cases_path_for(args.scene)
+    cases = load_cases(path, scene)
+    if args.case not in cases:
+        raise SystemExit(f"--case: no case {args.case!r} in {path} (it has: "
+                         f"{', '.join(cases)})")
+    return cases[args.case].demands_mbps
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        scene = load_scene(args.scene)
+        demands = _demands(args, scene)
+        if args.at is not None:
+            try:
+                pos = [float(v) for v in args.at.split(",")]
+                assert len(pos) == 3
+            except (ValueError, AssertionError):
+                raise SystemExit(f"--at: expected X,Y,Z, got {args.at!r}")
+            result = evaluate_at(scene, demands, pos, model=args.model,
+                                 nlos_loss_db=args.nlos_loss_db)
+        else:
+            result = place(scene, demands, method=args.method, model=args.model,
+                           seed=args.seed, count_ties=args.count_ties,
+                           nlos_loss_db=args.nlos_loss_db)
+    except (SceneError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    if args.case:
+        result.extra["case"] = args.case
+    if args.plot is not None:
+        from .plotting import plot_placement
+        plot_placement(scene, result, args.plot)
+    try:
+        if args.json:
+            print(json.dumps(result.to_dict(), indent=2))
+        else:
+            print(result.to_table())
+            if args.plot is not None:
+                print(f"figure: {args.plot}")
+        sys.stdout.flush()
+    except BrokenPipeError:  # e.g. piped into head
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    return 0

@@ -1,0 +1,95 @@
+"""Placement methods behind one interface: ``METHODS[name](problem, seed, **options)``.
+
+Each takes a :class:`~optimizer.problem.Problem` and returns a
+:class:`MethodResult` naming grid positions; scoring, ties and output are
+shared, so a new method is one function added to :data:`METHODS`.
+
+* ``pso``: the paper's PSO (Table 1) over the valid positions of P_a.
+* ``exhaustive``: every valid position; the true optimum over the grid.
+* ``centroid``: the UEs' centroid at the lowest valid height (a baseline).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import pso as pso_mod
+from .problem import Problem, order
+
+
+@dataclass
+class MethodResult:
+    """What a method found.
+
+    best : flat grid index of the chosen position; ties : (k,) int grid indices the
+    method scored that tie with best on (R, LoS count), best first; evaluations :
+    distinct positions scored; all_keys : (V, 6) keys of every valid position when
+    the method scored them all (lets the caller count the whole tied set).
+    """
+
+    best: int
+    ties: np.ndarray
+    evaluations: int
+    info: dict = field(default_factory=dict)
+    all_keys: np.ndarray | None = None
+
+
+def _tied(keys: np.ndarray, idx: np.ndarray, best_key: np.ndarray) -> np.ndarray:
+    same = np.all(keys[:, :2] == best_key[None, :2], axis=1)
+    k, ix = keys[same], idx[same]
+    return ix[order(k)]
+
+
+def exhaustive(problem: Problem, seed: int = 0, **_: object) -> MethodResult:
+    """Score every valid position (vectorised, chunked)."""
+    keys, _perf = problem.evaluate_all()
+    o = order(keys)
+    best = int(problem.valid_idx[o[0]])
+    ties = _tied(keys, problem.valid_idx, keys[o[0]])
+    return MethodResult(best=best, ties=ties, evaluations=len(keys), all_keys=keys)
+
+
+def pso(problem: Problem, seed: int = 0, **options: object) -> MethodResult:
+    """Table 1's PSO; ``options`` override :data:`optimizer.pso.TABLE1`."""
+    opts = dict(pso_mod.TABLE1)
+    opts.update({k: v for k, v in options.items() if k in opts})
+    rng = np.random.default_rng(seed)
+
+    def score(idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        ev = problem.evaluate_indices(idx)
+        return ev.keys(), ev.perfect
+
+    res = pso_mod.optimise(problem.valid_idx, problem.grid.points, score,
+                           problem.snapper.snap, rng, **opts)
+    vidx = np.array(sorted(res.visited), dtype=np.int64)
+    vkeys = np.array([res.visited[i] for i in vidx.tolist()])
+    ties = _tied(vkeys, vidx, res.best_key)
+    return MethodResult(best=res.best_idx, ties=ties, evaluations=len(vidx),
+                        info={"iterations": res.iterations, "stopped_early": res.stopped_early,
+                              "options": opts})
+
+
+def centroid(problem: Problem, seed: int = 0, **_: object) -> MethodResult:
+    """The UEs' centroid (x, y) at the lowest valid height; the closest valid position if
+    that column holds none."""
+    c = problem.ue_pos[:, :2].mean(axis=0)
+    pts = problem.grid.points(problem.valid_idx)
+    col = np.all(np.abs(pts[:, :2] - np.round(c / problem.grid.step) * problem.grid.step)
+                 < 1e-9, axis=1)
+    if col.any():
+        j = np.flatnonzero(col)[np.argmin(pts[col, 2])]
+        best = int(problem.valid_idx[j])
+    else:
+        target = np.array([[c[0], c[1], problem.grid.bounds["z"][0]]])
+        best = int(problem.snapper.snap(target)[0])
+    return MethodResult(best=best, ties=np.array([best]), evaluations=1)
+
+
+METHODS: dict[str, Callable[..., MethodResult]] = {
+    "pso": pso,
+    "exhaustive": exhaustive,
+    "centroid": centroid,
+}
