@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Set up everything this project needs, doing only what is missing:
 #   1. Debian build dependencies (apt-get),
-#   2. the Python virtual environment .venv/ with the pinned requirements,
+#   2. the Python virtual environment .venv/ with the pinned requirements
+#      (requirements.txt, every version fixed by constraints.txt),
 #   3. ns-3 built from source into $VTOPA_CACHE (default ~/.cache/vtopa),
 #   4. the project's own ns-3 code (ns3-scripts/) built into build/ns3-scripts.
 # A second call finishes in seconds.
@@ -26,7 +27,7 @@ while [ $# -gt 0 ]; do
     -j|--jobs) NS3_ARGS+=(--jobs "$2"); shift 2 ;;
     --rebuild-ns3) NS3_ARGS+=(--rebuild); shift ;;
     --quiet) QUIET=1; shift ;;
-    -h|--help) sed -n '2,16p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "setup.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -72,12 +73,12 @@ fi
 # ---- 2. Python virtual environment ------------------------------------------
 PYTHON="${PYTHON:-python3}"
 stamp=".venv/.requirements.sha256"
-want="$(sha256sum requirements.txt | cut -d' ' -f1)"
+want="$(cat requirements.txt constraints.txt | sha256sum | cut -d' ' -f1)"
 if [ ! -x .venv/bin/python ] || [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
   echo "setup: creating .venv with the pinned requirements (a few minutes the first time)"
   [ -x .venv/bin/python ] || "$PYTHON" -m venv .venv
   .venv/bin/python -m pip install -q --upgrade pip
-  .venv/bin/python -m pip install -q -r requirements.txt
+  .venv/bin/python -m pip install -q -r requirements.txt -c constraints.txt
   echo "$want" > "$stamp"
 else
   say "setup: .venv up to date"
