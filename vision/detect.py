@@ -1,0 +1,519 @@
+"""Vehicle detection in the top view; a vehicle's box centre is a UE.
+
+Backends, chosen by name:
+
+* ``classical`` (default, OpenCV only, nothing to download): large cast
+  shadows are divided out; the ground is modelled by median filters larger
+  than a car with the buildings left out; pixels unlike the ground that are
+  not shadow (only darker than the ground, with its hue) nor vegetation are
+  object pixels; with a known scale a matched filter of rotated car-sized
+  boxes finds the vehicles (``_match_boxes``), each refitted to its blob
+  and offered to the caller's ``verify`` (the pipeline's multi-view check)
+  before it may suppress a neighbour; without a scale, car-shaped blobs
+  (size, aspect ratio, rectangularity) are returned for the scale estimate.
+* ``yolo``: an Ultralytics YOLO model whose weights file you give
+  (``--weights``); ``pip install ultralytics``.
+* ``roboflow``: the paper's hosted model through ``inference-sdk``; model id
+  from ``VTOPA_ROBOFLOW_MODEL`` (default ``satellite/6``), key from
+  ``ROBOFLOW_API_KEY``; confidence threshold 0.05 by default, as in the paper.
+
+Optional packages are imported only when their backend is used; each
+backend fails with a BackendUnavailable that says what to install or set.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from .errors import BackendUnavailable
+
+#: sizes of a typical car (m): used to accept blobs and, without a ground
+#: sampling distance, to find the image scale (as the paper does)
+VEHICLE_LENGTH_M = 4.4
+VEHICLE_WIDTH_M = 1.8
+LENGTH_RANGE_M = (3.2, 5.8)
+WIDTH_RANGE_M = (1.4, 2.3)
+ASPECT_RANGE = (1.5, 3.8)
+MIN_RECTANGULARITY = 0.65
+DIFF_THRESHOLD = 16.0         # colour distance (Lab, Delta E) from the ground
+SHADOW_RATIO = (0.28, 0.8)    # darker than the ground by this factor, same hue: shadow
+SHADOW_CHROMA = 10.0
+MATCH_SCORE = 0.4            # matched-filter score of a vehicle (inside share - ring share)
+MATCH_RING_M = 0.6            # width of the ring around the box that must be free
+MATCH_ANGLE_DEG = 7.5
+SIDE_BAND_M = 1.2             # bands beside a car checked for open ground
+SIDE_MAX = 0.3
+MAX_VEG_FRAC = 0.2             # share of a box that may lie near vegetation
+REFINE_MAX_SHIFT_M = 0.6
+REFINE_GROW_M = 0.8           # the fixed-size match is refitted within this margin
+LIT_MAX_OVER_MEDIAN = 1.9     # brighter than the local median by more: not sunlit ground
+MIN_OBJECT_FRAC = 0.5         # share of a box that must look like neither ground nor shadow
+VEG_EXG = 0.12
+SHADOW_MIN_WIDTH_M = 2.6      # a cast shadow divided out is at least this wide (a car and its own shadow are not)
+SHADOW_MAX_OF_SUNLIT = 0.68    # shadow: at most this share of the sunlit ground nearby
+MIN_VEHICLE_PX = 15            # without a scale, vehicles must be this long (gsd <= 0.3 m/px)
+BACKGROUND_M = 7.0            # median-filter size: larger than a car
+ROBOFLOW_CONFIDENCE = 0.05
+MAX_VEHICLE_M = 2.5           # a blob whose plane-sweep height is above this is not a car
+
+
+@dataclass
+class Detection:
+    """A vehicle in top-view pixels: centre (2,), box corners (4, 2), sizes, confidence."""
+
+    centre: np.ndarray
+    corners: np.ndarray
+    length_px: float
+    width_px: float
+    confidence: float
+    label: str = "car"
+
+
+def _lab(img: np.ndarray) -> np.ndarray:
+    return cv2.cvtColor(img.astype(np.float32) / 255.0, cv2.COLOR_RGB2Lab)
+
+
+def ground_estimate(top: np.ndarray, buildings: np.ndarray | None, size_px: int) -> np.ndarray:
+    """The image without small objects: a median filter larger than a car.
+
+    Building pixels are left out of the median by filling them with a
+    checkerboard of black and white: adding as many values below as above
+    every ground value leaves the median of the ground pixels unchanged, so
+    a car parked against a wall is judged against the street, not the roof.
+    """
+    filled = top
+    if buildings is not None and buildings.any():
+        yy, xx = np.indices(buildings.shape)
+        board = np.where((yy + xx) % 2 == 0, 0, 255).astype(np.uint8)
+        filled = top.copy()
+        sel = buildings > 0
+        filled[sel] = board[sel][:, None]
+    size = max(int(size_px) | 1, 5)
+    return np.dstack([cv2.medianBlur(np.ascontiguousarray(filled[..., c]), size)
+                      for c in range(3)])
+
+
+def _bright_ground(gray: np.ndarray, px: float, buildings: np.ndarray | None) -> np.ndarray:
+    """Local 85th percentile of the ground's grey level: the sunlit ground nearby.
+
+    Computed at quarter resolution, where a car is a small minority of any
+    window; buildings are left out.
+    """
+    from scipy.ndimage import percentile_filter
+    h, w = gray.shape
+    small = cv2.resize(gray, (max(w // 4, 1), max(h // 4, 1)), interpolation=cv2.INTER_AREA)
+    if buildings is not None and buildings.any():
+        bm = cv2.resize(buildings.astype(np.uint8), small.shape[::-1],
+                        interpolation=cv2.INTER_NEAREST) > 0
+        small = small.copy()
+        small[bm] = np.median(small[~bm]) if (~bm).any() else float(np.median(small))
+    size = max(int(round(BACKGROUND_M / (4 * px))) | 1, 3)
+    hi = percentile_filter(small, 85, size=size)
+    return cv2.resize(hi, (w, h), interpolation=cv2.INTER_LINEAR) + 1
+
+
+def _blobs(cand: np.ndarray, close_px: int) -> list[np.ndarray]:
+    m = cv2.morphologyEx(cand.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+    k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (close_px, close_px))
+    m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, k)
+    cnts, _ = cv2.findContours(m, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    return [c for c in cnts if cv2.contourArea(c) >= 12]
+
+
+def _car_like(c: np.ndarray, shape, diff: np.ndarray, gsd_m: float | None) -> Detection | None:
+    filled = np.zeros(shape, np.uint8)
+    cv2.drawContours(filled, [c], -1, 1, cv2.FILLED)
+    (cx, cy), (w, h), ang = cv2.minAreaRect(c)
+    length, width = max(w, h), min(w, h)
+    if width < 2:
+        return None
+    aspect = length / width
+    rect = float(filled.sum()) / (w * h + 1e-9)
+    if not (ASPECT_RANGE[0] <= aspect <= ASPECT_RANGE[1]) or rect < MIN_RECTANGULARITY:
+        return None
+    if gsd_m:
+        if not (LENGTH_RANGE_M[0] <= length * gsd_m <= LENGTH_RANGE_M[1]
+                and WIDTH_RANGE_M[0] <= width * gsd_m <= WIDTH_RANGE_M[1]):
+            return None
+    elif not (MIN_VEHICLE_PX <= length <= 120):
+        return None
+    sel = filled > 0
+    contrast = float(np.clip(np.mean(diff[sel]) / 40.0, 0, 1))
+    size_fit = 1.0
+    if gsd_m:
+        size_fit = float(np.exp(-0.5 * ((length * gsd_m - VEHICLE_LENGTH_M) / 1.0) ** 2))
+    conf = float(np.clip(0.4 * rect + 0.3 * contrast + 0.3 * size_fit, 0, 1))
+    corners = cv2.boxPoints(((cx, cy), (w, h), ang)) + 0.5
+    return Detection(np.array([cx + 0.5, cy + 0.5]), corners, length, width, conf)
+
+
+def deshadow(img: np.ndarray, buildings: np.ndarray | None, px: float
+             ) -> tuple[np.ndarray, np.ndarray, float]:
+    """Undo the large cast shadows on the ground: (image, shadow mask, factor).
+
+    Large shadows (of buildings and trees) are neutral regions darker than
+    the sunlit ground nearby by the sky-to-sun light ratio; opening with a
+    disc wider than a car keeps them and drops cars and their own small
+    shadows.  The ratio is measured at the shadows' edges (same material on
+    both sides) and divided out, so the ground model below sees one uniform
+    illumination and a car in a shadow is compared with shaded ground.
+    """
+    g = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY).astype(np.float32) + 1
+    lab = _lab(img)
+    neutral = (np.abs(lab[..., 1]) + np.abs(lab[..., 2])) < 12
+    r = g / _bright_ground(g, px, buildings)
+    cand = neutral & (r > 0.25) & (r < 0.68)
+    if buildings is not None:
+        cand &= buildings == 0
+    disc = lambda m: cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (int(m / px) | 1,) * 2)
+    big = cv2.morphologyEx(cand.astype(np.uint8), cv2.MORPH_OPEN, disc(SHADOW_MIN_WIDTH_M))
+    big = cv2.morphologyEx(big, cv2.MORPH_CLOSE, disc(0.8))
+    if buildings is not None:
+        big[buildings > 0] = 0
+    if big.sum() < 50:
+        return img, big.astype(bool), 1.0
+    # the light ratio across the shadows' edges, from local means on either
+    # side (the same material on both sides of any one piece of edge)
+    # bands 0.4-1.2 m either side of the edge: clear of the penumbra
+    inside = (cv2.erode(big, disc(0.8)) > 0) & (cv2.erode(big, disc(2.4)) == 0) & neutral
+    outside = (cv2.dilate(big, disc(2.4)) > 0) & (cv2.dilate(big, disc(0.8)) == 0) & neutral
+    if buildings is not None:
+        outside &= buildings == 0
+    if inside.sum() < 50 or outside.sum() < 50:
+        return img, big.astype(bool), 1.0
+    k = (int(3.0 / px) | 1,) * 2
+    mean = lambda m: cv2.boxFilter(g * m, -1, k, normalize=False) / \
+        np.maximum(cv2.boxFilter(m.astype(np.float32), -1, k, normalize=False), 1e-6)
+    m_in, m_out = mean(inside.astype(np.float32)), mean(outside.astype(np.float32))
+    both = cv2.boxFilter(inside.astype(np.float32), -1, k) * cv2.boxFilter(
+        outside.astype(np.float32), -1, k) > 0.02
+    sel = both & (inside | outside)
+    if sel.sum() < 30:
+        return img, big.astype(bool), 1.0
+    factor = float(np.median(m_in[sel] / np.maximum(m_out[sel], 1.0)))
+    factor = float(np.clip(factor, 0.2, 0.9))
+    # soften the mask over the penumbra so its edge leaves no line
+    soft = cv2.GaussianBlur(big.astype(np.float32), (0, 0), 0.8)
+    gain = 1.0 / (1.0 - soft * (1.0 - factor))
+    out = np.clip(img.astype(np.float32) * gain[..., None], 0, 255).astype(np.uint8)
+    return out, big.astype(bool), factor
+
+
+def vegetation(img: np.ndarray, px: float) -> np.ndarray:
+    """Tree crowns and lawns: green regions too wide to be a car, grown by 1.2 m.
+
+    Opening with a disc wider than a car keeps crowns and removes a green car.
+    """
+    rgb = img.astype(np.float32) + 1
+    chrom = rgb / rgb.sum(axis=2, keepdims=True)
+    exg = 2 * chrom[..., 1] - chrom[..., 0] - chrom[..., 2]
+    green = (exg > VEG_EXG).astype(np.uint8)
+    disc = lambda m: cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (int(m / px) | 1,) * 2)
+    crowns = cv2.morphologyEx(green, cv2.MORPH_OPEN, disc(2.4))
+    return cv2.dilate(crowns, disc(2.4)) > 0
+
+
+def _note(debug: list | None, d: Detection, why: str) -> None:
+    if debug is not None:
+        debug.append((d.centre.copy(), why))
+
+
+def classical(top: np.ndarray, gsd_m: float | None, buildings: np.ndarray | None = None,
+              elevation: np.ndarray | None = None, debug: list | None = None,
+              verify=None) -> list[Detection]:
+    """Classical OpenCV vehicle detector; see the module docstring.
+
+    elevation (optional, metres per top-view pixel, from the plane sweep):
+    blobs standing higher than MAX_VEHICLE_M are tree crowns or roof parts.
+    verify (optional): a test every candidate must pass before it can
+    suppress its weaker neighbours (the pipeline's multi-view check).
+    """
+    px = gsd_m if gsd_m else 0.2          # until the scale is known, assume a common GSD
+    smooth = cv2.GaussianBlur(top, (0, 0), 0.8)
+    smooth, _, _ = deshadow(smooth, buildings, px)
+    lab = _lab(smooth)
+    # two ground estimates: a median that just exceeds a car, and a wider
+    # one; near a shadow's corner one of them is wrong, a vehicle differs
+    # from both
+    diffs = []
+    bg = None
+    for size_m in (BACKGROUND_M * 0.65, BACKGROUND_M * 1.2):
+        bgk = ground_estimate(smooth, buildings, int(round(size_m / px)))
+        diffs.append(np.linalg.norm(lab - _lab(bgk), axis=2))
+        bg = bgk if bg is None else bg
+    diff = np.minimum(*diffs)
+    lab_bg = _lab(bg)
+    g = cv2.cvtColor(smooth, cv2.COLOR_RGB2GRAY).astype(np.float32) + 1
+    g_bg = cv2.cvtColor(bg, cv2.COLOR_RGB2GRAY).astype(np.float32) + 1
+    ratio = g / g_bg
+    chroma = np.abs(lab[..., 1] - lab_bg[..., 1]) + np.abs(lab[..., 2] - lab_bg[..., 2])
+    shadow = (ratio > SHADOW_RATIO[0]) & (ratio < SHADOW_RATIO[1]) & (chroma < SHADOW_CHROMA)
+    # in shadow the same paint differs less from the ground: scale the threshold
+    thr = np.clip(DIFF_THRESHOLD * lab_bg[..., 0] / 45.0, DIFF_THRESHOLD / 3, DIFF_THRESHOLD)
+    # shadows and sunlit ground judged against the sunlit ground nearby: near
+    # a shadow's edge the median is neither, and would make a shadow or a
+    # sunlit patch look like an object
+    neutral = chroma < SHADOW_CHROMA
+    r_hi = g / _bright_ground(g, px, buildings)
+    shadow |= neutral & (r_hi > SHADOW_RATIO[0]) & (r_hi < SHADOW_MAX_OF_SUNLIT)
+    # a white car beside bright paving is as light as the paving, but far
+    # lighter than the street it stands on
+    lit = neutral & (np.abs(r_hi - 1) < 0.15) & (ratio < LIT_MAX_OVER_MEDIAN)
+    # much darker than the shaded ground too: black paint or glass, even in shadow
+    very_dark = (ratio < 0.5) & (r_hi < 0.3)
+    cand = ((diff > thr) & ~shadow) | very_dark
+    if buildings is not None:
+        cand &= buildings == 0
+    strict = cand & ~lit
+    if gsd_m:
+        veg = vegetation(top, gsd_m)
+        ev = strict & ~veg
+        if buildings is not None:
+            ev = strict & (cv2.dilate(buildings.astype(np.uint8), np.ones((3, 3), np.uint8)) == 0)
+        return _match_boxes(ev, diff, gsd_m, buildings, elevation, debug, verify, veg)
+    return _blob_boxes(cand, strict, diff, gsd_m, elevation, debug)
+
+
+def _blob_boxes(cand, strict, diff, gsd_m, elevation, debug) -> list[Detection]:
+    """Scale-free detection: car-shaped connected blobs (used before the scale is known)."""
+    out: list[Detection] = []
+    found: list[Detection] = []
+    for mask in (cand, strict):
+        for close_px in (3, 7):             # 7 bridges a windscreen across the body
+            for c in _blobs(mask, close_px):
+                d = _car_like(c, cand.shape, diff, gsd_m)
+                if d is None:
+                    continue
+                box = np.zeros(cand.shape, np.uint8)
+                cv2.fillPoly(box, [np.round((d.corners - 0.5) * 16).astype(np.int32)], 1, shift=4)
+                if box.any() and strict[box > 0].mean() < MIN_OBJECT_FRAC:
+                    _note(debug, d, "mostly ground or shadow")
+                    continue
+                found.append(d)
+    for d in sorted(found, key=lambda t: -t.confidence):
+        if any(np.linalg.norm(d.centre - o.centre) < 0.6 * max(d.length_px, o.length_px)
+               for o in out):
+            continue
+        out.append(d)
+    return out
+
+
+def _box_kernel(length: float, width: float, margin: float, angle: float) -> np.ndarray:
+    """+1/n inside a length x width box, -1/n in a ring `margin` wide around it."""
+    half = int(np.ceil(0.5 * np.hypot(length + 2 * margin, width + 2 * margin))) + 1
+    yy, xx = np.mgrid[-half:half + 1, -half:half + 1].astype(np.float32)
+    c, s = np.cos(angle), np.sin(angle)
+    a = np.abs(xx * c + yy * s)
+    b = np.abs(-xx * s + yy * c)
+    inner = (a <= length / 2) & (b <= width / 2)
+    outer = (a <= length / 2 + margin) & (b <= width / 2 + margin) & ~inner
+    k = np.zeros_like(xx)
+    k[inner] = 1.0 / inner.sum()
+    k[outer] = -1.0 / outer.sum()
+    return k
+
+
+def _match_boxes(evidence, diff, gsd_m, buildings, elevation, debug, verify=None,
+                 vegetation_mask=None) -> list[Detection]:
+    """Matched filter with rotated car-sized boxes over the object-pixel map.
+
+    Score = share of object pixels inside a VEHICLE_LENGTH_M x VEHICLE_WIDTH_M
+    box minus the share in a ring around it: a car scores high whatever
+    touches it (a lane marking, its shadow, a wall), a patch of ground does
+    not.  Peaks above MATCH_SCORE are vehicles.
+    """
+    e = cv2.morphologyEx(evidence.astype(np.uint8), cv2.MORPH_CLOSE,
+                         np.ones((3, 3), np.uint8)).astype(np.float32)   # fills windows
+    L, W, m = VEHICLE_LENGTH_M / gsd_m, VEHICLE_WIDTH_M / gsd_m, MATCH_RING_M / gsd_m
+    angles = np.radians(np.arange(0, 180, MATCH_ANGLE_DEG))
+    scores = np.stack([cv2.filter2D(e, -1, _box_kernel(L, W, m, t), borderType=cv2.BORDER_CONSTANT)
+                       for t in angles])
+    best = scores.max(axis=0)
+    arg = scores.argmax(axis=0)
+    if debug is not None:
+        debug.append(("scores", best))
+    k = int(round(2.0 / gsd_m)) | 1
+    peak = (best >= cv2.dilate(best, np.ones((k, k), np.uint8))) & (best >= MATCH_SCORE)
+    if buildings is not None:
+        peak &= buildings == 0
+    ys, xs = np.nonzero(peak)
+    order = np.argsort(-best[ys, xs])
+    elev = elevation
+    if elevation is not None and buildings is not None and buildings.any():
+        # the plane sweep blurs a roof's height over the ground next to its walls
+        near = cv2.dilate(buildings.astype(np.uint8), cv2.getStructuringElement(
+            cv2.MORPH_ELLIPSE, (int(2 * 1.4 / gsd_m) | 1,) * 2)) > 0
+        elev = np.where(near, 0.0, elevation)
+    out: list[Detection] = []
+    for i in order:
+        y, x = int(ys[i]), int(xs[i])
+        t = angles[arg[y, x]]
+        c = np.array([x + 0.5, y + 0.5])
+        # sub-pixel centre from the score's local quadratic shape
+        if 0 < x < best.shape[1] - 1 and 0 < y < best.shape[0] - 1:
+            sl = scores[arg[y, x]]
+            for ax, (lo, mid, hi) in enumerate(((sl[y, x - 1], sl[y, x], sl[y, x + 1]),
+                                                 (sl[y - 1, x], sl[y, x], sl[y + 1, x]))):
+                den = lo - 2 * mid + hi
+                if den < 0:
+                    c[ax] += float(np.clip(0.5 * (lo - hi) / den, -0.5, 0.5))
+        d = _refine(Detection(c, _corners(c, t, L, W), L, W, float(best[y, x])), e, gsd_m)
+        if any(np.linalg.norm(d.centre - o.centre) < 0.7 * L for o in out):
+            continue
+        box = np.zeros(evidence.shape, np.uint8)
+        cv2.fillPoly(box, [np.round((d.corners - 0.5) * 16).astype(np.int32)], 1, shift=4)
+        if buildings is not None and box.any() and buildings[box > 0].mean() > 0.1:
+            _note(debug, d, "on a roof")
+            continue
+        if vegetation_mask is not None and box.any() and \
+                vegetation_mask[box > 0].mean() > MAX_VEG_FRAC:
+            _note(debug, d, "under or beside a tree crown")
+            continue
+        if _crowded_sides(e, c, t, L, W, SIDE_BAND_M / gsd_m) > SIDE_MAX:
+            _note(debug, d, "busy on both long sides (tree crown, crossing)")
+            continue
+        if verify is not None and not verify(d):
+            _note(debug, d, "failed the multi-view check")
+            continue
+        if elevation is not None and box.any() and \
+                float(np.median(elev[box > 0])) > MAX_VEHICLE_M:
+            _note(debug, d, "stands too high (tree crown, roof part)")
+            continue
+        out.append(d)
+    return out
+
+
+def _refine(d: Detection, e: np.ndarray, gsd_m: float) -> Detection:
+    """Fit the box to the object pixels it holds (the template has one fixed size).
+
+    The largest blob of object pixels within REFINE_GROW_M of the match
+    gives a minimum-area rectangle that replaces the match when it has a
+    car's size and stays within REFINE_MAX_SHIFT_M of it.
+    """
+    grow = _corners(d.centre, np.arctan2(*(d.corners[1] - d.corners[0])[::-1]),
+                    d.length_px + 2 * REFINE_GROW_M / gsd_m, d.width_px + 2 * 0.25 / gsd_m)
+    m = np.zeros(e.shape, np.uint8)
+    cv2.fillPoly(m, [np.round((grow - 0.5) * 16).astype(np.int32)], 1, shift=4)
+    m &= (e > 0).astype(np.uint8)
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
+    if n < 2:
+        return d
+    big = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    ys, xs = np.nonzero(lab == big)
+    (cx, cy), (w, h), ang = cv2.minAreaRect(np.column_stack([xs, ys]).astype(np.float32))
+    length, width = max(w, h) + 1, min(w, h) + 1
+    if not (LENGTH_RANGE_M[0] <= length * gsd_m <= LENGTH_RANGE_M[1]
+            and WIDTH_RANGE_M[0] <= width * gsd_m <= WIDTH_RANGE_M[1]):
+        return d
+    centre = np.array([cx + 0.5, cy + 0.5])
+    if np.linalg.norm(centre - d.centre) * gsd_m > REFINE_MAX_SHIFT_M:
+        return d                              # pulled away by something else: keep the match
+    corners = cv2.boxPoints(((cx, cy), (w + 1, h + 1), ang)) + 0.5
+    return Detection(centre, corners, length, width, d.confidence)
+
+
+def _crowded_sides(e: np.ndarray, c: np.ndarray, t: float, length: float, width: float,
+                   band: float) -> float:
+    """The lesser share of object pixels in the bands beside the box's long sides.
+
+    A car has open ground on at least one long side (a wall is not object);
+    a tree crown or a zebra crossing continues on both.
+    """
+    a = np.array([np.cos(t), np.sin(t)])
+    b = np.array([-a[1], a[0]])
+    shares = []
+    for sgn in (-1, 1):
+        off = c + sgn * b * (width / 2 + band / 2 + 1)
+        pts = np.array([off - a * length / 2 - b * band / 2, off + a * length / 2 - b * band / 2,
+                        off + a * length / 2 + b * band / 2, off - a * length / 2 + b * band / 2])
+        m = np.zeros(e.shape, np.uint8)
+        cv2.fillPoly(m, [np.round((pts - 0.5) * 16).astype(np.int32)], 1, shift=4)
+        shares.append(float(e[m > 0].mean()) if m.any() else 0.0)
+    return min(shares)
+
+
+def _corners(c: np.ndarray, t: float, length: float, width: float) -> np.ndarray:
+    a = np.array([np.cos(t), np.sin(t)])
+    b = np.array([-a[1], a[0]])
+    return np.array([c - a * length / 2 - b * width / 2, c + a * length / 2 - b * width / 2,
+                     c + a * length / 2 + b * width / 2, c - a * length / 2 + b * width / 2])
+
+
+def yolo(top: np.ndarray, weights: str | None, confidence: float = 0.25) -> list[Detection]:
+    """Ultralytics YOLO on the top view; weights file given by path."""
+    if not weights:
+        raise BackendUnavailable(None, "the yolo backend needs a weights file",
+                                 "pass --weights PATH/TO/model.pt")
+    if not os.path.isfile(weights):
+        raise BackendUnavailable(weights, "weights file not found",
+                                 "give the path of a trained YOLO .pt file")
+    try:
+        from ultralytics import YOLO  # type: ignore
+    except ImportError as exc:
+        raise BackendUnavailable(None, "the yolo backend needs the 'ultralytics' package",
+                                 "pip install ultralytics") from exc
+    model = YOLO(weights)
+    res = model.predict(top[..., ::-1], conf=confidence, verbose=False)[0]
+    names = getattr(res, "names", {}) or {}
+    out = []
+    for (x0, y0, x1, y1), conf, cls in zip(res.boxes.xyxy.tolist(), res.boxes.conf.tolist(),
+                                           res.boxes.cls.tolist()):
+        label = str(names.get(int(cls), "car"))
+        out.append(_axis_box(x0, y0, x1, y1, conf, label))
+    return out
+
+
+def roboflow(top: np.ndarray, confidence: float = ROBOFLOW_CONFIDENCE) -> list[Detection]:
+    """The paper's hosted Roboflow model (network access, API key)."""
+    key = os.environ.get("ROBOFLOW_API_KEY")
+    model_id = os.environ.get("VTOPA_ROBOFLOW_MODEL", "satellite/6")
+    if not key:
+        raise BackendUnavailable(None, "the roboflow backend needs an API key",
+                                 "export ROBOFLOW_API_KEY=... (and optionally "
+                                 "VTOPA_ROBOFLOW_MODEL=project/version)")
+    try:
+        from inference_sdk import InferenceConfiguration, InferenceHTTPClient  # type: ignore
+    except ImportError as exc:
+        raise BackendUnavailable(None, "the roboflow backend needs the 'inference-sdk' package",
+                                 "pip install inference-sdk") from exc
+    client = InferenceHTTPClient(api_url=os.environ.get("ROBOFLOW_API_URL",
+                                                        "https://detect.roboflow.com"),
+                                 api_key=key)
+    client.configure(InferenceConfiguration(confidence_threshold=confidence))
+    result = client.infer(np.ascontiguousarray(top[..., ::-1]), model_id=model_id)
+    out = []
+    for p in result.get("predictions", []):
+        if float(p.get("confidence", 0)) < confidence:
+            continue
+        x, y, w, h = (float(p[k]) for k in ("x", "y", "width", "height"))
+        out.append(_axis_box(x - w / 2, y - h / 2, x + w / 2, y + h / 2,
+                             float(p["confidence"]), str(p.get("class", "car"))))
+    return out
+
+
+def _axis_box(x0, y0, x1, y1, conf, label) -> Detection:
+    corners = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], float)
+    w, h = x1 - x0, y1 - y0
+    return Detection(np.array([(x0 + x1) / 2, (y0 + y1) / 2]), corners, max(w, h), min(w, h),
+                     float(conf), label)
+
+
+BACKENDS = ("classical", "yolo", "roboflow")
+
+
+def detect_vehicles(top: np.ndarray, backend: str = "classical", gsd_m: float | None = None,
+                    buildings: np.ndarray | None = None, weights: str | None = None,
+                    confidence: float | None = None,
+                    elevation: np.ndarray | None = None, verify=None) -> list[Detection]:
+    """Run the chosen backend; raises BackendUnavailable with the fix when it cannot run."""
+    if backend == "classical":
+        return classical(top, gsd_m, buildings, elevation, verify=verify)
+    if backend == "yolo":
+        return yolo(top, weights, confidence if confidence is not None else 0.25)
+    if backend == "roboflow":
+        return roboflow(top, confidence if confidence is not None else ROBOFLOW_CONFIDENCE)
+    raise BackendUnavailable(None, f"unknown detector backend {backend!r}",
+                             f"choose one of {', '.join(BACKENDS)}")

@@ -1,0 +1,142 @@
+"""The extraction pipeline: image set in, vtopa-scene/1 out.
+
+Order: read and validate views.json; vehicles (the scale may depend on
+them); plane-sweep elevation map; footprints; heights; UEs; scene.  Only the
+images and views.json are read; nothing about the truth.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from .camera import OrthoCamera
+from .detect import Detection, detect_vehicles
+from .errors import VisionError
+from .footprints import Footprint, extract_footprints
+from .heights import HeightEstimate, estimate_height, vertical_lines
+from .scale import Scale, scale_from_vehicles
+from .scene_io import scene_dict
+from .stereo import elevation_map
+from .verify import stands_like_a_car
+from .views import ImageSet, read_views
+
+UE_HEIGHT_M = 1.5           # antenna height given to every detected UE
+HEIGHT_METHODS = ("edges", "stereo")
+
+
+@dataclass
+class Extraction:
+    """Everything the pipeline found, for the scene file and the figures."""
+
+    scene: dict
+    images: ImageSet
+    top_cam: OrthoCamera
+    obl_cams: list[OrthoCamera]
+    scale: Scale
+    footprints: list[Footprint]
+    heights: list[HeightEstimate]
+    detections: list[Detection]
+    seconds: dict = field(default_factory=dict)
+    view_lines: list = field(default_factory=list)   # per oblique view: heights.ViewLines
+
+
+def _venue(images: ImageSet, top: OrthoCamera) -> dict:
+    if images.venue is not None:
+        return images.venue
+    corners = top.to_plane(np.array([[0, 0], [top.width, top.height]], float), 0.0)[:, :2]
+    lo, hi = corners.min(axis=0), corners.max(axis=0)
+    return {"x": [float(lo[0]), float(hi[0])], "y": [float(lo[1]), float(hi[1])],
+            "z": [0.0, 100.0]}
+
+
+def extract(folder: str | Path, backend: str = "classical", weights: str | None = None,
+            confidence: float | None = None, height_method: str = "edges",
+            ue_height_m: float = UE_HEIGHT_M, name: str | None = None) -> Extraction:
+    """Run the whole extraction on an image set folder; see the module docstring."""
+    if height_method not in HEIGHT_METHODS:
+        raise VisionError(None, f"unknown height method {height_method!r}",
+                          f"choose one of {', '.join(HEIGHT_METHODS)}")
+    t0 = time.perf_counter()
+    images = read_views(folder)
+    times = {"read": time.perf_counter() - t0}
+    top_img = images.top.image
+    h, w = top_img.shape[:2]
+
+    # scale: from views.json, else from the vehicles' mean size
+    t = time.perf_counter()
+    if images.top.gsd_m:
+        scale = Scale(images.top.gsd_m, "views.json")
+    else:
+        scale = scale_from_vehicles(detect_vehicles(top_img, backend, None, None, weights,
+                                                    confidence))
+    gsd = scale.gsd_m
+    look = images.top.look_at or (w / 2 * gsd, h / 2 * gsd, 0.0)
+    top_cam = OrthoCamera(images.top.azimuth_deg, 90.0, gsd, look, w, h)
+    obl_cams = [v.camera(gsd, (look[0], look[1], 0.0)) for v in images.obliques]
+    obl_imgs = [v.image for v in images.obliques]
+    venue = _venue(images, top_cam)
+    z_max = float(venue["z"][1])
+    times["scale"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    em = elevation_map(top_img, top_cam, obl_imgs, obl_cams, min(z_max, 80.0))
+    times["elevation"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    fps = extract_footprints(top_img, top_cam, obl_imgs, obl_cams, em)
+    times["footprints"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    lines = [vertical_lines(img, cam) for img, cam in zip(obl_imgs, obl_cams)]
+    heights = [estimate_height(f.polygon_m, lines, f.stereo_height_m, z_max) for f in fps]
+    times["heights"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    mask = np.zeros((h, w), np.uint8)
+    for f in fps:
+        cv2.fillPoly(mask, [np.round((f.polygon_px - 0.5) * 16).astype(np.int32)], 1, shift=4)
+    prisms = [(f.polygon_m, f.stereo_height_m) for f in fps]
+    verify = (lambda d: stands_like_a_car(d, top_img, top_cam, obl_imgs, obl_cams, prisms)) \
+        if backend == "classical" else None
+    dets = detect_vehicles(top_img, backend, gsd, mask, weights, confidence, verify=verify)
+    cx = np.clip(np.array([d.centre for d in dets]).reshape(-1, 2).astype(int), 0, [w - 1, h - 1])
+    dets = [d for d, c in zip(dets, cx) if mask[c[1], c[0]] == 0]   # not on a roof
+    dets.sort(key=lambda d: (d.centre[1], d.centre[0]))
+    times["vehicles"] = time.perf_counter() - t
+
+    buildings = []
+    for i, (f, he) in enumerate(zip(fps, heights)):
+        height = he.height_m if height_method == "edges" else f.stereo_height_m
+        if not np.isfinite(height):
+            height = f.stereo_height_m
+        buildings.append({
+            "id": f"B{i + 1}", "footprint": f.polygon_m, "height": float(height),
+            "height_std_m": None if not np.isfinite(he.std_m) else round(he.std_m, 3),
+            "height_method": he.method if height_method == "edges" else "stereo",
+            "height_per_view_m": [None if v is None else round(v, 2) for v in he.per_view_m],
+            "stereo_height_m": round(f.stereo_height_m, 2)})
+    from .geometry import points_in_polygon
+    ues = []
+    kept = []
+    for d in dets:
+        xy = top_cam.to_plane(d.centre[None], 0.0)[0, :2]
+        if any(points_in_polygon(xy[None], f.polygon_m)[0] for f in fps):
+            continue                          # under a roof: not a UE on the ground
+        kept.append(d)
+    dets = kept
+    for i, d in enumerate(dets):
+        xy = top_cam.to_plane(d.centre[None], 0.0)[0, :2]
+        ues.append({"id": f"UE{i + 1}", "position": [float(xy[0]), float(xy[1]), ue_height_m],
+                    "confidence": round(d.confidence, 3)})
+    times["total"] = time.perf_counter() - t0
+    doc = scene_dict(name or f"extracted-{Path(images.folder).name}", venue, buildings, ues,
+                     extraction={"tool": "python -m vision extract", "detector": backend,
+                                 "height_method": height_method,
+                                 "scale": {"gsd_m": round(gsd, 5), "source": scale.source,
+                                           "vehicles_used": scale.vehicles_used},
+                                 "seconds": round(times["total"], 3)})
+    return Extraction(doc, images, top_cam, obl_cams, scale, fps, heights, dets, times, lines)

@@ -1,0 +1,496 @@
+"""Building footprints from the top view, with the obliques as witnesses.
+
+1. Segmentation: pixels the plane sweep (``vision.stereo``) puts at least
+   ``MIN_HEIGHT_M`` up with a good match, grouped into connected regions;
+   a region is a roof when it is large, mostly at one height (roofs are
+   flat; noise is not) and not vegetation.
+2. Contour and polygon simplification (``cv2.findContours``,
+   ``cv2.approxPolyDP``); non-convex shapes are kept as they are.
+3. Edge snapping: every polygon edge is moved (and turned slightly) to the
+   strongest nearby image edge that is present both in the top view and in
+   the oblique views re-projected to the roof's height.  A shadow, curb or
+   car edge on the ground is not at roof height, so it is ignored.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from .camera import OrthoCamera, view_to_view
+from .stereo import ElevationMap, _index_affine
+
+MIN_HEIGHT_M = 2.5        # lower than this is a car, a hedge or noise
+MIN_WIDTH_M = 3.0          # a building holds a disc this wide
+MIN_AREA_M2 = 30.0        # smallest building footprint reported
+MIN_SCORE = 0.45          # plane-sweep NCC for a pixel to count as matched
+FLAT_TOL_M = 1.5          # roof pixels lie within this of the roof's median height
+MIN_FLAT_FRAC = 0.5
+VEG_EXG = 0.12            # excess-green index above which a region is vegetation
+SIMPLIFY_M = 0.5          # approxPolyDP tolerance
+MIN_EDGE_M = 1.5          # shorter edges of the rough polygon are merged away
+SNAP_RANGE_M = 1.2        # how far an edge may move when snapped
+MERGE_ANGLE_DEG = 6.0
+MIN_CORNER_M2 = 0.6       # corners cutting off less area than this are noise
+SURE_ROOF_RATIO = 0.75     # ... and surely roof when this much better
+SHADOW_DL = 25.0          # Lab lightness below the roof's that marks its shadow
+NEAR_M = 1.5              # the sharp roof mask stays this close to the coarse one
+ROOF_RATIO = 0.75        # a pixel is roof when it matches at roof height this much better
+
+
+@dataclass
+class Footprint:
+    """A detected building: polygon in top-view pixels and in world metres."""
+
+    polygon_px: np.ndarray     # (k, 2) continuous pixel coordinates
+    polygon_m: np.ndarray      # (k, 2) world x, y
+    stereo_height_m: float     # plane-sweep roof height
+    stereo_score: float
+    area_m2: float
+    snapped: bool
+
+
+def _lab(img: np.ndarray) -> np.ndarray:
+    return cv2.cvtColor(img.astype(np.float32) / 255.0, cv2.COLOR_RGB2Lab)
+
+
+def roof_regions(em: ElevationMap, top: np.ndarray, gsd_m: float) -> list[tuple[np.ndarray, float]]:
+    """Masks (full top-view resolution, uint8) of roof regions and their median heights."""
+    hm = cv2.medianBlur(em.height.astype(np.float32), 5)
+    cand = ((hm >= MIN_HEIGHT_M) & (em.score >= MIN_SCORE)).astype(np.uint8)
+    cand = cv2.morphologyEx(cand, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(cand, connectivity=8)
+    px_area = (gsd_m * em.scale) ** 2
+    rgb = cv2.resize(top, (em.height.shape[1], em.height.shape[0]),
+                     interpolation=cv2.INTER_AREA).astype(np.float32) + 1.0
+    chrom = rgb / rgb.sum(axis=2, keepdims=True)
+    exg = 2 * chrom[..., 1] - chrom[..., 0] - chrom[..., 2]
+    out = []
+    for i in range(1, n):
+        if stats[i, cv2.CC_STAT_AREA] * px_area < MIN_AREA_M2 * 0.5:
+            continue
+        comp = lab == i
+        free = comp.copy()
+        # split the component by height: neighbouring roofs and noise merge in 2-D
+        hist, edges = np.histogram(hm[comp], bins=np.arange(0, hm[comp].max() + 2.0, 1.0))
+        for b in np.argsort(hist)[::-1]:
+            if hist[b] * px_area < MIN_AREA_M2 * MIN_FLAT_FRAC:
+                break
+            zp = float(np.median(hm[free & (hm >= edges[b]) & (hm < edges[b + 1])])) \
+                if np.any(free & (hm >= edges[b]) & (hm < edges[b + 1])) else None
+            if zp is None:
+                continue
+            sub = (free & (np.abs(hm - zp) <= FLAT_TOL_M)).astype(np.uint8)
+            sub = cv2.morphologyEx(sub, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+            ns, sl, sst, _ = cv2.connectedComponentsWithStats(sub, connectivity=8)
+            for j in range(1, ns):
+                if sst[j, cv2.CC_STAT_AREA] * px_area < MIN_AREA_M2:
+                    continue
+                part = sl == j
+                free &= ~part
+                m = cv2.morphologyEx(part.astype(np.uint8), cv2.MORPH_CLOSE,
+                                     np.ones((5, 5), np.uint8))
+                m = _fill_holes(m)
+                if float(np.mean(exg[m > 0])) > VEG_EXG:
+                    continue
+                full = cv2.resize(m, (top.shape[1], top.shape[0]),
+                                  interpolation=cv2.INTER_NEAREST)
+                out.append((full, float(np.median(hm[part]))))
+    return out
+
+
+def _fill_holes(mask: np.ndarray) -> np.ndarray:
+    cnts, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    out = np.zeros_like(mask)
+    cv2.drawContours(out, cnts, -1, 1, thickness=cv2.FILLED)
+    return out
+
+
+def _best_half(per_view: list[np.ndarray]) -> np.ndarray:
+    """Mean of the better-matching half of the views, per pixel.
+
+    A ground point next to a wall is hidden from the views behind the
+    building, but seen by the others; a roof point is seen by all.
+    """
+    d = np.sort(np.stack(per_view), axis=0)
+    return d[: max(1, (len(per_view) + 1) // 2)].mean(axis=0)
+
+
+def sharpen_mask(top: np.ndarray, top_cam: OrthoCamera, views, cams, mask: np.ndarray,
+                 z: float) -> np.ndarray:
+    """Full-resolution roof mask near a coarse region: roof where the obliques
+    re-projected to the roof's height agree with the top view better than
+    re-projected to the ground."""
+    gsd = top_cam.gsd_m
+    pad = int(round(3.0 / gsd))
+    ys, xs = np.nonzero(mask)
+    x0, y0 = max(xs.min() - pad, 0), max(ys.min() - pad, 0)
+    x1, y1 = min(xs.max() + pad + 1, top.shape[1]), min(ys.max() + pad + 1, top.shape[0])
+    w, h = x1 - x0, y1 - y0
+    tl = _lab(np.ascontiguousarray(top[y0:y1, x0:x1]))
+    k = max(int(round(1.0 / gsd)) | 1, 3)
+
+    def dis(zz: float) -> np.ndarray:
+        d = _best_half([np.abs(_warped_lab(v, top_cam, c, zz, x0, y0, w, h) - tl).sum(-1)
+                        for v, c in zip(views, cams)])
+        return cv2.boxFilter(d, -1, (k, k))
+    d_roof, d_ground = dis(z), dis(0.0)
+    r = int(round(NEAR_M / gsd))
+    near = cv2.dilate(mask[y0:y1, x0:x1], cv2.getStructuringElement(cv2.MORPH_ELLIPSE,
+                                                                     (2 * r + 1, 2 * r + 1)))
+    # markers: surely roof, surely ground; the watershed on the top view's
+    # colours settles the rest at the strongest edge in between (shadowed,
+    # texture-poor ground matches no height well and stays undecided)
+    sure_roof = ((d_roof < SURE_ROOF_RATIO * d_ground) & (near > 0)).astype(np.uint8)
+    sure_roof = cv2.morphologyEx(sure_roof, cv2.MORPH_OPEN, np.ones((5, 5), np.uint8))
+    n, lab, _, _ = cv2.connectedComponentsWithStats(sure_roof, connectivity=4)
+    core = mask[y0:y1, x0:x1] > 0
+    best, best_ov = 0, 0
+    for i in range(1, n):
+        ov = int(np.count_nonzero((lab == i) & core))
+        if ov > best_ov:
+            best, best_ov = i, ov
+    out = np.zeros_like(mask)
+    if not best:
+        return out
+    sure_roof = cv2.erode((lab == best).astype(np.uint8), np.ones((k, k), np.uint8))
+    sure_ground = (d_ground < ROOF_RATIO * d_roof) | (near == 0)
+    # undecided pixels far darker than the roof are its shadow on the ground
+    # (texture-poor, so the obliques cannot place them)
+    if sure_roof.any():
+        roof_l = np.median(tl[..., 0][sure_roof > 0])
+        sure_ground |= (tl[..., 0] < roof_l - SHADOW_DL) & (sure_roof == 0)
+    markers = np.zeros((h, w), np.int32)
+    markers[sure_ground] = 1
+    markers[sure_roof > 0] = 2
+    blur = cv2.GaussianBlur(np.ascontiguousarray(top[y0:y1, x0:x1]), (0, 0), 0.8)
+    cv2.watershed(cv2.cvtColor(blur, cv2.COLOR_RGB2BGR), markers)
+    m = (markers == 2).astype(np.uint8)
+    m = cv2.morphologyEx(m, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=4)
+    if n > 1:
+        big = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+        out[y0:y1, x0:x1] = _fill_holes((lab == big).astype(np.uint8))
+    return out
+
+
+def _rough_polygon(mask: np.ndarray, gsd_m: float) -> np.ndarray:
+    cnts, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    c = max(cnts, key=cv2.contourArea)
+    p = cv2.approxPolyDP(c, SIMPLIFY_M / gsd_m, True)[:, 0, :].astype(float) + 0.5
+    p = _drop_small_corners(p, MIN_CORNER_M2 / gsd_m ** 2)
+    return _drop_short_edges(p, MIN_EDGE_M / gsd_m)
+
+
+def _line_intersection(p1, d1, p2, d2):
+    a = np.array([d1, -d2]).T
+    if abs(np.linalg.det(a)) < 1e-9:
+        return None
+    t = np.linalg.solve(a, p2 - p1)
+    return p1 + t[0] * d1
+
+
+def _drop_short_edges(p: np.ndarray, min_len: float) -> np.ndarray:
+    """Replace edges shorter than min_len by the meeting point of their neighbours."""
+    p = [np.asarray(v, float) for v in p]
+    changed = True
+    while changed and len(p) > 3:
+        changed = False
+        k = len(p)
+        lens = [np.linalg.norm(p[(i + 1) % k] - p[i]) for i in range(k)]
+        i = int(np.argmin(lens))
+        if lens[i] >= min_len:
+            break
+        a0, a1 = p[(i - 1) % k], p[i]
+        b0, b1 = p[(i + 1) % k], p[(i + 2) % k]
+        x = _line_intersection(a0, a1 - a0, b1, b0 - b1)
+        mid = (a1 + b0) / 2
+        if x is None or np.linalg.norm(x - mid) > 2.5 * min_len:
+            x = mid
+        j = (i + 1) % k
+        p[i] = x
+        del p[j]
+        changed = True
+    return np.array(p)
+
+
+def _warped_lab(view_img: np.ndarray, top_cam: OrthoCamera, cam: OrthoCamera, z: float,
+                x0: int, y0: int, w: int, h: int) -> np.ndarray:
+    """The oblique view re-projected into a top-view window, as if all were at height z."""
+    m = _index_affine(view_to_view(top_cam, cam, z))
+    shift = np.array([[1, 0, x0], [0, 1, y0], [0, 0, 1]], float)
+    m = (np.vstack([m, [0, 0, 1]]) @ shift)[:2]
+    wv = cv2.warpAffine(view_img, m, (w, h), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                        borderMode=cv2.BORDER_REFLECT)
+    return _lab(wv)
+
+
+def refine_height(top: np.ndarray, top_cam: OrthoCamera, views, cams, mask: np.ndarray,
+                  z0: float, span: float = 1.0, step: float = 0.1) -> tuple[float, float]:
+    """Plane-sweep the roof region alone around z0; returns (height, NCC)."""
+    k = int(round(1.0 / top_cam.gsd_m)) * 2 + 1
+    inner = cv2.erode(mask, np.ones((k, k), np.uint8))
+    ys, xs = np.nonzero(inner if inner.sum() > 200 else mask)
+    g_all = cv2.cvtColor(top, cv2.COLOR_RGB2GRAY).astype(np.float32)
+    # leave out what stands on the roof (equipment and its shadow): robust outliers
+    vals = g_all[ys, xs]
+    med = np.median(vals)
+    mad = np.median(np.abs(vals - med)) + 1.0
+    keep = np.abs(vals - med) < 3.0 * mad
+    ys, xs = ys[keep], xs[keep]
+    if len(xs) > 6000:
+        sel = np.random.default_rng(0).choice(len(xs), 6000, replace=False)
+        xs, ys = xs[sel], ys[sel]
+    g_top = g_all[ys, xs]
+    uv = np.column_stack([xs + 0.5, ys + 0.5])
+    best = (z0, -2.0)
+    grays = [cv2.cvtColor(v, cv2.COLOR_RGB2GRAY).astype(np.float32) for v in views]
+    for z in np.arange(max(z0 - span, 0), z0 + span + 1e-9, step):
+        nccs = []
+        for g, cam in zip(grays, cams):
+            a = view_to_view(top_cam, cam, float(z))
+            q = uv @ a[:, :2].T + a[:, 2] - 0.5
+            s = cv2.remap(g, q[:, 0].astype(np.float32).reshape(1, -1),
+                          q[:, 1].astype(np.float32).reshape(1, -1), cv2.INTER_LINEAR)[0]
+            a_, b_ = g_top - g_top.mean(), s - s.mean()
+            nccs.append(float(np.sum(a_ * b_) / np.sqrt(np.sum(a_ ** 2) * np.sum(b_ ** 2) + 1e-6)))
+        nccs = np.sort(nccs)
+        agg = float(np.mean(nccs[1:] if len(nccs) >= 3 else nccs))
+        if agg > best[1]:
+            best = (float(z), agg)
+    return best
+
+
+def _sample(img: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Bilinear sample of (H, W[, C]) at continuous pixel coords (..., 2)."""
+    shp = pts.shape[:-1]
+    q = pts.reshape(-1, 2).astype(np.float32) - 0.5
+    out = cv2.remap(img, q[:, 0].reshape(1, -1), q[:, 1].reshape(1, -1), cv2.INTER_LINEAR,
+                    borderMode=cv2.BORDER_REFLECT)
+    return out.reshape(shp + img.shape[2:])
+
+
+def _step_curve(d: np.ndarray, band: int) -> np.ndarray:
+    """(O - 2 band,) outside-minus-inside mean of a disagreement profile d (O,)."""
+    c = np.concatenate([[0.0], np.cumsum(d)])
+    idx = np.arange(band, len(d) - band)
+    inside = (c[idx + 1] - c[idx + 1 - band]) / band
+    outside = (c[idx + 1 + band] - c[idx + 1]) / band
+    return outside - inside
+
+
+def _step_offset(dis: np.ndarray, offs: np.ndarray, band: int) -> tuple[float, float]:
+    """Where the roof stops matching, from per-view disagreement dis (K, S, O).
+
+    Each view's step curve is normalised and the curves are added: a view
+    whose wall happens to look like the ground outside only weakens the
+    evidence, it does not move it.  Returns (offset, mean step strength).
+    """
+    total = 0.0
+    strength = []
+    for dk in dis:
+        st = _step_curve(np.median(dk, axis=0), band)
+        m = st.max()
+        strength.append(m)
+        if m > 0:
+            total = total + st / m
+    if np.ndim(total) == 0:
+        return 0.0, 0.0
+    i = int(np.argmax(total))
+    sub = 0.0
+    if 0 < i < len(total) - 1:
+        y0, y1, y2 = total[i - 1], total[i], total[i + 1]
+        den = y0 - 2 * y1 + y2
+        sub = float(np.clip(0.5 * (y0 - y2) / den, -0.5, 0.5)) if abs(den) > 1e-9 else 0.0
+    k = band + i
+    step = offs[1] - offs[0]
+    return float(offs[k] + 0.5 * step + sub * step), float(np.mean(strength))
+
+
+def _snap_edge(a, b, n, top_lab, view_labs, gsd_m):
+    """Move edge a->b along outward normal n to the roof outline; returns (point, dir) or None.
+
+    The outline is where the top view stops agreeing with the obliques
+    re-projected to the roof's height: inside, both show the same roof;
+    outside, the top view shows ground and the obliques walls or ground
+    elsewhere.  Image edges on the ground (shadows, curbs, markings) and on
+    walls do not move it.
+    """
+    d = b - a
+    length = np.linalg.norm(d)
+    t = d / length
+    s = np.arange(0.12 * length, 0.88 * length, 1.0)
+    if len(s) < 6:
+        return None
+    rng = SNAP_RANGE_M / gsd_m
+    step = 0.25
+    offs = np.arange(-rng, rng + 1e-9, step)
+    band = max(int(round(3.0 / step)), 2)
+    pts = a + s[:, None, None] * t + offs[None, :, None] * n          # (S, O, 2)
+    lt = _sample(top_lab, pts)
+    dis = np.stack([np.abs(_sample(v, pts) - lt).sum(axis=-1) for v in view_labs])
+    off, strength = _step_offset(dis, offs, band)
+    if strength <= 0:
+        return None
+    # the edge's direction: the step in each third of the edge
+    thirds = np.array_split(np.arange(len(s)), 3)
+    loc, pos = [], []
+    for part in thirds:
+        o, st = _step_offset(dis[:, part], offs, band)
+        if st > 0.3 * strength and abs(o - off) < 2.0:
+            loc.append(o)
+            pos.append(s[part].mean())
+    coef = np.array([0.0, off])
+    if len(loc) == 3:
+        c = np.polyfit(pos, loc, 1)
+        if np.max(np.abs(np.polyval(c, pos) - loc)) < 0.6 and abs(c[0]) * length < 3.0:
+            coef = c
+    p0 = a + n * np.polyval(coef, 0.0)
+    p1 = a + t * length + n * np.polyval(coef, length)
+    return p0, (p1 - p0) / np.linalg.norm(p1 - p0)
+
+
+def _outward(poly: np.ndarray) -> np.ndarray:
+    """(k, 2) outward unit normals in pixel coordinates (any winding)."""
+    x, y = poly.T
+    signed = np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))
+    d = np.roll(poly, -1, axis=0) - poly
+    n = np.column_stack([d[:, 1], -d[:, 0]]) * (1 if signed > 0 else -1)
+    return n / np.linalg.norm(n, axis=1, keepdims=True)
+
+
+def snap_polygon(poly: np.ndarray, top: np.ndarray, top_cam: OrthoCamera, views, cams,
+                 z: float) -> np.ndarray | None:
+    """Snap each edge of a rough roof polygon to the roof outline at height z."""
+    gsd = top_cam.gsd_m
+    pad = int(SNAP_RANGE_M / gsd) + 6
+    x0, y0 = np.maximum(np.floor(poly.min(0)).astype(int) - pad, 0)
+    x1 = min(int(np.ceil(poly[:, 0].max())) + pad, top.shape[1])
+    y1 = min(int(np.ceil(poly[:, 1].max())) + pad, top.shape[0])
+    w, h = x1 - x0, y1 - y0
+    top_lab = _lab(np.ascontiguousarray(top[y0:y1, x0:x1]))
+    view_labs = [_warped_lab(v, top_cam, c, z, x0, y0, w, h) for v, c in zip(views, cams)]
+    local = poly - [x0, y0]
+    normals = _outward(local)
+    lines = []
+    k = len(local)
+    for i in range(k):
+        r = _snap_edge(local[i], local[(i + 1) % k], normals[i], top_lab, view_labs, gsd)
+        if r is None:
+            a, b = local[i], local[(i + 1) % k]
+            r = (a, (b - a) / np.linalg.norm(b - a))
+        lines.append(r)
+    verts = []
+    for i in range(k):
+        p1, d1 = lines[i - 1]
+        p2, d2 = lines[i]
+        ang = np.degrees(np.arccos(np.clip(abs(np.dot(d1, d2)), 0, 1)))
+        x = _line_intersection(p1, d1, p2, d2) if ang > 20 else None
+        if x is None or np.linalg.norm(x - local[i]) > 3 * SNAP_RANGE_M / gsd:
+            # nearly collinear neighbours: keep the vertex on both lines' average
+            q1 = p1 + np.dot(local[i] - p1, d1) * d1
+            q2 = p2 + np.dot(local[i] - p2, d2) * d2
+            x = (q1 + q2) / 2
+        verts.append(x)
+    out = _merge_collinear(np.array(verts) + [x0, y0])
+    return _drop_small_corners(out, MIN_CORNER_M2 / gsd ** 2)
+
+
+def _drop_small_corners(p: np.ndarray, min_area_px: float) -> np.ndarray:
+    """Visvalingam: remove vertices whose corner triangle is tiny (spikes, nicks)."""
+    p = np.asarray(p, float)
+    while len(p) > 3:
+        a, b, c = np.roll(p, 1, axis=0), p, np.roll(p, -1, axis=0)
+        tri = 0.5 * np.abs((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1])
+                           - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
+        i = int(np.argmin(tri))
+        if tri[i] >= min_area_px:
+            break
+        p = np.delete(p, i, axis=0)
+    return p
+
+
+def _merge_collinear(p: np.ndarray) -> np.ndarray:
+    """Drop vertices where the outline goes straight on (within MERGE_ANGLE_DEG)."""
+    changed = True
+    while changed and len(p) > 3:
+        changed = False
+        k = len(p)
+        for i in range(k):
+            a, b, c = p[i - 1], p[i], p[(i + 1) % k]
+            u, v = b - a, c - b
+            cosang = np.dot(u, v) / (np.linalg.norm(u) * np.linalg.norm(v) + 1e-12)
+            if cosang > np.cos(np.radians(MERGE_ANGLE_DEG)):
+                p = np.delete(p, i, axis=0)
+                changed = True
+                break
+    return p
+
+
+def extract_footprints(top: np.ndarray, top_cam: OrthoCamera, views: list[np.ndarray],
+                       cams: list[OrthoCamera], em: ElevationMap) -> list[Footprint]:
+    """All roofs of the top view as polygons (pixels and metres)."""
+    from .geometry import is_simple
+    gsd = top_cam.gsd_m
+    out = []
+    for mask, zm in roof_regions(em, top, gsd):
+        z, score = refine_height(top, top_cam, views, cams, mask, zm)
+        sharp = sharpen_mask(top, top_cam, views, cams, mask, z)
+        if sharp.sum() * gsd ** 2 >= MIN_AREA_M2:
+            mask = sharp
+        core = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (int(MIN_WIDTH_M / gsd) | 1,) * 2)
+        if not cv2.erode(mask, core).any():
+            continue                      # a sliver beside a roof, not a building
+        rough = _rough_polygon(mask, gsd)
+        if len(rough) < 3:
+            continue
+        snapped = snap_polygon(rough, top, top_cam, views, cams, z)
+        if snapped is not None and len(snapped) >= 3 and is_simple(snapped):
+            m2 = np.zeros_like(mask)
+            cv2.fillPoly(m2, [np.round((snapped - 0.5) * 16).astype(np.int32)], 1, shift=4)
+            z, score = refine_height(top, top_cam, views, cams, m2, z)
+            again = snap_polygon(snapped, top, top_cam, views, cams, z)
+            if again is not None and len(again) >= 3 and is_simple(again):
+                snapped = again
+        ok = snapped is not None and len(snapped) >= 3 and is_simple(snapped)
+        if ok:
+            ratio = abs(_area(snapped)) / max(abs(_area(rough)), 1e-9)
+            ok = 0.75 < ratio < 1.33
+        poly = snapped if ok else rough
+        simpler = [cv2.approxPolyDP(max(cv2.findContours(mask, cv2.RETR_EXTERNAL,
+                                                         cv2.CHAIN_APPROX_NONE)[0],
+                                        key=cv2.contourArea), e / gsd, True)[:, 0, :] + 0.5
+                   for e in (1.0, 1.6)]
+        world = _valid_world_polygon(top_cam, [poly, rough] + [p.astype(float) for p in simpler]
+                                     + [mask])
+        if world is None:
+            continue
+        poly = top_cam.project(np.column_stack([world, np.zeros(len(world))]))
+        out.append(Footprint(poly, world, z, score, abs(_area(world)), ok))
+    return out
+
+
+def _valid_world_polygon(top_cam: OrthoCamera, candidates) -> np.ndarray | None:
+    """The first candidate that is a simple polygon in metres (vertices 5 cm apart);
+    a mask candidate falls back to its convex hull."""
+    from .geometry import is_simple
+    for c in candidates:
+        if c.ndim == 2 and c.shape[1] == 2 and c.dtype != np.uint8:
+            w = top_cam.to_plane(c, 0.0)[:, :2]
+        else:
+            cnts, _ = cv2.findContours(c, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+            if not cnts:
+                continue
+            hull = cv2.convexHull(max(cnts, key=cv2.contourArea))[:, 0, :].astype(float) + 0.5
+            w = top_cam.to_plane(hull, 0.0)[:, :2]
+        keep = np.linalg.norm(w - np.roll(w, 1, axis=0), axis=1) > 0.05
+        w = np.round(w[keep], 3)
+        if len(w) >= 3 and is_simple(w, 0.05):
+            return w
+    return None
+
+
+def _area(p: np.ndarray) -> float:
+    x, y = p.T
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))

@@ -1,0 +1,130 @@
+"""Accuracy of an extracted scene against the true one (``vtopa-vision-score/1``).
+
+Buildings are paired by footprint IoU (Hungarian assignment, pairs with
+IoU 0 left unpaired); per pair: IoU, vertex error (each true vertex to the
+nearest extracted vertex, mean and max, metres), height error.  UEs are
+paired by distance (Hungarian, within ``ue_tol_m``): precision, recall and
+horizontal position error.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from .geometry import iou
+from .scene_io import SimpleScene, load_truth
+
+FORMAT = "vtopa-vision-score/1"
+UE_TOL_M = 1.0
+
+
+@dataclass
+class BuildingScore:
+    truth_id: str
+    extracted_id: str | None
+    iou: float
+    vertex_mean_m: float | None
+    vertex_max_m: float | None
+    vertices_truth: int
+    vertices_extracted: int | None
+    height_truth_m: float
+    height_extracted_m: float | None
+    height_error_m: float | None
+
+
+@dataclass
+class Score:
+    buildings: list[BuildingScore]
+    false_buildings: list[str]
+    ue_precision: float
+    ue_recall: float
+    ue_matched: int
+    ue_truth: int
+    ue_extracted: int
+    ue_error_mean_m: float | None
+    ue_error_max_m: float | None
+    ue_pairs: list[dict] = field(default_factory=list)
+
+    @property
+    def min_iou(self) -> float:
+        return min((b.iou for b in self.buildings), default=1.0)
+
+    @property
+    def max_height_error(self) -> float:
+        errs = [abs(b.height_error_m) for b in self.buildings if b.height_error_m is not None]
+        return max(errs, default=float("nan")) if len(errs) == len(self.buildings) else float("inf")
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["format"] = FORMAT
+        d["summary"] = {"buildings_truth": len(self.buildings),
+                        "buildings_found": sum(b.extracted_id is not None for b in self.buildings),
+                        "false_buildings": len(self.false_buildings),
+                        "mean_iou": float(np.mean([b.iou for b in self.buildings])) if self.buildings else None,
+                        "min_iou": self.min_iou,
+                        "max_height_error_m": self.max_height_error,
+                        "ue_precision": self.ue_precision, "ue_recall": self.ue_recall,
+                        "ue_error_max_m": self.ue_error_max_m}
+        return d
+
+
+def score(extracted: str | dict | SimpleScene, truth: str | dict | SimpleScene,
+          ue_tol_m: float = UE_TOL_M) -> Score:
+    """Compare two scenes (paths, dicts or loaded); see the module docstring."""
+    ex = extracted if isinstance(extracted, SimpleScene) else load_truth(extracted, validate=False)
+    tr = truth if isinstance(truth, SimpleScene) else load_truth(truth)
+    nb, ne = len(tr.buildings), len(ex.buildings)
+    m = np.zeros((nb, ne))
+    for i, b in enumerate(tr.buildings):
+        for j, e in enumerate(ex.buildings):
+            m[i, j] = iou(b.footprint, e.footprint)
+    pairs = {}
+    if nb and ne:
+        rows, cols = linear_sum_assignment(-m)
+        pairs = {int(r): int(c) for r, c in zip(rows, cols) if m[r, c] > 0}
+    out = []
+    for i, b in enumerate(tr.buildings):
+        if i not in pairs:
+            out.append(BuildingScore(b.id, None, 0.0, None, None, len(b.footprint), None,
+                                     b.height, None, None))
+            continue
+        e = ex.buildings[pairs[i]]
+        d = np.linalg.norm(b.footprint[:, None, :] - e.footprint[None, :, :], axis=2).min(axis=1)
+        out.append(BuildingScore(b.id, e.id, float(m[i, pairs[i]]), float(d.mean()), float(d.max()),
+                                 len(b.footprint), len(e.footprint), b.height, e.height,
+                                 float(e.height - b.height)))
+    false_b = [ex.buildings[j].id for j in range(ne) if j not in pairs.values()]
+    tp = np.array([u.position[:2] for u in tr.ues]).reshape(-1, 2)
+    ep = np.array([u.position[:2] for u in ex.ues]).reshape(-1, 2)
+    ue_pairs = []
+    if len(tp) and len(ep):
+        dist = np.linalg.norm(tp[:, None] - ep[None], axis=2)
+        rows, cols = linear_sum_assignment(dist)
+        ue_pairs = [{"truth": tr.ues[r].id, "extracted": ex.ues[c].id, "error_m": float(dist[r, c])}
+                    for r, c in zip(rows, cols) if dist[r, c] <= ue_tol_m]
+    k = len(ue_pairs)
+    errs = [p["error_m"] for p in ue_pairs]
+    return Score(out, false_b, k / len(ep) if len(ep) else 1.0, k / len(tp) if len(tp) else 1.0,
+                 k, len(tp), len(ep), float(np.mean(errs)) if errs else None,
+                 float(np.max(errs)) if errs else None, ue_pairs)
+
+
+def format_score(s: Score) -> str:
+    """A short table a person can read."""
+    lines = ["building  matched  IoU    vertex mean/max (m)  height true/found/error (m)"]
+    for b in s.buildings:
+        if b.extracted_id is None:
+            lines.append(f"{b.truth_id:<9} -        0.000  -                    {b.height_truth_m:.1f} / - / -")
+            continue
+        lines.append(f"{b.truth_id:<9} {b.extracted_id:<8} {b.iou:.3f}  "
+                     f"{b.vertex_mean_m:.2f} / {b.vertex_max_m:.2f}          "
+                     f"{b.height_truth_m:.1f} / {b.height_extracted_m:.1f} / {b.height_error_m:+.2f}")
+    if s.false_buildings:
+        lines.append(f"false buildings: {', '.join(s.false_buildings)}")
+    err = "-" if s.ue_error_mean_m is None else f"{s.ue_error_mean_m:.2f} / {s.ue_error_max_m:.2f}"
+    lines.append(f"UEs: {s.ue_matched} of {s.ue_truth} found, {s.ue_extracted} reported; "
+                 f"precision {s.ue_precision:.2f}, recall {s.ue_recall:.2f}, "
+                 f"error mean/max {err} m")
+    return "\n".join(lines)

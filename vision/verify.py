@@ -1,0 +1,93 @@
+"""Multi-view check of a vehicle candidate: does it stand like a car?
+
+A car's roof is about 1.5 m up: the candidate's top-view patch must match
+the oblique views best when they are re-projected to that height (a road
+marking or a patch of shadow matches at the ground, a tree crown higher).
+Only the views that can see the candidate are asked: a building extracted
+from the same images hides it from the others.
+"""
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from .camera import OrthoCamera
+from .detect import Detection
+from .stereo import patch_height
+
+
+#: a vehicle's top matches the obliques between these heights (a car is ~1.5 m tall)
+CAR_TOP_M = (0.75, 2.25)
+CAR_FIT = 0.9
+CAR_MIN_NCC = 0.35
+
+
+def _very_dark(top: np.ndarray, mask: np.ndarray) -> bool:
+    """A box mostly darker than a third of the sunlit ground around it (black paint, glass)."""
+    g = cv2.cvtColor(top, cv2.COLOR_RGB2GRAY).astype(np.float32)
+    ring = cv2.dilate(mask, np.ones((25, 25), np.uint8)) > 0
+    ground = np.percentile(g[ring & (mask == 0)], 85) if np.any(ring & (mask == 0)) else 255.0
+    return bool(np.mean(g[mask > 0] < 0.3 * ground) > 0.6)
+
+
+def visible_views(xy: np.ndarray, z: float, cams: list[OrthoCamera],
+                  prisms: list[tuple[np.ndarray, float]]) -> list[int]:
+    """Indices of the views in which the point (x, y, z) is not hidden by a building.
+
+    The ray towards a parallel camera climbs tan(e) metres per metre; it is
+    blocked when, while still below a roof, it passes over that footprint.
+    """
+    from .geometry import points_in_polygon
+    out = []
+    for k, cam in enumerate(cams):
+        back = -cam.horizontal
+        rise = np.tan(np.radians(cam.elevation_deg))
+        hidden = False
+        for fp, h in prisms:
+            reach = (h - z) / rise
+            if reach <= 0:
+                continue
+            t = np.arange(0.25, reach + 1e-9, 0.25)
+            if points_in_polygon(xy + t[:, None] * back, fp).any():
+                hidden = True
+                break
+        if not hidden:
+            out.append(k)
+    return out
+
+
+def stands_like_a_car(d: Detection, top: np.ndarray, top_cam: OrthoCamera,
+                       views: list[np.ndarray], cams: list[OrthoCamera],
+                       prisms: list[tuple[np.ndarray, float]] = ()) -> bool:
+    """Multi-view check: the candidate's top sits at a car's height, not on the
+    ground (a marking, a patch of shadow) nor up in a tree.  Only the views
+    that can see it (not hidden behind an extracted building) are asked."""
+    xy = top_cam.to_plane(d.centre[None], 0.0)[0, :2]
+    seen = visible_views(xy, 1.0, cams, list(prisms))
+    if not seen:
+        return True                          # no view sees it: the top view alone decides
+    views = [views[k] for k in seen]
+    cams = [cams[k] for k in seen]
+    c = d.centre
+    inner = c + (d.corners - c) * 0.8        # the car's top, without ground or shadow
+    m = np.zeros(top.shape[:2], np.uint8)
+    cv2.fillPoly(m, [np.round((inner - 0.5) * 16).astype(np.int32)], 1, shift=4)
+    if _very_dark(top, m):
+        return True                          # black paint: no texture to match
+    return _car_height_fits(top, top_cam, views, cams, m)
+
+
+def _car_height_fits(top, top_cam, views, cams, m) -> bool:
+    """The patch's match with the obliques peaks at a car's height."""
+    zs = np.arange(0.0, 6.01, 0.25)
+    z, score, curve = patch_height(top, top_cam, views, cams, m, zs)
+    if not np.isfinite(z):
+        return False
+    band = np.nonzero((zs >= CAR_TOP_M[0]) & (zs <= CAR_TOP_M[1]))[0]
+    peaks = [i for i in band if curve[i] >= curve[i - 1] and curve[i] >= curve[i + 1]]
+    if not peaks:
+        return False
+    at_car = max(curve[i] for i in peaks)
+    if z > CAR_TOP_M[1] + 0.5 and at_car < 0.85 * score:
+        return False                         # best match well above a car: a tree crown
+    return bool(at_car >= max(CAR_MIN_NCC, CAR_FIT * score))
