@@ -10,6 +10,7 @@ results/paper-porto/.  --quick is the smoke version (2 short runs each).
     ./vtopa run --quick                        # a couple of minutes on 2 cores
     ./vtopa run campaigns/sweep.yaml --jobs 2  # a campaign file
     ./vtopa run --executor dask --scheduler tcp://HOST:8786
+    ./vtopa run --from-images DIR --quick      # images -> scene -> optimiser -> ns-3
 
 Interrupted campaigns resume: a rerun executes only the missing runs.
 """
@@ -17,6 +18,7 @@ Interrupted campaigns resume: a rerun executes only the missing runs.
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -46,6 +48,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--duration", type=float, help="simulated seconds per run, warm-up included")
     parser.add_argument("--warmup", type=float, help="warm-up seconds per run")
     parser.add_argument("--cases", help="comma-separated use cases, e.g. A,C")
+    parser.add_argument("--mcs", help="one MCS mix instead of the cases: an MCS index per UE in the scene's "
+                        "order, e.g. 0,0,1,1,0,0,2,2")
+    parser.add_argument("--from-images", metavar="DIR", help="extract the scene from an image set (views.json "
+                        "and its images, see docs/vision.md) and run the campaign on it; without --mcs every "
+                        "extracted UE demands MCS 0 (use case A)")
     parser.add_argument("--positions", help="comma-separated positions, e.g. optimal,left,up")
     parser.add_argument("--name", help="campaign name (names the default results directory)")
     parser.add_argument("--timeout", type=float, help="wall-time limit per run in seconds")
@@ -53,9 +60,18 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     return parser.parse_args(argv)
 
 
-def resolve_campaign(args: argparse.Namespace):
+def resolve_campaign(args: argparse.Namespace, scene_override: Path | None = None):
+    """The campaign file (or the default) with the command line's overrides."""
     base = load_campaign(args.campaign) if args.campaign else default_campaign()
     data = dict(base.raw)
+    if scene_override is not None:
+        data["scenes"] = [str(scene_override)]
+        data["name"] = data.get("name", "campaign") + "-images"
+        if not args.mcs and not args.cases:
+            ues = json.loads(scene_override.read_text())["ues"]
+            data["mcs"] = [[0] * len(ues)]
+            data.pop("cases", None)
+            data.pop("demands", None)
     if args.quick:
         data.update({k: v for k, v in QUICK.items() if k != "name_suffix"})
         data["name"] = data.get("name", "campaign") + QUICK["name_suffix"]
@@ -67,20 +83,50 @@ def resolve_campaign(args: argparse.Namespace):
         data["cases"] = [c.strip() for c in args.cases.split(",") if c.strip()]
         data.pop("mcs", None)
         data.pop("demands", None)
+    if args.mcs:
+        try:
+            data["mcs"] = [[int(v) for v in args.mcs.split(",")]]
+        except ValueError:
+            raise CampaignError(f"--mcs {args.mcs}: expected comma-separated MCS indices, e.g. 0,0,1") from None
+        data.pop("cases", None)
+        data.pop("demands", None)
     if args.positions:
         data["positions"] = [p.strip() for p in args.positions.split(",") if p.strip()]
     return parse_campaign(data, base.source, base.base_dir)
 
 
+def extract_scene(args: argparse.Namespace) -> Path:
+    """Run the vision pipeline on --from-images and keep the scene in a file."""
+    import tempfile
+
+    from vision import scene_from_images
+    from vision.errors import VisionError
+
+    try:
+        scene = scene_from_images(args.from_images)
+    except VisionError as exc:
+        raise CampaignError(f"--from-images: {exc}") from exc
+    path = Path(tempfile.mkdtemp(prefix="vtopa-images-")) / "scene-from-images.json"
+    path.write_text(json.dumps(scene, indent=2))
+    return path
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     try:
-        campaign = resolve_campaign(args)
+        scene = extract_scene(args) if args.from_images else None
+        campaign = resolve_campaign(args, scene)
         executor = make_executor(args.executor, args.jobs, args.scheduler)
     except (CampaignError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     out = Path(args.out) if args.out else ROOT / "results" / campaign.name
+    if scene is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        kept = out / "scene-from-images.json"
+        kept.write_text(scene.read_text())
+        campaign = resolve_campaign(args, kept)  # the campaign names the kept copy
+        print(f"scene extracted from {args.from_images}: {kept}")
     print(f"campaign {campaign.name} -> {out}  ({executor.describe()})", flush=True)
     try:
         report = run_campaign(campaign, out, executor, show_progress=not args.no_progress,

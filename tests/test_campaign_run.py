@@ -142,3 +142,26 @@ def test_dask_local_cluster_gives_the_same_numbers(reference, tiny, tmp_path):
     assert manifest["invocations"][-1]["executor"]["executor"] == "dask"
     assert manifest["invocations"][-1]["executor"]["workers"] == 2
     pd.testing.assert_frame_equal(numbers(out), numbers(reference[0]))
+
+
+def test_from_images_runs_images_to_scene_to_optimiser_to_ns3(tmp_path):
+    views = tmp_path / "views"
+    render = subprocess.run([sys.executable, "-m", "vision", "render", str(REPO / "scenes" / "porto.json"),
+                             "-o", str(views), "--seed", "1"], capture_output=True, text=True, cwd=REPO)
+    assert render.returncode == 0, render.stderr
+    out = tmp_path / "from-images"
+    proc = run_cli("--from-images", str(views), "--positions", "optimal", "--runs", "1",
+                   "--duration", "1.2", "--out", str(out))
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    scene = json.loads((out / "scene-from-images.json").read_text())
+    assert len(scene["buildings"]) == 3 and len(scene["ues"]) >= 6
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["campaign"]["scenes"] == [str(out / "scene-from-images.json")]
+    assert manifest["runs_executed"] == 1
+    result = json.loads(next((out / "runs").glob("*.json")).read_text())
+    assert len(result["ues"]) == len(scene["ues"])
+
+
+def test_from_images_of_a_folder_without_views_is_a_clear_error(tmp_path):
+    proc = run_cli("--from-images", str(tmp_path), "--out", str(tmp_path / "o"))
+    assert proc.returncode == 2 and "views.json" in proc.stderr
