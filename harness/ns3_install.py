@@ -249,9 +249,9 @@ def _unpack(source: Source, dest: Path) -> Path:
     return find_ns3_tree(dest)
 
 
-def _first_error(log: Path, context: int = 30) -> str:
-    """The first compiler/CMake error of a build log, with some context."""
-    lines = log.read_text(errors="replace").splitlines()
+def first_error(text: str, context: int = 30) -> str:
+    """The first compiler/CMake error of a build's output, with some context."""
+    lines = text.splitlines()
     pattern = re.compile(r"(error:|CMake Error|FAILED:|fatal error|undefined reference)")
     for index, line in enumerate(lines):
         if pattern.search(line):
@@ -339,7 +339,7 @@ def build_ns3(source: Source, options: dict, jobs: int) -> Path:
                 shutil.rmtree(staging, ignore_errors=True)
                 raise BuildError(
                     f"ns-3 build step failed: {' '.join(cmd[:3])} ...\n"
-                    f"---- first error ----\n{_first_error(log_path)}\n---------------------\n"
+                    f"---- first error ----\n{first_error(log_path.read_text(errors='replace'))}\n---------------------\n"
                     f"Full log: {log_path}\nNothing was installed; the next run starts this build again."
                 )
     # Installed bindings expect the installed libraries one level up.

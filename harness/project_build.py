@@ -11,7 +11,7 @@ import os
 import subprocess
 from pathlib import Path
 
-from .ns3_install import REPO_ROOT, BuildError
+from .ns3_install import REPO_ROOT, BuildError, first_error
 
 SCRIPTS_SOURCE = REPO_ROOT / "ns3-scripts"
 SCRIPTS_BUILD = REPO_ROOT / "build" / "ns3-scripts"
@@ -60,7 +60,5 @@ def _run(cmd: list[str], step: str) -> None:
         log = SCRIPTS_BUILD / f"{step}.log"
         log.parent.mkdir(parents=True, exist_ok=True)
         log.write_text(proc.stdout + proc.stderr)
-        lines = (proc.stdout + proc.stderr).splitlines()
-        first = next((i for i, line in enumerate(lines) if "error" in line.lower()), max(0, len(lines) - 30))
-        excerpt = "\n".join(lines[max(0, first - 2): first + 30])
+        excerpt = first_error(proc.stdout + proc.stderr)
         raise BuildError(f"ns3-scripts {step} failed:\n{excerpt}\nFull log: {log}")

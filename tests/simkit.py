@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
+from scenes.polygon import points_in_polygon
+
 REPO = Path(__file__).resolve().parent.parent
 
 
@@ -66,17 +68,6 @@ def simulate(tmp_path: Path, doc: dict, name: str = "spec") -> dict:
     proc = cli_simulate(spec_path, out)
     assert proc.returncode == 0, proc.stderr
     return json.loads(out.read_text())
-
-
-def points_in_polygon(pts: np.ndarray, poly: np.ndarray) -> np.ndarray:
-    """Crossing-number test. pts : (m, 2), poly : (k, 2) -> (m,) bool."""
-    x, y = pts[:, 0:1], pts[:, 1:2]
-    ax, ay = poly[:, 0], poly[:, 1]
-    bx, by = np.roll(ax, -1), np.roll(ay, -1)
-    straddle = (ay > y) != (by > y)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        xcross = ax + (y - ay) * (bx - ax) / (by - ay)
-    return ((straddle & (x < xcross)).sum(axis=1) % 2) == 1
 
 
 def sampled_los(a, b, buildings: list[dict], step: float = 0.005) -> tuple[bool, int]:

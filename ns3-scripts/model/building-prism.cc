@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 namespace ns3
@@ -304,6 +305,23 @@ BuildingPrism::GetFootprintCentroid() const
         cy += (p.y + q.y) * w;
     }
     return Vector2D(cx / (3.0 * a), cy / (3.0 * a));
+}
+
+double
+BuildingPrism::FootprintGap(const BuildingPrism& other) const
+{
+    double best = std::numeric_limits<double>::infinity();
+    const auto& f = m_footprint;
+    const auto& g = other.m_footprint;
+    for (size_t i = 0; i < f.size(); ++i)
+    {
+        for (size_t j = 0; j < g.size(); ++j)
+        {
+            best = std::min(best, PointSegmentDistance(f[i], g[j], g[(j + 1) % g.size()]));
+            best = std::min(best, PointSegmentDistance(g[j], f[i], f[(i + 1) % f.size()]));
+        }
+    }
+    return best;
 }
 
 bool

@@ -66,6 +66,13 @@ class BuildingPrism
     Vector2D GetFootprintCentroid() const;
 
     /**
+     * \brief Shortest distance between this footprint's boundary and another's.
+     * \param other the other building
+     * \return the gap in metres (0 when the footprints touch)
+     */
+    double FootprintGap(const BuildingPrism& other) const;
+
+    /**
      * \brief Whether a point lies strictly inside the prism.
      * \param p the point
      * \return true when p is inside the footprint and 0 < z < height

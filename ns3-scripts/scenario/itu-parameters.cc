@@ -12,38 +12,6 @@ namespace ns3
 namespace vtopa
 {
 
-namespace
-{
-
-double
-PointSegmentDistance(const Vector2D& p, const Vector2D& a, const Vector2D& b)
-{
-    double dx = b.x - a.x;
-    double dy = b.y - a.y;
-    double len2 = dx * dx + dy * dy;
-    double t = len2 > 0 ? std::clamp(((p.x - a.x) * dx + (p.y - a.y) * dy) / len2, 0.0, 1.0) : 0.0;
-    return std::hypot(a.x + t * dx - p.x, a.y + t * dy - p.y);
-}
-
-/// Shortest distance between two footprints' boundaries (0 if they touch).
-double
-FootprintGap(const BuildingPrism& one, const BuildingPrism& two)
-{
-    double best = std::numeric_limits<double>::infinity();
-    const auto& f = one.GetFootprint();
-    const auto& g = two.GetFootprint();
-    for (size_t i = 0; i < f.size(); ++i)
-    {
-        for (size_t j = 0; j < g.size(); ++j)
-        {
-            best = std::min(best, PointSegmentDistance(f[i], g[j], g[(j + 1) % g.size()]));
-            best = std::min(best, PointSegmentDistance(g[j], f[i], f[(i + 1) % f.size()]));
-        }
-    }
-    return best;
-}
-
-} // namespace
 
 ItuParameters
 DeriveItuParameters(const std::vector<BuildingPrism>& buildings)
@@ -89,7 +57,7 @@ DeriveItuParameters(const std::vector<BuildingPrism>& buildings)
                 }
                 Vector2D cj = buildings[j].GetFootprintCentroid();
                 nearestCentroid = std::min(nearestCentroid, std::hypot(ci.x - cj.x, ci.y - cj.y));
-                nearestGap = std::min(nearestGap, FootprintGap(buildings[i], buildings[j]));
+                nearestGap = std::min(nearestGap, buildings[i].FootprintGap(buildings[j]));
             }
             separation += nearestCentroid;
             gap += nearestGap;
