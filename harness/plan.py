@@ -74,7 +74,9 @@ def run_key(spec: dict[str, Any], sim_id: str) -> str:
 
 
 def _demands(workload: Workload, scene_path: Path, scene_obj, cases_file: Path | None) -> dict[str, float]:
-    from scenes import VHT160_RATES_MBPS, SceneError, cases_path_for, load_cases
+    """Demands in Mbit/s per UE: a case of the scene's cases file, or an MCS
+    mix or explicit demands read by the same cases reader."""
+    from scenes import CASES_FORMAT, SceneError, cases_path_for, load_cases
 
     if workload.kind == "case":
         path = cases_file or cases_path_for(scene_path)
@@ -86,22 +88,12 @@ def _demands(workload: Workload, scene_path: Path, scene_obj, cases_file: Path |
             raise CampaignError(f"{path}: cases: no case {workload.value!r} (it has {', '.join(cases)}); "
                                 "add it there or choose another")
         return dict(cases[workload.value].demands_mbps)
-    if workload.kind == "mcs":
-        mix = workload.value
-        ids = scene_obj.ue_ids
-        if isinstance(mix, dict):
-            unknown = set(mix) - set(ids)
-            if unknown:
-                raise CampaignError(f"mcs mix {workload.name}: UEs {sorted(unknown)} are not in {scene_path}")
-            return {uid: VHT160_RATES_MBPS[m] for uid, m in mix.items()}
-        if len(mix) != len(ids):
-            raise CampaignError(f"mcs mix {workload.name}: {len(mix)} values for the {len(ids)} UEs of "
-                                f"{scene_path}; give one MCS index per UE in the scene's order")
-        return {uid: VHT160_RATES_MBPS[m] for uid, m in zip(ids, mix)}
-    unknown = set(workload.value) - set(scene_obj.ue_ids)
-    if unknown:
-        raise CampaignError(f"demands {workload.name}: UEs {sorted(unknown)} are not in {scene_path}")
-    return dict(workload.value)
+    key = "mcs" if workload.kind == "mcs" else "demands_mbps"
+    inline = {"format": CASES_FORMAT, "cases": {workload.name: {key: workload.value}}}
+    try:
+        return dict(load_cases(inline, scene_obj)[workload.name].demands_mbps)
+    except SceneError as exc:
+        raise CampaignError(f"{workload.kind} {workload.name} on {scene_path}: {exc}") from exc
 
 
 def make_plan(campaign: Campaign, sim_id: str,

@@ -92,13 +92,18 @@ def _in_venue(p: np.ndarray, venue: dict[str, tuple[float, float]]) -> str | Non
     return None
 
 
+def _entry_id(ctx: _Ctx, kind: str, i: int, entry: Any) -> tuple[str, str]:
+    """The id of ``kind[i]`` (an object with a non-empty string id) and where it is."""
+    if not isinstance(entry, Mapping):
+        raise ctx.fail(f"{kind}[{i}]", f"expected an object, got {type(entry).__name__}")
+    eid = entry.get("id")
+    if not isinstance(eid, str) or not eid:
+        raise ctx.fail(f"{kind}[{i}]", f'"id" must be a non-empty string, got {eid!r}')
+    return eid, f"{kind}[{i}] (id {eid!r})"
+
+
 def _building(ctx: _Ctx, i: int, b: Any, venue: dict) -> Building:
-    if not isinstance(b, Mapping):
-        raise ctx.fail(f"buildings[{i}]", f"expected an object, got {type(b).__name__}")
-    bid = b.get("id")
-    if not isinstance(bid, str) or not bid:
-        raise ctx.fail(f"buildings[{i}]", f'"id" must be a non-empty string, got {bid!r}')
-    where = f"buildings[{i}] (id {bid!r})"
+    bid, where = _entry_id(ctx, "buildings", i, b)
     corners = {}
     for key in ("bottom_corners", "top_corners"):
         raw = b.get(key)
@@ -167,12 +172,7 @@ def _building(ctx: _Ctx, i: int, b: Any, venue: dict) -> Building:
 
 
 def _ue(ctx: _Ctx, i: int, u: Any, venue: dict, buildings: list[Building]) -> UE:
-    if not isinstance(u, Mapping):
-        raise ctx.fail(f"ues[{i}]", f"expected an object, got {type(u).__name__}")
-    uid = u.get("id")
-    if not isinstance(uid, str) or not uid:
-        raise ctx.fail(f"ues[{i}]", f'"id" must be a non-empty string, got {uid!r}')
-    where = f"ues[{i}] (id {uid!r})"
+    uid, where = _entry_id(ctx, "ues", i, u)
     p = _point(ctx, f"{where}: position", u.get("position"), 3)
     if p[2] <= 0.0:
         raise ctx.fail(f"{where}: position[2]",

@@ -181,12 +181,16 @@ def world(draw):
 point = st.tuples(st.floats(-5, 105), st.floats(-5, 105), st.floats(0.5, 60))
 
 
+def ends(segs) -> tuple[np.ndarray, np.ndarray]:
+    """Segments [(a, b), ...] as start and end arrays, (n, 3) each."""
+    return np.array([s[0] for s in segs], float), np.array([s[1] for s in segs], float)
+
+
 @settings(max_examples=60, deadline=None)
 @given(world(), st.lists(st.tuples(point, point), min_size=1, max_size=40))
 def test_vectorised_equals_scalar_reference(prisms, segs):
     t = tris(*prisms)
-    a = np.array([s[0] for s in segs], float)
-    b = np.array([s[1] for s in segs], float)
+    a, b = ends(segs)
     expect = np.array([ref_blocked(x, y, prisms) for x, y in zip(a, b)])
     assert np.array_equal(segments_blocked(a, b, t), expect)
     # The shared-origin path (used by line_of_sight) agrees too.
@@ -211,8 +215,7 @@ def test_los_is_symmetric(prisms, uavs, ues):
 def test_segment_above_the_tallest_roof_is_los(prisms, segs, lift):
     t = tris(*prisms)
     top = max(h for _, h in prisms)
-    a = np.array([s[0] for s in segs], float)
-    b = np.array([s[1] for s in segs], float)
+    a, b = ends(segs)
     a[:, 2] = top + lift + (a[:, 2] % 5)
     b[:, 2] = top + lift + (b[:, 2] % 7)
     assert not segments_blocked(a, b, t).any()
@@ -222,8 +225,7 @@ def test_segment_above_the_tallest_roof_is_los(prisms, segs, lift):
 @given(world(), st.lists(st.tuples(point, point), min_size=1, max_size=20))
 def test_a_point_well_inside_a_prism_means_blocked(prisms, segs):
     t = tris(*prisms)
-    a = np.array([s[0] for s in segs], float)
-    b = np.array([s[1] for s in segs], float)
+    a, b = ends(segs)
     got = segments_blocked(a, b, t)
     s = np.linspace(0.0, 1.0, 201)
     for i in range(len(a)):
