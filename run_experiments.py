@@ -53,7 +53,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--from-images", metavar="DIR", help="extract the scene from an image set (views.json "
                         "and its images, see docs/vision.md) and run the campaign on it; without --mcs every "
                         "extracted UE demands MCS 0 (use case A)")
-    parser.add_argument("--positions", help="comma-separated positions, e.g. optimal,left,up")
+    parser.add_argument("--positions", help="comma-separated positions, e.g. optimal,rltopa,left,up "
+                                             "(optimal = the campaign's optimiser method; rltopa, "
+                                             "pso, exhaustive, centroid = that method's answer)")
     parser.add_argument("--name", help="campaign name (names the default results directory)")
     parser.add_argument("--timeout", type=float, help="wall-time limit per run in seconds")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -145,7 +147,8 @@ def main(argv: list[str] | None = None) -> int:
         cols = ["workload", "position", "runs", "median_throughput_mbps", "median_delay_ms", "los_ues", "ues"]
         print("\n" + aggregate.to_markdown(report.summary[cols]))
     if report.headline is not None and not report.headline.empty:
-        print("largest median gains of the optimal position (paper's 'up to' numbers beside):")
+        print("largest median gains of each optimiser's position (reference) over the offsets, "
+              "the paper's 'up to' numbers beside:")
         print(aggregate.to_markdown(report.headline.drop(columns=["scene", "radio"])))
     for failure in report.failures:
         print(f"FAILED {failure['workload']}/{failure['position']}/run {failure['run']}: {failure['message']}")

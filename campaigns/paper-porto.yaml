@@ -4,10 +4,11 @@ format: vtopa-campaign/1
 name: paper-porto
 description: >-
   Use cases A, B and C on the shipped Porto-like block: 30 runs at VTOPA's
-  position and 10 m left, right, front, back and up.
+  position, at RLTOPA's (the paper's RL baseline) and 10 m left, right,
+  front, back and up of VTOPA's.
 scenes: [../scenes/porto.json]
 cases: [A, B, C]
-positions: [optimal, left, right, front, back, up]
+positions: [optimal, rltopa, left, right, front, back, up]
 offset_m: 10
 optimizer: {method: pso, model: paper, seed: 0}
 runs: 30

@@ -16,6 +16,13 @@ PAPER_HEADLINES = {
     "B": {"throughput_gain_pct": 38.0, "delay_reduction_pct": 40.0},
     "C": {"throughput_gain_pct": 38.0, "delay_reduction_pct": 35.0},
 }
+#: The same for RLTOPA's position (Section 5.2 gives B's two numbers and C's delay).
+PAPER_RLTOPA_HEADLINES = {
+    "B": {"throughput_gain_pct": 32.0, "delay_reduction_pct": 25.0},
+    "C": {"delay_reduction_pct": 22.0},
+}
+#: Paper headline numbers by the position they describe.
+PAPER_BY_REFERENCE = {"optimal": PAPER_HEADLINES, "rltopa": PAPER_RLTOPA_HEADLINES}
 
 RUN_COLUMNS = ["key", "scene", "workload", "radio", "position", "run", "uav_x", "uav_y", "uav_z",
                "throughput_mbps", "offered_mbps", "mean_delay_ms", "tx_packets", "rx_packets",
@@ -87,8 +94,8 @@ def improvement_table(runs: pd.DataFrame, reference: str = "optimal", n_boot: in
         for position, other in group.groupby("position", sort=False):
             if position == reference:
                 continue
-            row = {"scene": scene, "workload": workload, "radio": radio, "position": position,
-                   "runs_optimal": len(ref), "runs_other": len(other)}
+            row = {"scene": scene, "workload": workload, "radio": radio, "reference": reference,
+                   "position": position, "runs_optimal": len(ref), "runs_other": len(other)}
             for metric, better, label in (("throughput_mbps", True, "throughput_gain"),
                                           ("mean_delay_ms", False, "delay_reduction")):
                 a, b = ref[metric].to_numpy(float), other[metric].to_numpy(float)
@@ -101,14 +108,29 @@ def improvement_table(runs: pd.DataFrame, reference: str = "optimal", n_boot: in
     return pd.DataFrame(rows)
 
 
-def headline_table(improvement: pd.DataFrame) -> pd.DataFrame:
-    """'Up to' gains per workload (the largest over the other positions, by
-    median), beside the paper's numbers where the workload is one of A-C."""
+def improvement_tables(runs: pd.DataFrame, references: Iterable[str] = ("optimal",),
+                       n_boot: int = 2000, seed: int = 0) -> pd.DataFrame:
+    """:func:`improvement_table` for each reference position (e.g. VTOPA's and
+    RLTOPA's), stacked; the column ``reference`` says which."""
+    parts = [improvement_table(runs, r, n_boot, seed) for r in references]
+    parts = [p for p in parts if not p.empty]
+    return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
+
+
+def headline_table(improvement: pd.DataFrame, compared: Iterable[str] | None = None) -> pd.DataFrame:
+    """'Up to' gains per workload and reference position (the largest over the
+    ``compared`` positions, by median; default all others), beside the paper's
+    numbers for VTOPA's ("optimal") and RLTOPA's ("rltopa") positions in A-C."""
+    if "reference" not in improvement:
+        improvement = improvement.assign(reference="optimal")
+    if compared is not None:
+        improvement = improvement[improvement["position"].isin(list(compared))]
     rows = []
-    for (scene, workload, radio), g in improvement.groupby(["scene", "workload", "radio"], sort=False):
-        paper = PAPER_HEADLINES.get(str(workload), {})
+    for (scene, workload, radio, reference), g in improvement.groupby(
+            ["scene", "workload", "radio", "reference"], sort=False):
+        paper = PAPER_BY_REFERENCE.get(str(reference), {}).get(str(workload), {})
         rows.append({
-            "scene": scene, "workload": workload, "radio": radio,
+            "scene": scene, "workload": workload, "radio": radio, "reference": reference,
             "up_to_throughput_gain_pct": g["median_throughput_gain_pct"].max(),
             "vs_position_throughput": g.loc[g["median_throughput_gain_pct"].idxmax(), "position"]
             if g["median_throughput_gain_pct"].notna().any() else None,

@@ -31,17 +31,24 @@ OFFSETS = {
     "up": (0.0, 0.0, 1.0),
     "down": (0.0, 0.0, -1.0),
 }
-METHODS = ("pso", "exhaustive", "centroid")
+def _methods() -> tuple[str, ...]:
+    from optimizer.methods import METHODS as registry
+    return tuple(registry)
+
+
+#: The optimiser's methods a position may name (its registry).
+METHODS = _methods()
 
 #: The paper's evaluation (Section 5.2): the default of run_experiments.py.
 DEFAULT_CAMPAIGN: dict[str, Any] = {
     "format": FORMAT,
     "name": "paper-porto",
     "description": "The paper's evaluation on the shipped Porto-like block: use cases A, B and C, "
-                   "30 runs at VTOPA's position and 10 m left, right, front, back and up.",
+                   "30 runs at VTOPA's position, at RLTOPA's and 10 m left, right, front, back "
+                   "and up of VTOPA's.",
     "scenes": ["scenes/porto.json"],
     "cases": ["A", "B", "C"],
-    "positions": ["optimal", "left", "right", "front", "back", "up"],
+    "positions": ["optimal", "rltopa", "left", "right", "front", "back", "up"],
     "offset_m": 10.0,
     "optimizer": {"method": "pso", "model": "paper", "seed": 0},
     "runs": 30,
@@ -76,6 +83,7 @@ class Position:
     base: str | None = None
     offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
     at: tuple[float, float, float] | None = None
+    options: tuple[tuple[str, Any], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -173,10 +181,16 @@ def _position(source: str, i: int, entry: Any, offset_m: float) -> Position:
         if not isinstance(at, (list, tuple)) or len(at) != 3:
             raise _fail(source, f"{where}.at", "expected [x, y, z]")
         return Position(name, "at", at=tuple(_number(source, f"{where}.at", v) for v in at))
-    if keys == {"method"}:
+    if keys in ({"method"}, {"method", "options"}):
         if entry["method"] not in METHODS:
             raise _fail(source, f"{where}.method", f"unknown method {entry['method']!r}; choose one of {', '.join(METHODS)}")
-        return Position(name, "method", method=entry["method"])
+        options = entry.get("options") or {}
+        if not isinstance(options, Mapping) or not all(isinstance(k, str) for k in options):
+            raise _fail(source, f"{where}.options", "expected a mapping of method options, e.g. "
+                        "{episodes: 400} for rltopa (see python -m optimizer --help)")
+        _check_method_options(source, f"{where}.options", entry["method"], options)
+        return Position(name, "method", method=entry["method"],
+                        options=tuple(sorted((str(k), _freeze(v)) for k, v in options.items())))
     if keys <= {"from", "offset"} and "offset" in keys:
         off = entry["offset"]
         if not isinstance(off, (list, tuple)) or len(off) != 3:
@@ -184,7 +198,22 @@ def _position(source: str, i: int, entry: Any, offset_m: float) -> Position:
         base = entry.get("from", "optimal")
         return Position(name, "offset", base=str(base),
                         offset=tuple(_number(source, f"{where}.offset", v) for v in off))
-    raise _fail(source, where, "expected exactly one of: at, method, or offset (with optional from)")
+    raise _fail(source, where, "expected exactly one of: at, method (with optional options), "
+                "or offset (with optional from)")
+
+
+def _freeze(v: Any) -> Any:
+    return tuple(v) if isinstance(v, list) else v
+
+
+def _check_method_options(source: str, where: str, method: str, options: Mapping[str, Any]) -> None:
+    """Unknown option names fail here, before any simulation, not in the planner."""
+    from optimizer import pso, rltopa
+    known = {"pso": pso.TABLE1, "rltopa": rltopa.DEFAULTS}.get(method, {})
+    bad = sorted(set(options) - set(known))
+    if bad:
+        raise _fail(source, f"{where}.{bad[0]}", f"unknown option for {method}; known: "
+                    f"{', '.join(known) if known else 'none'}")
 
 
 def parse_campaign(data: Mapping[str, Any], source: str = "<campaign>", base_dir: Path | None = None) -> Campaign:

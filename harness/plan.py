@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
-from .campaign import Campaign, CampaignError, Workload
+from .campaign import Campaign, CampaignError, Position, Workload
 from .project_build import SCRIPTS_SOURCE
 
 SPEC_FORMAT = "vtopa-run/1"
@@ -48,6 +48,7 @@ class Plan:
     runs: list[PlannedRun]
     groups: list[Group]
     simulator_id: str
+    positions: list[Position] = field(default_factory=list)
 
 
 def canonical(obj: Any) -> str:
@@ -96,6 +97,20 @@ def _demands(workload: Workload, scene_path: Path, scene_obj, cases_file: Path |
         raise CampaignError(f"{workload.kind} {workload.name} on {scene_path}: {exc}") from exc
 
 
+def _placement_key(pos: Position, opt: dict[str, Any]) -> str:
+    """Placements are shared by positions with the same method and options."""
+    method = pos.method or opt["method"]
+    return method if not pos.options else f"{method}:{canonical(pos.options)}"
+
+
+def _methods_needed(campaign: Campaign) -> dict[str, tuple[str, dict[str, Any]]]:
+    """Placement key -> (method, options) for every method position, sorted by key."""
+    opt = campaign.optimizer
+    out = {_placement_key(p, opt): (p.method or opt["method"], dict(p.options))
+           for p in campaign.positions if p.kind == "method"}
+    return dict(sorted(out.items()))
+
+
 def make_plan(campaign: Campaign, sim_id: str,
               progress: Callable[[str], None] = lambda message: None) -> Plan:
     """Resolve every scene x workload x radio variant x position x run."""
@@ -116,16 +131,20 @@ def make_plan(campaign: Campaign, sim_id: str,
             demands = _demands(workload, scene_path, scene_obj, campaign.cases_file)
             for radio_index, radio in enumerate(campaign.radio):
                 group = Group(scene_label, workload.name, radio_index, demands, {})
-                methods_needed = {p.method or opt["method"] for p in campaign.positions if p.kind == "method"}
-                for method in sorted(methods_needed):
-                    progress(f"optimising {scene_label} {workload.name} with {method}")
-                    placement = place(scene_obj, demands, method=method, model=opt["model"],
-                                      seed=int(opt.get("seed", 0)),
-                                      nlos_loss_db=float(opt.get("nlos_loss_db", 20.0)))
-                    group.placements[method] = placement.to_dict()
+                for key, (method, options) in _methods_needed(campaign).items():
+                    progress(f"optimising {scene_label} {workload.name} with {key}")
+                    try:
+                        placement = place(scene_obj, demands, method=method, model=opt["model"],
+                                          seed=int(opt.get("seed", 0)),
+                                          nlos_loss_db=float(opt.get("nlos_loss_db", 20.0)),
+                                          **options)
+                    except ValueError as exc:
+                        raise CampaignError(f"{campaign.source}: {scene_label} {workload.name}: "
+                                            f"method {key}: {exc}") from exc
+                    group.placements[key] = placement.to_dict()
                 for pos in campaign.positions:
                     if pos.kind == "method":
-                        xyz = group.placements[pos.method or opt["method"]]["position"]
+                        xyz = group.placements[_placement_key(pos, opt)]["position"]
                     elif pos.kind == "at":
                         xyz = list(pos.at)
                     else:
@@ -161,4 +180,4 @@ def make_plan(campaign: Campaign, sim_id: str,
                             spec["radio"] = radio
                         runs.append(PlannedRun(run_key(spec, sim_id), spec, scene_label, workload.name,
                                                radio_index, name, run))
-    return Plan(runs, groups, sim_id)
+    return Plan(runs, groups, sim_id, list(campaign.positions))

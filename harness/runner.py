@@ -141,14 +141,20 @@ def write_outputs(plan: Plan, store: ResultStore, out_dir: Path, report: Report)
     ues.to_csv(tables / "ues.csv", index=False)
     report.summary = aggregate.summary_table(runs)
     report.summary.to_csv(tables / "summary.csv", index=False)
-    improvement = aggregate.improvement_table(runs)
+    # Each optimiser's position is compared with every other; the headline
+    # ("up to") compares it with the fixed and offset positions only, as the paper does.
+    methods = [p.name for p in plan.positions if p.kind == "method"]
+    improvement = aggregate.improvement_tables(runs, methods or ["optimal"])
     improvement.to_csv(tables / "improvement.csv", index=False)
-    report.headline = aggregate.headline_table(improvement) if not improvement.empty else pd.DataFrame()
+    others = [p.name for p in plan.positions if p.kind != "method"]
+    report.headline = (aggregate.headline_table(improvement, others or None)
+                       if not improvement.empty else pd.DataFrame())
     report.headline.to_csv(tables / "headline.csv", index=False)
     prediction = aggregate.prediction_table(plan.groups, ues)
     prediction.to_csv(tables / "prediction.csv", index=False)
     md = ["# Results", "", "## Per position", "", aggregate.to_markdown(report.summary),
-          "## Improvement of the optimal position (% , 95 % bootstrap CI over runs)", "",
+          "## Improvement of each optimiser's position over the others (%, 95 % bootstrap CI "
+          "over runs)", "",
           aggregate.to_markdown(_compact_improvement(improvement)),
           "## Largest gains beside the paper's headline numbers", "", aggregate.to_markdown(report.headline),
           "## Optimiser's prediction vs ns-3", "", aggregate.to_markdown(prediction, ".2f")]
@@ -165,7 +171,8 @@ def write_outputs(plan: Plan, store: ResultStore, out_dir: Path, report: Report)
 def _compact_improvement(improvement: pd.DataFrame) -> pd.DataFrame:
     if improvement.empty:
         return improvement
-    out = improvement[["scene", "workload", "radio", "position", "runs_optimal", "runs_other"]].copy()
+    out = improvement[["scene", "workload", "radio", "reference", "position", "runs_optimal",
+                       "runs_other"]].copy()
     for col, label in (("median_throughput_gain", "thr gain median"), ("mean_throughput_gain", "thr gain mean"),
                        ("median_delay_reduction", "delay red. median"), ("mean_delay_reduction", "delay red. mean")):
         out[label] = [f"{v:+.1f} [{lo:+.1f}, {hi:+.1f}]" if pd.notna(v) else "n/a"

@@ -63,7 +63,7 @@ def _placement(problem: Problem, point: np.ndarray, method: str, res: MethodResu
     g = problem.grid
     extra = {"mcs_table": mcs.SOURCE, "demand_total_mbps": float(problem.demands.sum())}
     if res is not None and res.info:
-        extra["pso"] = {k: v for k, v in res.info.items()}
+        extra[method] = dict(res.info)
     return Placement(
         method=method, position=point, aggregate_mbps=float(ev.R[0]),
         optimal_positions=ties, pa_ues=[names[j] for j in problem.pa.ues],

@@ -13,6 +13,7 @@ from scenes import SceneError, cases_path_for, load_cases, load_scene
 from . import mcs
 from .api import evaluate_at, place
 from .links import MODELS
+from . import rltopa
 from .methods import METHODS
 
 
@@ -42,9 +43,49 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--count-ties", action="store_true",
                     help="also count the whole tied set for pso/centroid (one exhaustive "
                          "evaluation, ~1-3 s on porto)")
-    ap.add_argument("--plot", type=Path, help="write a top-view figure (PNG) here")
+    ap.add_argument("--plot", type=Path, help="write a top-view figure (PNG) here; with "
+                                              "--method rltopa also the training curve, "
+                                              "as <name>-training.png")
     ap.add_argument("--json", action="store_true", help="print vtopa-placement/1 JSON")
+    rl = ap.add_argument_group("RLTOPA options (--method rltopa; defaults in "
+                               "optimizer/rltopa.py)")
+    for flag, key, kind, text in RLTOPA_FLAGS:
+        rl.add_argument(flag, dest=f"rl_{key}", type=kind, default=None,
+                        help=f"{text} (default {rltopa.DEFAULTS[key]})")
+    rl.add_argument("--start", dest="rl_start", default=None,
+                    help="start position X,Y,Z of every episode (default: the centroid "
+                         "method's position); must lie inside the UE spheres' intersection")
     return ap
+
+
+#: (flag, option, type, help) of the RLTOPA options on the command line.
+RLTOPA_FLAGS = [
+    ("--episodes", "episodes", int, "training episodes"),
+    ("--steps", "steps", int, "moves per episode"),
+    ("--learning-rate", "learning_rate", float, "Q-learning step size"),
+    ("--gamma", "gamma", float, "discount factor"),
+    ("--epsilon-start", "epsilon_start", float, "exploration rate at the first episode"),
+    ("--epsilon-end", "epsilon_end", float, "final exploration rate"),
+    ("--explore-fraction", "explore_fraction", float,
+     "fraction of the episodes over which epsilon falls linearly"),
+    ("--planning-sweeps", "planning_sweeps", int,
+     "Dyna-Q value-iteration sweeps over the transitions seen, after each episode"),
+]
+
+
+def _method_options(args: argparse.Namespace) -> dict[str, object]:
+    opts = {k[3:]: v for k, v in vars(args).items() if k.startswith("rl_") and v is not None}
+    if opts and args.method != "rltopa":
+        flags = ", ".join(f"--{k.replace('_', '-')}" for k in opts)
+        raise SystemExit(f"{flags}: RLTOPA options need --method rltopa")
+    if "start" in opts:
+        try:
+            xyz = [float(v) for v in str(opts["start"]).split(",")]
+            assert len(xyz) == 3
+        except (ValueError, AssertionError):
+            raise SystemExit(f"--start: expected X,Y,Z, got {opts['start']!r}")
+        opts["start"] = xyz
+    return opts
 
 
 def _demands(args: argparse.Namespace, scene) -> dict[str, float]:
@@ -75,6 +116,7 @@ def _demands(args: argparse.Namespace, scene) -> dict[str, float]:
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
+        options = _method_options(args)
         scene = load_scene(args.scene)
         demands = _demands(args, scene)
         if args.at is not None:
@@ -88,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             result = place(scene, demands, method=args.method, model=args.model,
                            seed=args.seed, count_ties=args.count_ties,
-                           nlos_loss_db=args.nlos_loss_db)
+                           nlos_loss_db=args.nlos_loss_db, **options)
     except (SceneError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -97,6 +139,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.plot is not None:
         from .plotting import plot_placement
         plot_placement(scene, result, args.plot)
+        if "rltopa" in result.extra:
+            from .plotting import plot_training
+            curve_png = plot_training(result, args.plot.with_name(args.plot.stem + "-training.png"))
     try:
         if args.json:
             print(json.dumps(result.to_dict(), indent=2))
@@ -104,6 +149,8 @@ def main(argv: list[str] | None = None) -> int:
             print(result.to_table())
             if args.plot is not None:
                 print(f"figure: {args.plot}")
+                if "rltopa" in result.extra:
+                    print(f"training curve: {curve_png}")
         sys.stdout.flush()
     except BrokenPipeError:  # e.g. piped into head
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

@@ -7,6 +7,8 @@ shared, so a new method is one function added to :data:`METHODS`.
 * ``pso``: the paper's PSO (Table 1) over the valid positions of P_a.
 * ``exhaustive``: every valid position; the true optimum over the grid.
 * ``centroid``: the UEs' centroid at the lowest valid height (a baseline).
+* ``rltopa``: the paper's RL baseline, Q-learning on RLTOPA's MDP
+  (:mod:`optimizer.rltopa`).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import pso as pso_mod
+from . import rltopa as rltopa_mod
 from .problem import Problem, order
 
 
@@ -88,8 +91,32 @@ def centroid(problem: Problem, seed: int = 0, **_: object) -> MethodResult:
     return MethodResult(best=best, ties=np.array([best]), evaluations=1)
 
 
+def rltopa(problem: Problem, seed: int = 0, **options: object) -> MethodResult:
+    """RLTOPA's agent; ``options`` override :data:`optimizer.rltopa.DEFAULTS`.
+
+    ``evaluations`` counts the distinct positions whose reward the agent used.
+    """
+    res = rltopa_mod.train(problem, np.random.default_rng(seed), **options)
+    pts = problem.grid.points
+    opts = dict(rltopa_mod.DEFAULTS)
+    opts.update(options)
+    info = {
+        "options": {k: (list(v) if isinstance(v, tuple) else v) for k, v in opts.items()},
+        "start": [float(v) for v in pts(np.array([res.start_idx]))[0]],
+        "final_reward": round(res.final_reward, 6),
+        "best_seen": [float(v) for v in pts(np.array([res.best_seen_idx]))[0]],
+        "best_seen_reward": round(res.best_seen_reward, 6),
+        "steps_total": res.steps_total, "states_visited": res.states_visited,
+        "positions_scored": res.scored, "converged_episode": res.converged_episode,
+        "curve": res.curve.to_dict(),
+    }
+    return MethodResult(best=res.final_idx, ties=np.array([res.final_idx]),
+                        evaluations=res.queried, info=info)
+
+
 METHODS: dict[str, Callable[..., MethodResult]] = {
     "pso": pso,
     "exhaustive": exhaustive,
     "centroid": centroid,
+    "rltopa": rltopa,
 }

@@ -101,6 +101,14 @@ class Placement:
                      f"search space (same R and LoS count)")
         for q in self.optimal_positions[:5]:
             lines.append(f"  ({q[0]:g}, {q[1]:g}, {q[2]:g})")
+        rl = self.extra.get("rltopa")
+        if rl:
+            o = rl["options"]
+            st = rl["start"]
+            lines.append(f"RLTOPA: {o['episodes']} episodes x {o['steps']} steps from "
+                         f"({st[0]:g}, {st[1]:g}, {st[2]:g}); final reward "
+                         f"{rl['final_reward']:.4f}, converged at episode "
+                         f"{rl['converged_episode']}; {rl['states_visited']} states visited")
         lines.append(f"candidates {self.candidates}, evaluated {self.evaluations}, "
                      f"{self.seconds * 1000:.0f} ms")
         return "\n".join(lines)

@@ -78,3 +78,36 @@ def plot_placement(scene: Scene, placement: Placement, out: str | Path) -> Path:
     fig.savefig(out, dpi=120, bbox_inches="tight")
     plt.close(fig)
     return out
+
+
+def plot_training(placement: Placement, out: str | Path) -> Path:
+    """RLTOPA's training curve: per-episode mean reward, the greedy policy's reward, epsilon."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    info = placement.extra["rltopa"]
+    c = info["curve"]
+    ep = np.arange(1, len(c["episode_mean_reward"]) + 1)
+    fig, ax = plt.subplots(figsize=(7.5, 4.2))
+    ax.plot(ep, c["episode_mean_reward"], color="tab:blue", lw=0.8, alpha=0.6,
+            label="episode mean reward")
+    ax.plot(c["greedy_episode"], c["greedy_reward"], "o-", color="tab:orange", ms=3,
+            label="greedy policy's final reward")
+    conv = info.get("converged_episode")
+    if conv:
+        ax.axvline(conv, color="0.5", ls=":", lw=1, label=f"converged (episode {conv})")
+    ax.set_xlabel("episode")
+    ax.set_ylabel("reward  0.8 nLoS/N + 0.2 thr/demand")
+    ax2 = ax.twinx()
+    ax2.plot(ep, c["epsilon"], color="tab:gray", ls="--", lw=0.8)
+    ax2.set_ylabel("epsilon (dashed)", color="tab:gray")
+    ax2.set_ylim(0, 1.05)
+    ax.legend(loc="lower right", fontsize=8)
+    case = placement.extra.get("case")
+    ax.set_title(f"RLTOPA training on {placement.scene}{' case ' + case if case else ''}, "
+                 f"seed {placement.seed}", fontsize=10)
+    out = Path(out)
+    fig.savefig(out, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    return out

@@ -19,7 +19,7 @@ def write(tmp_path, text: str, name: str = "c.yaml"):
 def test_default_campaign_is_the_papers_evaluation():
     c = default_campaign()
     assert [w.name for w in c.workloads] == ["A", "B", "C"]
-    assert [p.name for p in c.positions] == ["optimal", "left", "right", "front", "back", "up"]
+    assert [p.name for p in c.positions] == ["optimal", "rltopa", "left", "right", "front", "back", "up"]
     assert c.runs == 30
     offsets = {p.name: p.offset for p in c.positions if p.kind == "offset"}
     assert offsets == {"left": (0, -10, 0), "right": (0, 10, 0), "front": (10, 0, 0),
@@ -48,12 +48,33 @@ positions:
   - centroid
   - {{name: fixed, at: [50, 50, 40]}}
   - {{name: higher, from: centroid, offset: [0, 0, 5]}}
+  - rltopa
+  - {{name: rl-short, method: rltopa, options: {{episodes: 20, start: [50, 50, 40]}}}}
 radio: [{{}}, {{tx_power_dbm: 15}}]
 """)
     c = load_campaign(path)
     assert [w.kind for w in c.workloads] == ["mcs", "mcs", "demands"]
-    assert [p.kind for p in c.positions] == ["method", "method", "at", "offset"]
+    assert [p.kind for p in c.positions] == ["method", "method", "at", "offset", "method", "method"]
+    assert dict(c.positions[-1].options) == {"episodes": 20, "start": (50, 50, 40)}
     assert len(c.radio) == 2
+
+
+def test_method_options_give_their_own_placement():
+    """Two RLTOPA positions with different options are two placements; the same
+    method without options is shared."""
+    from harness.plan import make_plan
+
+    c = parse_campaign({"format": "vtopa-campaign/1", "cases": ["A"], "runs": 1,
+                        "positions": ["optimal", "rltopa",
+                                      {"name": "rl-short", "method": "rltopa",
+                                       "options": {"episodes": 30, "steps": 40}},
+                                      {"name": "vtopa", "method": "pso"}]})
+    plan = make_plan(c, "sim")
+    g = plan.groups[0]
+    assert sorted(g.placements) == ["pso", 'rltopa', 'rltopa:[["episodes",30],["steps",40]]']
+    assert g.placements['rltopa:[["episodes",30],["steps",40]]']["rltopa"]["options"]["episodes"] == 30
+    assert g.positions["optimal"] == g.positions["vtopa"]
+    assert len(plan.runs) == 4
 
 
 @pytest.mark.parametrize(
@@ -70,6 +91,10 @@ radio: [{{}}, {{tx_power_dbm: 15}}]
         ("format: vtopa-campaign/1\n", ["cases", "no traffic"]),
         ("format: vtopa-campaign/1\ncases: [A]\noptimizer: {method: magic}\n", ["optimizer.method"]),
         ("format: vtopa-campaign/1\ncases: [A\n", ["not valid YAML"]),
+        ("format: vtopa-campaign/1\ncases: [A]\npositions: [optimal, {name: r, method: rltopa, "
+         "options: {episdes: 3}}]\n", ["positions[1].options.episdes", "known: episodes"]),
+        ("format: vtopa-campaign/1\ncases: [A]\npositions: [optimal, {name: r, method: rltopa, "
+         "options: 3}]\n", ["positions[1].options", "mapping"]),
     ],
 )
 def test_invalid_campaign_names_file_and_field(tmp_path, body, needles):
