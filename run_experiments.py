@@ -59,6 +59,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--name", help="campaign name (names the default results directory)")
     parser.add_argument("--timeout", type=float, help="wall-time limit per run in seconds")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--prune", action="store_true",
+                        help="when every run is done, delete stored runs this campaign does not "
+                             "name (results of an older simulator build or dropped parameters)")
     return parser.parse_args(argv)
 
 
@@ -132,7 +135,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"campaign {campaign.name} -> {out}  ({executor.describe()})", flush=True)
     try:
         report = run_campaign(campaign, out, executor, show_progress=not args.no_progress,
-                              log=lambda m: print(m, flush=True), command=[sys.argv[0], *(argv or sys.argv[1:])])
+                              log=lambda m: print(m, flush=True), command=[sys.argv[0], *(argv or sys.argv[1:])],
+                              prune=args.prune)
     except CampaignError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

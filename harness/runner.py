@@ -218,7 +218,12 @@ def write_manifest(campaign: Campaign, plan: Plan | None, out_dir: Path, report:
 
 def run_campaign(campaign: Campaign, out_dir: Path, executor: LocalExecutor | DaskExecutor,
                  show_progress: bool = True, log: Callable[[str], None] = print,
-                 command: list[str] | None = None) -> Report:
+                 command: list[str] | None = None, prune: bool = False) -> Report:
+    """Plan, run what is missing, write the outputs and the manifest.
+
+    prune: once every run is done, delete stored runs the plan does not name
+    (an older simulator's or dropped parameters'); otherwise they are counted.
+    """
     started = time.time()
     out_dir.mkdir(parents=True, exist_ok=True)
     report = Report(out_dir)
@@ -232,6 +237,16 @@ def run_campaign(campaign: Campaign, out_dir: Path, executor: LocalExecutor | Da
         execute(plan, store, executor, campaign.timeout_s, report, show_progress)
         if not report.interrupted:
             write_outputs(plan, store, out_dir, report)
+            keep = {r.key for r in plan.runs}
+            if prune and not report.runs_failed:
+                removed = store.prune(keep)
+                if removed:
+                    log(f"pruned {removed} stored runs that this campaign does not name")
+            else:
+                stale = len(store.stale_keys(keep))
+                if stale:
+                    log(f"{stale} stored runs in {out_dir} are not part of this campaign "
+                        "(another simulator build or other parameters); --prune removes them")
     finally:
         write_manifest(campaign, plan, out_dir, report, executor.describe(), started, command or sys.argv)
     return report

@@ -68,3 +68,19 @@ class ResultStore:
     def load_failure(self, key: str) -> dict[str, Any] | None:
         path = self.failures / f"{key}.json"
         return json.loads(path.read_text()) if path.is_file() else None
+
+    def stale_keys(self, keep: set[str]) -> list[str]:
+        """Stored keys (runs, specs, failures) that ``keep`` does not name: results of an
+        older simulator or of parameters the campaign no longer has."""
+        found = {p.stem for d in (self.runs, self.specs, self.failures) if d.is_dir()
+                 for p in d.glob("*.json")}
+        return sorted(found - keep)
+
+    def prune(self, keep: set[str]) -> int:
+        """Delete every stored file whose key is not in ``keep``; the number of keys removed."""
+        stale = self.stale_keys(keep)
+        for key in stale:
+            for d in (self.runs, self.specs, self.failures):
+                (d / f"{key}.json").unlink(missing_ok=True)
+        return len(stale)
+

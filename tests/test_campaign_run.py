@@ -97,6 +97,23 @@ def test_rerun_reuses_everything(reference, tiny):
     assert len(manifest["invocations"]) == 2
 
 
+def test_stale_runs_are_reported_and_pruned_only_on_request(reference, tiny, tmp_path):
+    """Dropping a position leaves its stored runs: counted, and removed with --prune."""
+    import shutil
+
+    out = tmp_path / "copy"
+    shutil.copytree(reference[0], out)
+    proc = run_cli(str(tiny("smoke")), "--out", str(out), "--positions", "optimal,left")
+    assert proc.returncode == 0, proc.stderr
+    assert "4 stored runs" in proc.stdout and "--prune removes them" in proc.stdout
+    assert len(list((out / "runs").glob("*.json"))) == 12
+    proc = run_cli(str(tiny("smoke")), "--out", str(out), "--positions", "optimal,left", "--prune")
+    assert proc.returncode == 0, proc.stderr
+    assert "pruned 4 stored runs" in proc.stdout and "8 reused, 0 executed" in proc.stdout
+    assert len(list((out / "runs").glob("*.json"))) == 8
+    assert len(list((out / "specs").glob("*.json"))) == 8
+
+
 def test_killed_campaign_resumes_without_redoing_finished_runs(reference, tiny, tmp_path):
     out = tmp_path / "killed"
     proc = subprocess.Popen([sys.executable, str(REPO / "run_experiments.py"), "--no-progress", str(tiny("smoke")),
