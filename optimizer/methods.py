@@ -77,16 +77,19 @@ def pso(problem: Problem, seed: int = 0, **options: object) -> MethodResult:
 
 def centroid(problem: Problem, seed: int = 0, **_: object) -> MethodResult:
     """The UEs' centroid (x, y) at the lowest valid height; the closest valid position if
-    that column holds none."""
+    that column holds none.  Looks at that one column only (no array over all positions)."""
     c = problem.ue_pos[:, :2].mean(axis=0)
-    pts = problem.grid.points(problem.valid_idx)
-    col = np.all(np.abs(pts[:, :2] - np.round(c / problem.grid.step) * problem.grid.step)
-                 < 1e-9, axis=1)
-    if col.any():
-        j = np.flatnonzero(col)[np.argmin(pts[col, 2])]
-        best = int(problem.valid_idx[j])
-    else:
-        target = np.array([[c[0], c[1], problem.grid.bounds["z"][0]]])
+    g = problem.grid
+    target = np.array([[c[0], c[1], g.axes[2][0]]])
+    idx, inside = g.nearest_index(target)
+    best = -1
+    if inside[0]:
+        nz = g.shape[2]
+        base = int(idx[0]) - int(idx[0]) % nz          # the column's z = axes[2][0]
+        col = np.flatnonzero(problem.valid[base:base + nz])
+        if col.size:
+            best = base + int(col[0])
+    if best < 0:
         best = int(problem.snapper.snap(target)[0])
     return MethodResult(best=best, ties=np.array([best]), evaluations=1)
 
