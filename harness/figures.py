@@ -13,7 +13,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-STYLES = {"optimal": {"color": "black", "linewidth": 2.4, "zorder": 5}}
+#: VTOPA's position (optimal) and RLTOPA's stand out from the offsets, as in the paper.
+STYLES = {"optimal": {"color": "black", "linewidth": 2.4, "zorder": 5},
+          "rltopa": {"color": "tab:red", "linewidth": 2.0, "linestyle": "--", "zorder": 4}}
+LABELS = {"optimal": "VTOPA", "rltopa": "RLTOPA"}
 
 
 def ecdf(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -24,7 +27,7 @@ def ecdf(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _label(position: str, g: pd.DataFrame) -> str:
     row = g.iloc[0]
-    return f"{position} ({row.uav_x:g}, {row.uav_y:g}, {row.uav_z:g})"
+    return f"{LABELS.get(position, position)} ({row.uav_x:g}, {row.uav_y:g}, {row.uav_z:g})"
 
 
 def _plot(runs: pd.DataFrame, metric: str, complementary: bool, xlabel: str, title: str,
