@@ -15,7 +15,7 @@ import pandas as pd  # noqa: E402
 
 #: VTOPA's position (optimal) and RLTOPA's stand out from the offsets, as in the paper.
 STYLES = {"optimal": {"color": "black", "linewidth": 2.4, "zorder": 5},
-          "rltopa": {"color": "tab:red", "linewidth": 2.0, "linestyle": "--", "zorder": 4}}
+          "rltopa": {"color": "darkmagenta", "linewidth": 2.0, "linestyle": "--", "zorder": 4}}
 LABELS = {"optimal": "VTOPA", "rltopa": "RLTOPA"}
 
 
