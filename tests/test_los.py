@@ -164,7 +164,8 @@ def star_polygon(draw, cx=None, cy=None):
     angles = np.sort(np.array(draw(st.lists(st.floats(0, 2 * math.pi - 1e-3), min_size=k,
                                             max_size=k, unique=True))))
     gaps = np.diff(np.concatenate([angles, [angles[0] + 2 * math.pi]]))
-    if gaps.min() < 0.15:
+    # A gap of pi or more leaves the centre outside: the closing edge may cross others.
+    if gaps.min() < 0.15 or gaps.max() >= 0.9 * math.pi:
         angles = np.linspace(0, 2 * math.pi, k, endpoint=False) + angles[0]
     radii = np.array(draw(st.lists(st.floats(0.35, 1.0), min_size=k, max_size=k))) * r
     return np.column_stack([cx + radii * np.cos(angles), cy + radii * np.sin(angles)])
@@ -243,6 +244,7 @@ def test_a_point_well_inside_a_prism_means_blocked(prisms, segs):
 @given(star_polygon())
 def test_ear_clipping_covers_random_polygons(poly):
     tri = triangulate_polygon(poly)
-    assert len(tri) == len(poly) - 2
+    # k - 2 triangles, fewer when collinear vertices are dropped (no zero-area triangles)
+    assert len(tri) <= len(poly) - 2
     assert sum(abs(signed_area(poly[t])) for t in tri) == pytest.approx(abs(signed_area(poly)),
                                                                         rel=1e-9)
