@@ -16,6 +16,7 @@ from vision import scene_from_images
 from vision.__main__ import main
 from vision.extract import extract
 from vision.verify import visible_views
+from vision.randomscene import random_scene
 from vision.render import RenderOptions, render_scene
 from vision.score import score
 from vision.testscenes import hard_scene, small_scene
@@ -39,7 +40,9 @@ def runs(tmp_path_factory):
     cases = {"porto": (porto, RenderOptions(seed=1)),
              "porto-seed2": (porto, RenderOptions(seed=2)),
              "porto-seed3": (porto, RenderOptions(seed=3)),
-             "hard": (hard_scene, RenderOptions(seed=7, street_coloured=("B2",)))}
+             "hard": (hard_scene, RenderOptions(seed=7, street_coloured=("B2",))),
+             # a scene of the benchmark's generator that no parameter was tuned on
+             "random-302": (lambda: random_scene(302), RenderOptions(seed=302))}
     for name, (make, opt) in cases.items():
         if make is None:
             continue
@@ -56,11 +59,7 @@ def _run(runs, name):
     return runs[name]
 
 
-ALL = ["porto", "porto-seed2", "porto-seed3", "hard"]
-UE_GAP = pytest.mark.xfail(strict=True, reason=(
-    "known gap (docs/vision.md, Limitations): the classical detector misplaces or misses "
-    "a car straddling a shadow's edge, parked in a shaded corner or in a courtyard no "
-    "oblique view sees, and may split one car into two"))
+ALL = ["porto", "porto-seed2", "porto-seed3", "hard", "random-302"]
 
 
 @pytest.mark.parametrize("name", ALL)
@@ -78,12 +77,7 @@ def test_heights_within_1_m(runs, name):
     assert all(e is not None and abs(e) <= 1.0 for e in errs.values()), errs
 
 
-@pytest.mark.parametrize("name", [
-    "porto",
-    pytest.param("porto-seed2", marks=UE_GAP),
-    pytest.param("porto-seed3", marks=UE_GAP),
-    "hard",
-])
+@pytest.mark.parametrize("name", ALL)
 def test_every_ue_found_within_1_m_and_no_false_ue(runs, name):
     truth, ex, s, _ = _run(runs, name)
     assert s.ue_recall == 1.0 and s.ue_precision == 1.0, \
@@ -92,8 +86,8 @@ def test_every_ue_found_within_1_m_and_no_false_ue(runs, name):
 
 @pytest.mark.parametrize("name", ALL)
 def test_ue_detection_floor(runs, name):
-    """Until the target above is met: most UEs found, every match within 1 m,
-    false UEs a minority, the car against a wall (hard: UE1, UE3) found."""
+    """Every match within 1 m (the fit puts the box on the car, not beside it)
+    and the cars against a wall (hard: UE1, UE3) found."""
     truth, ex, s, _ = _run(runs, name)
     assert s.ue_recall >= 0.7 and s.ue_precision >= 0.6, (s.ue_recall, s.ue_precision)
     assert all(p["error_m"] <= 1.0 for p in s.ue_pairs)
@@ -120,11 +114,12 @@ def test_extracted_scene_is_accepted_by_the_scene_loader(runs):
         assert all(u.position[2] == 1.5 for u in sc.ues)
 
 
-def test_scene_from_images_is_the_pipeline(runs):
-    truth, ex, s, folder = _run(runs, "porto")
+def test_scene_from_images_is_the_pipeline_and_deterministic(runs):
+    truth, ex, s, folder = _run(runs, "hard")
     doc = scene_from_images(folder)
     assert doc["format"] == "vtopa-scene/1"
-    assert doc["buildings"] == ex.scene["buildings"] and doc["ues"] == ex.scene["ues"]
+    assert json.dumps(doc["buildings"]) == json.dumps(ex.scene["buildings"])
+    assert json.dumps(doc["ues"]) == json.dumps(ex.scene["ues"])
 
 
 def test_without_gsd_the_scale_comes_from_the_vehicles(runs, tmp_path):
@@ -173,9 +168,3 @@ def test_each_subcommand_has_help(cmd, capsys):
         main([cmd, "--help"])
     assert e.value.code == 0 and "usage" in capsys.readouterr().out
 
-
-def test_extraction_is_deterministic(runs):
-    truth, ex, s, folder = _run(runs, "hard")
-    again = extract(folder)
-    assert json.dumps(again.scene["buildings"]) == json.dumps(ex.scene["buildings"])
-    assert json.dumps(again.scene["ues"]) == json.dumps(ex.scene["ues"])

@@ -3,8 +3,10 @@
 Stages, one module each: ``views`` (the image-set format), ``camera`` (the
 projection), ``render`` (synthetic image sets with ground truth),
 ``footprints``, ``heights``, ``detect`` and ``scale`` (extraction),
-``verify`` (multi-view vehicle check), ``extract`` (the pipeline), ``score`` (accuracy against ground truth),
-``annotate`` (figures).  See docs/vision.md.
+``offground`` (where the views agree about the ground), ``carfit`` and
+``verify`` (multi-view vehicle fit and check), ``extract`` (the pipeline),
+``score`` (accuracy against ground truth), ``annotate`` (figures).
+See docs/vision.md.
 """
 from __future__ import annotations
 

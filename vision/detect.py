@@ -2,15 +2,20 @@
 
 Backends, chosen by name:
 
-* ``classical`` (default, OpenCV only, nothing to download): large cast
-  shadows are divided out; the ground is modelled by median filters larger
-  than a car with the buildings left out; pixels unlike the ground that are
-  not shadow (only darker than the ground, with its hue) nor vegetation are
-  object pixels; with a known scale a matched filter of rotated car-sized
-  boxes finds the vehicles (``_match_boxes``), each refitted to its blob
-  and offered to the caller's ``verify`` (the pipeline's multi-view check)
-  before it may suppress a neighbour; without a scale, car-shaped blobs
-  (size, aspect ratio, rectangularity) are returned for the scale estimate.
+* ``classical`` (default, OpenCV only, nothing to download): the ground is
+  modelled by median filters larger than a car with the buildings left
+  out; pixels unlike the ground that are not shadow (only darker than the
+  ground, with its hue) nor vegetation are object pixels, kept where they
+  are objects both with the large cast shadows divided out and without
+  (``_both_lightings``); where oblique views see the ground, whatever
+  disagrees with all of them stands on it and is object evidence too
+  (``offground``).  With a known scale a matched filter of rotated
+  car-sized boxes proposes candidates (``_match_boxes``), each refitted to
+  its blob and offered to the caller's ``verify`` (the pipeline's
+  multi-view fit, ``verify.VehicleCheck``), which may move and resize the
+  box, before it may suppress a neighbour; without a scale, car-shaped
+  blobs (size, aspect ratio, rectangularity) are returned for the scale
+  estimate.
 * ``yolo``: an Ultralytics YOLO model whose weights file you give
   (``--weights``); ``pip install ultralytics``.
 * ``roboflow``: the paper's hosted model through ``inference-sdk``; model id
@@ -57,6 +62,9 @@ SHADOW_MAX_OF_SUNLIT = 0.68    # shadow: at most this share of the sunlit ground
 MIN_VEHICLE_PX = 15            # without a scale, vehicles must be this long (gsd <= 0.3 m/px)
 BACKGROUND_M = 7.0            # median-filter size: larger than a car
 ROBOFLOW_CONFIDENCE = 0.05
+OFF_GROUND_DE = 6.0           # disagreeing (Delta E) with every view that sees it: not ground
+MAX_ROOF_SHARE = 0.2          # box share over an extracted footprint (its edge is dm off)
+REJECTED_RADIUS_M = 1.0       # a candidate this close to a rejected one is not checked again
 MAX_VEHICLE_M = 2.5           # a blob whose plane-sweep height is above this is not a car
 
 
@@ -70,6 +78,8 @@ class Detection:
     width_px: float
     confidence: float
     label: str = "car"
+    views: int = 0             # oblique views that confirmed it (multi-view fit), 0: top view only
+    shares: dict | None = None  # the multi-view fit's prediction shares (carfit)
 
 
 def _lab(img: np.ndarray) -> np.ndarray:
@@ -202,8 +212,8 @@ def deshadow(img: np.ndarray, buildings: np.ndarray | None, px: float
     return out, big.astype(bool), factor
 
 
-def vegetation(img: np.ndarray, px: float) -> np.ndarray:
-    """Tree crowns and lawns: green regions too wide to be a car, grown by 1.2 m.
+def green_areas(img: np.ndarray, px: float) -> np.ndarray:
+    """Tree crowns and lawns: green regions too wide to be a car (uint8 0/1).
 
     Opening with a disc wider than a car keeps crowns and removes a green car.
     """
@@ -211,9 +221,16 @@ def vegetation(img: np.ndarray, px: float) -> np.ndarray:
     chrom = rgb / rgb.sum(axis=2, keepdims=True)
     exg = 2 * chrom[..., 1] - chrom[..., 0] - chrom[..., 2]
     green = (exg > VEG_EXG).astype(np.uint8)
-    disc = lambda m: cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (int(m / px) | 1,) * 2)
-    crowns = cv2.morphologyEx(green, cv2.MORPH_OPEN, disc(2.4))
-    return cv2.dilate(crowns, disc(2.4)) > 0
+    return cv2.morphologyEx(green, cv2.MORPH_OPEN, _disc(2.4, px))
+
+
+def _disc(size_m: float, px: float) -> np.ndarray:
+    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (int(size_m / px) | 1,) * 2)
+
+
+def vegetation(img: np.ndarray, px: float) -> np.ndarray:
+    """Green areas grown by 1.2 m: a box this much on them is a crown, not a car."""
+    return cv2.dilate(green_areas(img, px), _disc(2.4, px)) > 0
 
 
 def _note(debug: list | None, d: Detection, why: str) -> None:
@@ -223,17 +240,62 @@ def _note(debug: list | None, d: Detection, why: str) -> None:
 
 def classical(top: np.ndarray, gsd_m: float | None, buildings: np.ndarray | None = None,
               elevation: np.ndarray | None = None, debug: list | None = None,
-              verify=None) -> list[Detection]:
+              verify=None, views=None) -> list[Detection]:
     """Classical OpenCV vehicle detector; see the module docstring.
 
     elevation (optional, metres per top-view pixel, from the plane sweep):
     blobs standing higher than MAX_VEHICLE_M are tree crowns or roof parts.
     verify (optional): a test every candidate must pass before it can
-    suppress its weaker neighbours (the pipeline's multi-view check).
+    suppress its weaker neighbours; it may return a refitted Detection (the
+    pipeline's multi-view fit, ``verify.VehicleCheck``).
+    views (optional, ``offground.ViewMaps``): where an oblique view sees the
+    ground, what stands on it (disagrees with every view that sees it) is
+    object evidence too, whatever the light.
     """
     px = gsd_m if gsd_m else 0.2          # until the scale is known, assume a common GSD
     smooth = cv2.GaussianBlur(top, (0, 0), 0.8)
-    smooth, _, _ = deshadow(smooth, buildings, px)
+    cand, strict, diff = _both_lightings(smooth, buildings, px)
+    if not gsd_m:
+        return _blob_boxes(cand, strict, diff, gsd_m, debug)
+    veg = vegetation(top, gsd_m)
+    base = strict
+    if views is not None:
+        base = strict | ((views.seen > 0) & (views.off_ground() > OFF_GROUND_DE))
+    ev = base & ~veg
+    if buildings is not None:
+        ev = base & (cv2.dilate(buildings.astype(np.uint8), np.ones((3, 3), np.uint8)) == 0)
+    if debug is not None:
+        debug.append(("maps", {"strict": strict, "evidence": ev}))
+    return _match_boxes(ev, gsd_m, buildings, elevation, debug, verify, veg)
+
+
+def _both_lightings(smooth: np.ndarray, buildings: np.ndarray | None, px: float
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Object pixels (cand, strict) found both with the large shadows divided out
+    and without, and the colour distance from the ground (divided image).
+
+    A vehicle differs from the ground around it either way; where the
+    shadow mask is patchy (deep inside a large shadow, away from any sunlit
+    ground to compare with) the division leaves blotches that only the
+    divided image calls objects, and a shadow's edge is an object only in
+    the undivided one.
+    """
+    lit, _, _ = deshadow(smooth, buildings, px)
+    cand, strict, diff = _object_pixels(lit, buildings, px)
+    cand_raw, strict_raw, _ = _object_pixels(smooth, buildings, px)
+    k = np.ones((3, 3), np.uint8)
+    cand &= cv2.dilate(cand_raw.astype(np.uint8), k) > 0
+    strict &= cv2.dilate(strict_raw.astype(np.uint8), k) > 0
+    return cand, strict, diff
+
+
+def _object_pixels(smooth: np.ndarray, buildings: np.ndarray | None, px: float
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pixels unlike the ground around them and not shadow: (cand, strict, diff).
+
+    ``strict`` also leaves out neutral pixels as light as the sunlit ground
+    nearby; ``diff`` is the colour distance (Delta E) from the ground.
+    """
     lab = _lab(smooth)
     # two ground estimates: a median that just exceeds a car, and a wider
     # one; near a shadow's corner one of them is wrong, a vehicle differs
@@ -267,17 +329,10 @@ def classical(top: np.ndarray, gsd_m: float | None, buildings: np.ndarray | None
     cand = ((diff > thr) & ~shadow) | very_dark
     if buildings is not None:
         cand &= buildings == 0
-    strict = cand & ~lit
-    if gsd_m:
-        veg = vegetation(top, gsd_m)
-        ev = strict & ~veg
-        if buildings is not None:
-            ev = strict & (cv2.dilate(buildings.astype(np.uint8), np.ones((3, 3), np.uint8)) == 0)
-        return _match_boxes(ev, diff, gsd_m, buildings, elevation, debug, verify, veg)
-    return _blob_boxes(cand, strict, diff, gsd_m, elevation, debug)
+    return cand, cand & ~lit, diff
 
 
-def _blob_boxes(cand, strict, diff, gsd_m, elevation, debug) -> list[Detection]:
+def _blob_boxes(cand, strict, diff, gsd_m, debug) -> list[Detection]:
     """Scale-free detection: car-shaped connected blobs (used before the scale is known)."""
     out: list[Detection] = []
     found: list[Detection] = []
@@ -316,7 +371,7 @@ def _box_kernel(length: float, width: float, margin: float, angle: float) -> np.
     return k
 
 
-def _match_boxes(evidence, diff, gsd_m, buildings, elevation, debug, verify=None,
+def _match_boxes(evidence, gsd_m, buildings, elevation, debug, verify=None,
                  vegetation_mask=None) -> list[Detection]:
     """Matched filter with rotated car-sized boxes over the object-pixel map.
 
@@ -348,6 +403,7 @@ def _match_boxes(evidence, diff, gsd_m, buildings, elevation, debug, verify=None
             cv2.MORPH_ELLIPSE, (int(2 * 1.4 / gsd_m) | 1,) * 2)) > 0
         elev = np.where(near, 0.0, elevation)
     out: list[Detection] = []
+    rejected: list[np.ndarray] = []
     for i in order:
         y, x = int(ys[i]), int(xs[i])
         t = angles[arg[y, x]]
@@ -363,27 +419,55 @@ def _match_boxes(evidence, diff, gsd_m, buildings, elevation, debug, verify=None
         d = _refine(Detection(c, _corners(c, t, L, W), L, W, float(best[y, x])), e, gsd_m)
         if any(np.linalg.norm(d.centre - o.centre) < 0.7 * L for o in out):
             continue
-        box = np.zeros(evidence.shape, np.uint8)
-        cv2.fillPoly(box, [np.round((d.corners - 0.5) * 16).astype(np.int32)], 1, shift=4)
-        if buildings is not None and box.any() and buildings[box > 0].mean() > 0.1:
+        # a template box may lean over the wall its car is parked against;
+        # the fitted box may not
+        if buildings is not None and \
+                _share(buildings, d.corners) > (0.3 if verify is not None else MAX_ROOF_SHARE):
             _note(debug, d, "on a roof")
             continue
-        if vegetation_mask is not None and box.any() and \
-                vegetation_mask[box > 0].mean() > MAX_VEG_FRAC:
+        if verify is not None:
+            if vegetation_mask is not None and _share(vegetation_mask, d.corners) > 0.5:
+                _note(debug, d, "a tree crown")
+                continue
+            if any(np.linalg.norm(d.centre - r) < REJECTED_RADIUS_M / gsd_m for r in rejected):
+                continue                      # a neighbour's check already looked here
+            r = verify(d, e) if getattr(verify, "takes_evidence", False) else verify(d)
+            if r is None or r is False:
+                rejected.append(d.centre)
+                _note(debug, d, "failed the multi-view check")
+                continue
+            if isinstance(r, Detection):
+                d = r
+                if any(np.linalg.norm(d.centre - o.centre) < 0.7 * L for o in out):
+                    continue
+            if buildings is not None and _share(buildings, d.corners) > MAX_ROOF_SHARE:
+                _note(debug, d, "on a roof")
+                continue
+        if vegetation_mask is not None and _share(vegetation_mask, d.corners) > MAX_VEG_FRAC:
             _note(debug, d, "under or beside a tree crown")
             continue
-        if _crowded_sides(e, c, t, L, W, SIDE_BAND_M / gsd_m) > SIDE_MAX:
+        if not d.views and _crowded_sides(e, c, t, L, W, SIDE_BAND_M / gsd_m) > SIDE_MAX:
             _note(debug, d, "busy on both long sides (tree crown, crossing)")
             continue
-        if verify is not None and not verify(d):
-            _note(debug, d, "failed the multi-view check")
-            continue
-        if elevation is not None and box.any() and \
-                float(np.median(elev[box > 0])) > MAX_VEHICLE_M:
-            _note(debug, d, "stands too high (tree crown, roof part)")
-            continue
+        if elevation is not None and not d.views:
+            box = _box_mask(evidence.shape, d.corners)
+            if box.any() and float(np.median(elev[box > 0])) > MAX_VEHICLE_M:
+                _note(debug, d, "stands too high (tree crown, roof part)")
+                continue
         out.append(d)
     return out
+
+
+def _box_mask(shape, corners: np.ndarray) -> np.ndarray:
+    m = np.zeros(shape, np.uint8)
+    cv2.fillPoly(m, [np.round((corners - 0.5) * 16).astype(np.int32)], 1, shift=4)
+    return m
+
+
+def _share(mask: np.ndarray, corners: np.ndarray) -> float:
+    """Share of a box's pixels that are set in mask."""
+    box = _box_mask(mask.shape, corners)
+    return float(mask[box > 0].mean()) if box.any() else 0.0
 
 
 def _refine(d: Detection, e: np.ndarray, gsd_m: float) -> Detection:
@@ -507,10 +591,11 @@ BACKENDS = ("classical", "yolo", "roboflow")
 def detect_vehicles(top: np.ndarray, backend: str = "classical", gsd_m: float | None = None,
                     buildings: np.ndarray | None = None, weights: str | None = None,
                     confidence: float | None = None,
-                    elevation: np.ndarray | None = None, verify=None) -> list[Detection]:
+                    elevation: np.ndarray | None = None, verify=None,
+                    views=None) -> list[Detection]:
     """Run the chosen backend; raises BackendUnavailable with the fix when it cannot run."""
     if backend == "classical":
-        return classical(top, gsd_m, buildings, elevation, verify=verify)
+        return classical(top, gsd_m, buildings, elevation, verify=verify, views=views)
     if backend == "yolo":
         return yolo(top, weights, confidence if confidence is not None else 0.25)
     if backend == "roboflow":

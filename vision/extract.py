@@ -1,8 +1,11 @@
 """The extraction pipeline: image set in, vtopa-scene/1 out.
 
-Order: read and validate views.json; vehicles (the scale may depend on
-them); plane-sweep elevation map; footprints; heights; UEs; scene.  Only the
-images and views.json are read; nothing about the truth.
+Order: read and validate views.json; the scale (from views.json, else a
+first estimate from the vehicles); plane-sweep elevation map; footprints;
+heights; the views' agreement maps and the vehicles, fitted to the views;
+UEs; scene.  Without a scale in views.json the fitted vehicles' lengths
+give a better one and everything after the scale runs again with it.
+Only the images and views.json are read; nothing about the truth.
 """
 from __future__ import annotations
 
@@ -18,10 +21,11 @@ from .detect import Detection, detect_vehicles
 from .errors import VisionError
 from .footprints import Footprint, extract_footprints
 from .heights import HeightEstimate, estimate_height, vertical_lines
-from .scale import Scale, scale_from_vehicles
+from .offground import crown_prisms, view_maps
+from .scale import Scale, scale_from_fits, scale_from_vehicles
 from .scene_io import scene_dict
 from .stereo import elevation_map
-from .verify import stands_like_a_car
+from .verify import VehicleCheck
 from .views import ImageSet, read_views
 
 UE_HEIGHT_M = 1.5           # antenna height given to every detected UE
@@ -62,17 +66,36 @@ def extract(folder: str | Path, backend: str = "classical", weights: str | None 
                           f"choose one of {', '.join(HEIGHT_METHODS)}")
     t0 = time.perf_counter()
     images = read_views(folder)
-    times = {"read": time.perf_counter() - t0}
+    read_s = time.perf_counter() - t0
+    run = lambda sc: _extract_at(images, sc, backend, weights, confidence, height_method,
+                                 ue_height_m, name, t0, read_s)
+    if images.top.gsd_m:
+        return run(Scale(images.top.gsd_m, "views.json"))
+    # no scale given: from the vehicles' size, as the paper does; a first
+    # estimate from car-shaped blobs, then, with the multi-view fits that
+    # estimate allows, from the fitted lengths, and the extraction again
+    rough = scale_from_vehicles(detect_vehicles(images.top.image, backend, None, None, weights,
+                                                confidence))
+    first = run(rough)
+    fitted = scale_from_fits(first.detections, rough)
+    if fitted is rough:
+        return first
+    t = time.perf_counter()
+    ex = run(fitted)
+    ex.seconds["scale"] = t - t0 - read_s          # the first estimate and the first pass
+    ex.seconds["total"] = time.perf_counter() - t0
+    ex.scene["extraction"]["seconds"] = round(ex.seconds["total"], 3)
+    return ex
+
+
+def _extract_at(images: ImageSet, scale: Scale, backend: str, weights: str | None,
+                confidence: float | None, height_method: str, ue_height_m: float,
+                name: str | None, t0: float, read_s: float) -> Extraction:
+    """Everything after the scale is known (see ``extract``)."""
+    times = {"read": read_s, "scale": 0.0}
     top_img = images.top.image
     h, w = top_img.shape[:2]
-
-    # scale: from views.json, else from the vehicles' mean size
     t = time.perf_counter()
-    if images.top.gsd_m:
-        scale = Scale(images.top.gsd_m, "views.json")
-    else:
-        scale = scale_from_vehicles(detect_vehicles(top_img, backend, None, None, weights,
-                                                    confidence))
     gsd = scale.gsd_m
     look = images.top.look_at or (w / 2 * gsd, h / 2 * gsd, 0.0)
     top_cam = OrthoCamera(images.top.azimuth_deg, 90.0, gsd, look, w, h)
@@ -100,9 +123,15 @@ def extract(folder: str | Path, backend: str = "classical", weights: str | None 
     for f in fps:
         cv2.fillPoly(mask, [np.round((f.polygon_px - 0.5) * 16).astype(np.int32)], 1, shift=4)
     prisms = [(f.polygon_m, f.stereo_height_m) for f in fps]
-    verify = (lambda d: stands_like_a_car(d, top_img, top_cam, obl_imgs, obl_cams, prisms)) \
-        if backend == "classical" else None
-    dets = detect_vehicles(top_img, backend, gsd, mask, weights, confidence, verify=verify)
+    verify = maps = None
+    if backend == "classical":
+        # buildings and tree crowns hide the ground behind them from the obliques
+        elev = cv2.resize(em.height, (w, h), interpolation=cv2.INTER_NEAREST)
+        maps = view_maps(top_img, top_cam, obl_imgs, obl_cams,
+                         prisms + crown_prisms(top_img, top_cam, elev))
+        verify = VehicleCheck(top_img, top_cam, obl_imgs, obl_cams, prisms, maps)
+    dets = detect_vehicles(top_img, backend, gsd, mask, weights, confidence, verify=verify,
+                           views=maps)
     cx = np.clip(np.array([d.centre for d in dets]).reshape(-1, 2).astype(int), 0, [w - 1, h - 1])
     dets = [d for d, c in zip(dets, cx) if mask[c[1], c[0]] == 0]   # not on a roof
     dets.sort(key=lambda d: (d.centre[1], d.centre[0]))
@@ -131,12 +160,13 @@ def extract(folder: str | Path, backend: str = "classical", weights: str | None 
     for i, d in enumerate(dets):
         xy = top_cam.to_plane(d.centre[None], 0.0)[0, :2]
         ues.append({"id": f"UE{i + 1}", "position": [float(xy[0]), float(xy[1]), ue_height_m],
-                    "confidence": round(d.confidence, 3)})
+                    "confidence": round(d.confidence, 3), "views": d.views})
     times["total"] = time.perf_counter() - t0
     doc = scene_dict(name or f"extracted-{Path(images.folder).name}", venue, buildings, ues,
                      extraction={"tool": "python -m vision extract", "detector": backend,
                                  "height_method": height_method,
                                  "scale": {"gsd_m": round(gsd, 5), "source": scale.source,
+                                           "method": scale.method,
                                            "vehicles_used": scale.vehicles_used},
                                  "seconds": round(times["total"], 3)})
     return Extraction(doc, images, top_cam, obl_cams, scale, fps, heights, dets, times, lines)

@@ -1,13 +1,21 @@
 """Pixel-to-metre scale of the top view.
 
 From the ground sampling distance in views.json when it is given; otherwise
-from the detected vehicles' mean size, as the paper does: a typical car is
-VEHICLE_LENGTH_M x VEHICLE_WIDTH_M, so metres per pixel is the mean of
-length_ref / mean length and width_ref / mean width over the detections
-that look like cars.  With eight cars of mixed models expect a few per
-cent of scale error, so positions far from the image origin are off by
-that fraction; give gsd_m whenever it is known.  Over the benchmark's 20
-rendered scenes the estimate is 3 % small on average with a spread of 8 %.
+from the detected vehicles' size, as the paper does, in two steps:
+
+1. ``scale_from_vehicles``: car-shaped blobs of the top view against a
+   typical car (VEHICLE_LENGTH_M x VEHICLE_WIDTH_M), the mean of
+   length_ref / mean length and width_ref / mean width.  Blobs take in
+   shadows and neighbours, so this is a first estimate.
+2. ``scale_from_fits``: with that estimate the pipeline fits every vehicle
+   to the oblique views (``carfit``); the median of the fitted lengths
+   (along the car's axis; outliers do not move a median; the width, less
+   than half as long, would add more pixel error than it averages out)
+   against the typical length gives the scale.
+
+Cars of mixed models make a few per cent of scale error, so positions far
+from the image origin are off by that fraction; give gsd_m whenever it is
+known (docs/vision.md has the measured error).
 """
 from __future__ import annotations
 
@@ -20,6 +28,10 @@ from .errors import VisionError
 
 
 BLOB_MARGIN_PX = 1.0
+#: a fitted box is about a pixel longer than its car: the images' blur
+FIT_MARGIN_PX = 1.0
+#: fitted vehicles needed to replace the first estimate
+MIN_FITTED = 3
 
 
 @dataclass
@@ -28,6 +40,7 @@ class Scale:
     source: str             # "views.json" or "vehicles"
     vehicles_used: int = 0
     spread: float = 0.0     # relative std of the per-vehicle estimates
+    method: str = ""        # for "vehicles": "blob sizes" or "fitted lengths"
 
 
 def scale_from_vehicles(dets: list[Detection], length_m: float = VEHICLE_LENGTH_M,
@@ -44,5 +57,18 @@ def scale_from_vehicles(dets: list[Detection], length_m: float = VEHICLE_LENGTH_
     med = np.median(per)
     keep = np.abs(per - med) <= 0.35 * med
     s = 0.5 * (length_m / lengths[keep].mean() + width_m / widths[keep].mean())
-    return Scale(float(s), "vehicles", int(keep.sum()), float(np.std(per[keep]) / s))
+    return Scale(float(s), "vehicles", int(keep.sum()), float(np.std(per[keep]) / s),
+                 "blob sizes")
+
+
+def scale_from_fits(dets: list[Detection], first: Scale,
+                    length_m: float = VEHICLE_LENGTH_M) -> Scale:
+    """Metres per pixel from the median length of the vehicles fitted to the oblique
+    views (``Detection.views`` > 0); ``first`` itself when fewer than MIN_FITTED."""
+    lengths = np.array([d.length_px for d in dets if d.views > 0]) - FIT_MARGIN_PX
+    if len(lengths) < MIN_FITTED:
+        return first
+    s = length_m / float(np.median(lengths))
+    return Scale(s, "vehicles", len(lengths), float(np.std(length_m / lengths) / s),
+                 "fitted lengths")
 

@@ -1,10 +1,13 @@
 """Multi-view check of a vehicle candidate: does it stand like a car?
 
-A car's roof is about 1.5 m up: the candidate's top-view patch must match
-the oblique views best when they are re-projected to that height (a road
-marking or a patch of shadow matches at the ground, a tree crown higher).
-Only the views that can see the candidate are asked: a building extracted
-from the same images hides it from the others.
+``VehicleCheck`` (the pipeline's): where oblique views see the candidate,
+the box is fitted to them (``carfit``) and kept if it stands like a car.
+Where none does, the patch-height test: a car's roof is about 1.5 m up, so
+the candidate's top-view patch must match the oblique views best when they
+are re-projected to that height (a road marking or a patch of shadow
+matches at the ground, a tree crown higher).  Only the views that can see
+the candidate are asked: a building extracted from the same images hides
+it from the others.
 """
 from __future__ import annotations
 
@@ -12,7 +15,9 @@ import cv2
 import numpy as np
 
 from .camera import OrthoCamera
+from .carfit import CarFitter
 from .detect import Detection
+from .offground import ViewMaps
 from .stereo import patch_height
 
 
@@ -91,3 +96,67 @@ def _car_height_fits(top, top_cam, views, cams, m) -> bool:
     if z > CAR_TOP_M[1] + 0.5 and at_car < 0.85 * score:
         return False                         # best match well above a car: a tree crown
     return bool(at_car >= max(CAR_MIN_NCC, CAR_FIT * score))
+
+
+#: a fitted box stands like a car when, over the views that judge it, the
+#: ground behind it is hidden or its top agrees at car height (mean of the
+#: two shares) at least this much ...
+STANDS_MIN = 0.5
+#: ... and the ground just past the hidden band is seen (taller things, a
+#: wall or a roof the footprints missed, hide it too) at least this much
+BEYOND_MIN = 0.35
+#: where no view sees the band behind the box (a car against a wall is seen
+#: only from the street), its top must agree, and either the top view see
+#: an object there or the box match better at car height than at the ground
+TOP_ALONE_MIN = 0.65
+APPEARANCE_ALONE_MIN = 0.55
+LIFT_ALONE_MIN = 0.3
+
+
+def stands(shares: dict[str, float], appearance: float) -> bool:
+    """Does a fitted box stand like a car? (shares: ``carfit.CarFitter.shares``;
+    appearance: share of the box the top view calls object)."""
+    top = shares.get("top", 0.0)
+    if shares.get("beyond", 1.0) < BEYOND_MIN:
+        return False
+    if "hidden" in shares:
+        return 0.5 * (top + shares["hidden"]) >= STANDS_MIN
+    lift = shares.get("raised", 0.0) - (1.0 - top)
+    return top >= TOP_ALONE_MIN and (appearance >= APPEARANCE_ALONE_MIN
+                                     or lift >= LIFT_ALONE_MIN)
+
+
+class VehicleCheck:
+    """The pipeline's test of a vehicle candidate, with the box refitted.
+
+    Where oblique views see the candidate, the box is fitted to them
+    (``carfit``) and kept if it stands like a car (``stands``); the fitted
+    box replaces the candidate.  Where none does (a courtyard, a narrow gap
+    between buildings), the top view's box is kept if the patch-height test
+    above passes (it passes when no view sees the candidate at all).
+    """
+
+    takes_evidence = True      # the detector passes its object-pixel map
+
+    def __init__(self, top: np.ndarray, top_cam: OrthoCamera, views: list[np.ndarray],
+                 cams: list[OrthoCamera], prisms: list[tuple[np.ndarray, float]],
+                 maps: ViewMaps) -> None:
+        self.top, self.top_cam, self.views, self.cams = top, top_cam, views, cams
+        self.prisms = list(prisms)
+        self.fitter = CarFitter(maps, top_cam.gsd_m)
+
+    def __call__(self, d: Detection, evidence: np.ndarray | None = None) -> Detection | None:
+        axis = d.corners[1] - d.corners[0]
+        if d.length_px < d.width_px:
+            axis = d.corners[2] - d.corners[1]
+        f = self.fitter.fit(d.centre, float(np.arctan2(axis[1], axis[0])), d.length_px,
+                            d.width_px, evidence)
+        if f.views == 0:
+            ok = stands_like_a_car(d, self.top, self.top_cam, self.views, self.cams, self.prisms)
+            return d if ok else None
+        shares = self.fitter.shares(f.centre, f.angle, f.length_px, f.width_px, f.used)
+        if not stands(shares, f.appearance):
+            return None
+        shares["appearance"] = f.appearance
+        return Detection(f.centre, f.corners, f.length_px, f.width_px, f.score, d.label,
+                         f.views, shares)

@@ -1,0 +1,151 @@
+"""Multi-view evidence for vehicles: per-view agreement maps, the box fit, the scale.
+
+One small rendered scene (an L-shaped building casting a long shadow, two
+cars) with the renderer's exact car boxes as the truth.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vision.camera import OrthoCamera
+from vision.carfit import CarFitter
+from vision.detect import Detection
+from vision.offground import crown_prisms, hidden_ground, view_maps
+from vision.render import RenderOptions, build_world, render_scene
+from vision.scale import Scale, scale_from_fits
+from vision.scene_io import load_truth
+from vision.shadows import prism_shadow, shadow_step
+from vision.testscenes import small_scene
+from vision.verify import stands
+from vision.views import read_views
+
+SUN = (200.0, 40.0)          # azimuth, elevation (deg): the shadow falls towards +x, +y
+
+
+@pytest.fixture(scope="module")
+def scene(tmp_path_factory):
+    """(images, top camera, oblique cameras, ViewMaps, truth scene, world)."""
+    truth = small_scene()
+    opt = RenderOptions(seed=5, trees=0, sun_azimuth_deg=SUN[0], sun_elevation_deg=SUN[1])
+    folder = tmp_path_factory.mktemp("carfit") / "set"
+    render_scene(truth, folder, opt)
+    images = read_views(folder)
+    top = images.top
+    h, w = top.image.shape[:2]
+    cam = OrthoCamera(top.azimuth_deg, 90.0, top.gsd_m, top.look_at, w, h)
+    cams = [v.camera(top.gsd_m, top.look_at) for v in images.obliques]
+    prisms = [(np.array(b["bottom_corners"])[:, :2], b["top_corners"][0][2])
+              for b in truth["buildings"]]
+    maps = view_maps(top.image, cam, [v.image for v in images.obliques], cams, prisms)
+    world = build_world(load_truth(truth), opt)
+    return images, cam, cams, maps, truth, world
+
+
+def _mask(cam, polys):
+    a = cam.plane_to_image(0.0)
+    import cv2
+    m = np.zeros((cam.height, cam.width), np.uint8)
+    for p in polys:
+        uv = np.asarray(p) @ a[:, :2].T + a[:, 2]
+        cv2.fillPoly(m, [np.round((uv - 0.5) * 16).astype(np.int32)], 1, shift=4)
+    return m > 0
+
+
+def _cars(world):
+    return [b for b in world.boxes if b.kind == "car"]
+
+
+def _car_px(cam, car):
+    """(centre px, heading rad, length px, width px) of a rendered car."""
+    a = cam.plane_to_image(0.0)
+    c = car.centre @ a[:, :2].T + a[:, 2]
+    ax = car.axis @ a[:, :2].T
+    return c, float(np.arctan2(ax[1], ax[0])), car.length / cam.gsd_m, car.width / cam.gsd_m
+
+
+def test_views_agree_on_sunlit_and_shaded_ground_and_not_on_cars(scene):
+    import cv2
+    images, cam, cams, maps, truth, world = scene
+    fp = np.array(truth["buildings"][0]["bottom_corners"])[:, :2]
+    height = truth["buildings"][0]["top_corners"][0][2]
+    cars = _mask(cam, [c.corners for c in _cars(world)])
+    near = cv2.dilate(cars.astype(np.uint8), np.ones((31, 31), np.uint8)) > 0
+    shadow = _mask(cam, prism_shadow(fp, 0.0, height, 0.0, shadow_step(*SUN))) & ~_mask(cam, [fp])
+    shadow = cv2.erode(shadow.astype(np.uint8), np.ones((7, 7), np.uint8)) > 0
+    off = maps.off_ground()
+    seen = maps.seen > 0
+    open_ground = seen & ~near & ~shadow & ~_mask(cam, [fp])
+    assert shadow[seen].sum() > 200                       # the test sees a real shadow
+    assert np.median(off[seen & shadow & ~near]) < 3.0    # a shadow is on the ground
+    assert np.median(off[open_ground]) < 3.0
+    inner = cv2.erode(cars.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
+    assert np.percentile(off[inner & seen], 75) > 6.0     # a car is not
+
+
+def test_ground_hidden_by_a_prism_lies_behind_it_from_the_camera():
+    cam_top = OrthoCamera(-90.0, 90.0, 0.2, (20.0, 20.0, 0.0), 200, 200)
+    obl = OrthoCamera(0.0, 45.0, 0.2, (20.0, 20.0, 0.0), 400, 400)      # looks towards +x
+    fp = np.array([[10.0, 10.0], [16.0, 10.0], [16.0, 30.0], [10.0, 30.0]])
+    hidden = hidden_ground(cam_top, obl, [(fp, 8.0)])
+    at = lambda x, y: hidden[int(y / 0.2), int(x / 0.2)]
+    assert at(13.0, 20.0)                 # the footprint itself
+    assert at(16.0 + 7.0, 20.0)           # up to h / tan(e) = 8 m beyond the far wall
+    assert not at(16.0 + 9.5, 20.0)
+    assert not at(8.0, 20.0)              # the near side is seen
+
+
+def test_the_fit_puts_the_box_on_the_car_from_a_poor_start(scene):
+    images, cam, cams, maps, truth, world = scene
+    fitter = CarFitter(maps, cam.gsd_m)
+    for car in _cars(world):
+        c, t, L, W = _car_px(cam, car)
+        f = fitter.fit(c + np.array([4.0, -3.0]), t + np.radians(40))
+        assert f.views >= 1
+        assert np.linalg.norm(f.centre - c) * cam.gsd_m < 0.35
+        turn = (f.angle - t + np.pi / 2) % np.pi - np.pi / 2
+        assert abs(np.degrees(turn)) < 8
+        assert abs(f.length_px - L) * cam.gsd_m < 0.6
+        shares = fitter.shares(f.centre, f.angle, f.length_px, f.width_px, f.used)
+        assert stands(shares, appearance=1.0), shares
+
+
+def test_open_ground_and_a_shadow_do_not_stand_like_a_car(scene):
+    import cv2
+    images, cam, cams, maps, truth, world = scene
+    fitter = CarFitter(maps, cam.gsd_m)
+    fp = np.array(truth["buildings"][0]["bottom_corners"])[:, :2]
+    height = truth["buildings"][0]["top_corners"][0][2]
+    shadow = _mask(cam, prism_shadow(fp, 0.0, height, 0.0, shadow_step(*SUN))) & ~_mask(cam, [fp])
+    far = cv2.distanceTransform((~_mask(cam, [c.corners for c in _cars(world)])).astype(np.uint8),
+                                cv2.DIST_L2, 5)
+    deep = cv2.distanceTransform(shadow.astype(np.uint8), cv2.DIST_L2, 5)
+    y, x = np.unravel_index(np.argmax(np.minimum(far, deep) * (maps.seen > 1)), shadow.shape)
+    a = cam.plane_to_image(0.0)
+    street = np.array([5.0, 35.0]) @ a[:, :2].T + a[:, 2]
+    for c in (street, np.array([x + 0.5, y + 0.5])):     # open street; deep in the shadow
+        for t in (0.0, 0.8, 1.6):
+            shares = fitter.shares(c, t, 22.0, 9.0)
+            assert shares and not stands(shares, appearance=1.0), (c, t, shares)
+
+
+def test_a_flat_lawn_is_no_crown_but_a_raised_green_blob_is():
+    cam = OrthoCamera(-90.0, 90.0, 0.2, (10.0, 10.0, 0.0), 100, 100)
+    img = np.full((100, 100, 3), 90, np.uint8)
+    img[10:40, 10:40] = (40, 120, 30)                     # lawn
+    img[60:90, 60:90] = (40, 120, 30)                     # crown
+    elev = np.zeros((100, 100), np.float32)
+    elev[60:90, 60:90] = 6.0
+    prisms = crown_prisms(img, cam, elev)
+    assert len(prisms) == 1
+    poly, h = prisms[0]
+    assert h == pytest.approx(6.0) and poly[:, 0].min() > 11.0
+
+
+def test_scale_from_fitted_lengths_is_a_median_and_needs_three_cars():
+    first = Scale(0.21, "vehicles", 5, 0.05, "blob sizes")
+    det = lambda L, views=2: Detection(np.zeros(2), np.zeros((4, 2)), L, 9.0, 0.9, views=views)
+    fitted = scale_from_fits([det(23.0), det(22.0), det(23.0), det(60.0), det(10.0, 0)], first)
+    assert fitted.method == "fitted lengths" and fitted.vehicles_used == 4
+    assert fitted.gsd_m == pytest.approx(4.4 / 22.0)      # median 23 px, less the 1 px of blur
+    assert scale_from_fits([det(23.0), det(22.0), det(30.0, 0)], first) is first
