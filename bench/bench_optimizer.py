@@ -1,6 +1,6 @@
 """Benchmark of the optimiser: wall time, LoS test rate, PSO optimality on random scenes.
 
-    python bench/bench_optimizer.py [--seeds 20] [--scenes 20] [-o bench/results/optimizer.md]
+    ./vtopa bench optimizer [--seeds 20] [--scenes 20] [-o bench/results/optimizer.md]
 
 Runs on one core (BLAS threads pinned to 1 before numpy loads).  Writes a
 Markdown report and copies it between the markers in docs/optimizer.md
@@ -195,7 +195,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.docs_only:
         update_docs(args.output.read_text())
         return
-    cmd = "python bench/bench_optimizer.py" + (
+    cmd = "./vtopa bench optimizer" + (
         f" --seeds {args.seeds}" if args.seeds != 20 else "") + (
         f" --scenes {args.scenes}" if args.scenes != 20 else "")
     out = [f"# Optimiser benchmark\n", f"Command: `{cmd}`  ",

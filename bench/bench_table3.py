@@ -1,6 +1,6 @@
 """The paper's Table 3, measured: PSO (VTOPA), exhaustive, RLTOPA and centroid.
 
-    python bench/bench_table3.py [--scenes 20] [--seeds 3] [-o bench/results/table3.md]
+    ./vtopa bench table3 [--scenes 20] [--seeds 3] [-o bench/results/table3.md]
 
 For the three porto cases and random scenes (the generator of
 bench_optimizer.py), each method's wall time, peak memory, fitness
@@ -153,7 +153,7 @@ def main(argv: list[str] | None = None) -> None:
     t0 = time.perf_counter()
     porto = porto_rows(args.seeds, progress)
     rand = random_rows(args.scenes, args.seeds, progress)
-    cmd = "python bench/bench_table3.py" + (f" --scenes {args.scenes}" if args.scenes != 20 else "") \
+    cmd = "./vtopa bench table3" + (f" --scenes {args.scenes}" if args.scenes != 20 else "") \
         + (f" --seeds {args.seeds}" if args.seeds != 3 else "")
     lines = [
         "# Table 3 measured: VTOPA (PSO) vs RLTOPA vs exhaustive vs centroid", "",

@@ -4,7 +4,7 @@ Writes a Markdown table (accuracy per scene and overall, extraction time
 per image set, and the error of the scale the extractor finds from the
 vehicles when views.json gives none) and a JSON file beside it.
 
-    python bench/bench_vision.py --scenes 20 --out bench/results/vision.md
+    ./vtopa bench vision --scenes 20 --out bench/results/vision.md
 """
 from __future__ import annotations
 
@@ -153,7 +153,7 @@ def main(argv: list[str] | None = None) -> int:
         if not args.keep:
             shutil.rmtree(work, ignore_errors=True)
     summ = summarise(rows)
-    cmd = "python bench/bench_vision.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    cmd = "./vtopa bench vision " + " ".join(argv if argv is not None else sys.argv[1:])
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(markdown(rows, summ, cmd.strip(), args.height_method))
