@@ -44,32 +44,31 @@ LABELS = {"pso": "VTOPA (PSO)", "exhaustive": "exhaustive", "rltopa": "RLTOPA (Q
 STOCHASTIC = {"pso", "rltopa"}
 
 
-def measure(problem, method: str, seed: int) -> dict:
-    """One timed and one traced call of the method on a set-up problem."""
-    fn = METHODS_REGISTRY[method]
-    w0, c0 = time.perf_counter(), time.process_time()
-    res = fn(problem, seed=seed)
-    wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+def timed_then_traced(fn, *args, **kwargs) -> tuple[object, float, float]:
+    """fn's result, the wall time of one call, and the tracemalloc peak (MB) of a second."""
+    w0 = time.perf_counter()
+    out = fn(*args, **kwargs)
+    wall = time.perf_counter() - w0
     tracemalloc.start()
-    fn(problem, seed=seed)
+    fn(*args, **kwargs)
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
+    return out, wall, peak / 2**20
+
+
+def measure(problem, method: str, seed: int) -> dict:
+    """One method on a set-up problem: time, memory, evaluations and what it found."""
+    res, wall, peak = timed_then_traced(METHODS_REGISTRY[method], problem, seed=seed)
     ev = problem.evaluate_indices(np.array([res.best]))
-    return {"wall": wall, "cpu": cpu, "peak_mb": peak / 2**20, "evals": res.evaluations,
+    return {"wall": wall, "peak_mb": peak, "evals": res.evaluations,
             "R": float(ev.R[0]), "los": int(ev.n_los[0]),
             "episodes": res.info.get("converged_episode")}
 
 
 def setup(scene, demands: dict) -> tuple[object, dict]:
     """Algorithm 1's set-up, common to every method: time and peak memory."""
-    w0 = time.perf_counter()
-    problem = build_problem(scene, demands)
-    wall = time.perf_counter() - w0
-    tracemalloc.start()
-    build_problem(scene, demands)
-    _, peak = tracemalloc.get_traced_memory()
-    tracemalloc.stop()
-    return problem, {"wall": wall, "peak_mb": peak / 2**20, "candidates": len(problem.valid_idx)}
+    problem, wall, peak = timed_then_traced(build_problem, scene, demands)
+    return problem, {"wall": wall, "peak_mb": peak, "candidates": len(problem.valid_idx)}
 
 
 def run_scene(scene, demands: dict, seeds: int) -> dict[str, list[dict]]:

@@ -121,8 +121,6 @@ def headline_table(improvement: pd.DataFrame, compared: Iterable[str] | None = N
     """'Up to' gains per workload and reference position (the largest over the
     ``compared`` positions, by median; default all others), beside the paper's
     numbers for VTOPA's ("optimal") and RLTOPA's ("rltopa") positions in A-C."""
-    if "reference" not in improvement:
-        improvement = improvement.assign(reference="optimal")
     if compared is not None:
         improvement = improvement[improvement["position"].isin(list(compared))]
     rows = []

@@ -18,6 +18,8 @@ from typing import Any, Mapping
 
 import yaml
 
+from optimizer.methods import METHOD_OPTIONS, METHODS as METHOD_REGISTRY
+
 FORMAT = "vtopa-campaign/1"
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
@@ -31,13 +33,8 @@ OFFSETS = {
     "up": (0.0, 0.0, 1.0),
     "down": (0.0, 0.0, -1.0),
 }
-def _methods() -> tuple[str, ...]:
-    from optimizer.methods import METHODS as registry
-    return tuple(registry)
-
-
 #: The optimiser's methods a position may name (its registry).
-METHODS = _methods()
+METHODS = tuple(METHOD_REGISTRY)
 
 #: The paper's evaluation (Section 5.2): the default of run_experiments.py.
 DEFAULT_CAMPAIGN: dict[str, Any] = {
@@ -208,8 +205,7 @@ def _freeze(v: Any) -> Any:
 
 def _check_method_options(source: str, where: str, method: str, options: Mapping[str, Any]) -> None:
     """Unknown option names fail here, before any simulation, not in the planner."""
-    from optimizer import pso, rltopa
-    known = {"pso": pso.TABLE1, "rltopa": rltopa.DEFAULTS}.get(method, {})
+    known = METHOD_OPTIONS.get(method, {})
     bad = sorted(set(options) - set(known))
     if bad:
         raise _fail(source, f"{where}.{bad[0]}", f"unknown option for {method}; known: "

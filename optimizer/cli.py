@@ -79,13 +79,19 @@ def _method_options(args: argparse.Namespace) -> dict[str, object]:
         flags = ", ".join(f"--{k.replace('_', '-')}" for k in opts)
         raise SystemExit(f"{flags}: RLTOPA options need --method rltopa")
     if "start" in opts:
-        try:
-            xyz = [float(v) for v in str(opts["start"]).split(",")]
-            assert len(xyz) == 3
-        except (ValueError, AssertionError):
-            raise SystemExit(f"--start: expected X,Y,Z, got {opts['start']!r}")
-        opts["start"] = xyz
+        opts["start"] = _xyz("--start", str(opts["start"]))
     return opts
+
+
+def _xyz(flag: str, text: str) -> list[float]:
+    """A position given as X,Y,Z on the command line."""
+    try:
+        xyz = [float(v) for v in text.split(",")]
+    except ValueError:
+        xyz = []
+    if len(xyz) != 3:
+        raise SystemExit(f"{flag}: expected X,Y,Z, got {text!r}")
+    return xyz
 
 
 def _demands(args: argparse.Namespace, scene) -> dict[str, float]:
@@ -120,11 +126,7 @@ def main(argv: list[str] | None = None) -> int:
         scene = load_scene(args.scene)
         demands = _demands(args, scene)
         if args.at is not None:
-            try:
-                pos = [float(v) for v in args.at.split(",")]
-                assert len(pos) == 3
-            except (ValueError, AssertionError):
-                raise SystemExit(f"--at: expected X,Y,Z, got {args.at!r}")
+            pos = _xyz("--at", args.at)
             result = evaluate_at(scene, demands, pos, model=args.model,
                                  nlos_loss_db=args.nlos_loss_db)
         else:

@@ -101,10 +101,8 @@ def rltopa(problem: Problem, seed: int = 0, **options: object) -> MethodResult:
     """
     res = rltopa_mod.train(problem, np.random.default_rng(seed), **options)
     pts = problem.grid.points
-    opts = dict(rltopa_mod.DEFAULTS)
-    opts.update(options)
     info = {
-        "options": {k: (list(v) if isinstance(v, tuple) else v) for k, v in opts.items()},
+        "options": {k: (list(v) if isinstance(v, tuple) else v) for k, v in res.options.items()},
         "start": [float(v) for v in pts(np.array([res.start_idx]))[0]],
         "final_reward": round(res.final_reward, 6),
         "best_seen": [float(v) for v in pts(np.array([res.best_seen_idx]))[0]],
@@ -122,4 +120,11 @@ METHODS: dict[str, Callable[..., MethodResult]] = {
     "exhaustive": exhaustive,
     "centroid": centroid,
     "rltopa": rltopa,
+}
+#: The options each method takes, with their defaults (none for exhaustive and centroid).
+METHOD_OPTIONS: dict[str, dict[str, object]] = {
+    "pso": pso_mod.TABLE1,
+    "exhaustive": {},
+    "centroid": {},
+    "rltopa": rltopa_mod.DEFAULTS,
 }

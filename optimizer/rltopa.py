@@ -84,7 +84,7 @@ class Curve:
 
 @dataclass
 class RltopaResult:
-    """Final grid index, its reward, the curve, and what the agent cost."""
+    """Final grid index, its reward, the curve, what the agent cost, the options used."""
 
     final_idx: int
     final_reward: float
@@ -97,6 +97,7 @@ class RltopaResult:
     best_seen_idx: int
     best_seen_reward: float
     converged_episode: int | None
+    options: dict[str, object] = field(default_factory=dict)
 
 
 class GridWorld:
@@ -344,4 +345,4 @@ def train(problem: Problem, rng: np.random.Generator, **options: object) -> Rlto
     return RltopaResult(final_idx=final, final_reward=final_r, start_idx=s0, curve=curve,
                         queried=env.queried, scored=env.scored, steps_total=episodes * steps,
                         states_visited=len(table.states), best_seen_idx=best_s,
-                        best_seen_reward=best_r, converged_episode=converged)
+                        best_seen_reward=best_r, converged_episode=converged, options=opts)
