@@ -19,8 +19,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
+
+import pandas as pd
 
 ROOT = Path(__file__).resolve().parent
 if str(ROOT) not in sys.path:
@@ -50,9 +53,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--cases", help="comma-separated use cases, e.g. A,C")
     parser.add_argument("--mcs", help="one MCS mix instead of the cases: an MCS index per UE in the scene's "
                         "order, e.g. 0,0,1,1,0,0,2,2")
+    parser.add_argument("--demands", help="one demand mix instead of the cases: Mbit/s per UE in the scene's "
+                        "order, 0 or - for a UE that sends nothing, e.g. 20,20,0,5.5,-,10,10,10")
     parser.add_argument("--from-images", metavar="DIR", help="extract the scene from an image set (views.json "
-                        "and its images, see docs/vision.md) and run the campaign on it; without --mcs every "
-                        "extracted UE demands MCS 0 (use case A)")
+                        "and its images, see docs/vision.md) and run the campaign on it; without --mcs or "
+                        "--demands every extracted UE demands MCS 0 (use case A)")
     parser.add_argument("--positions", help="comma-separated positions, e.g. optimal,rltopa,left,up "
                                              "(optimal = the campaign's optimiser method; rltopa, "
                                              "pso, exhaustive, centroid = that method's answer)")
@@ -62,7 +67,17 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--prune", action="store_true",
                         help="when every run is done, delete stored runs this campaign does not "
                              "name (results of an older simulator build or dropped parameters)")
-    return parser.parse_args(argv)
+    return parser.parse_args(_join_demands(sys.argv[1:] if argv is None else argv))
+
+
+def _join_demands(argv: list[str]) -> list[str]:
+    """'--demands -,20' as '--demands=-,20': argparse takes a leading '-' for an option."""
+    out = list(argv)
+    for i, a in enumerate(out[:-1]):
+        if a == "--demands" and out[i + 1].startswith("-"):
+            out[i:i + 2] = [f"--demands={out[i + 1]}"]
+            break
+    return out
 
 
 def resolve_campaign(args: argparse.Namespace, scene_override: Path | None = None):
@@ -72,7 +87,7 @@ def resolve_campaign(args: argparse.Namespace, scene_override: Path | None = Non
     if scene_override is not None:
         data["scenes"] = [str(scene_override)]
         data["name"] = data.get("name", "campaign") + "-images"
-        if not args.mcs and not args.cases:
+        if not args.mcs and not args.cases and not args.demands:
             ues = json.loads(scene_override.read_text())["ues"]
             data["mcs"] = [[0] * len(ues)]
             data.pop("cases", None)
@@ -95,9 +110,68 @@ def resolve_campaign(args: argparse.Namespace, scene_override: Path | None = Non
             raise CampaignError(f"--mcs {args.mcs}: expected comma-separated MCS indices, e.g. 0,0,1") from None
         data.pop("cases", None)
         data.pop("demands", None)
+    if args.demands:
+        if args.mcs or args.cases:
+            raise CampaignError("--demands replaces the cases and the MCS mix: give --demands, --mcs "
+                                "or --cases, not several")
+        data["demands"] = [parse_demands(args.demands)]
+        data.pop("cases", None)
+        data.pop("mcs", None)
     if args.positions:
         data["positions"] = [p.strip() for p in args.positions.split(",") if p.strip()]
-    return parse_campaign(data, base.source, base.base_dir)
+    try:
+        return parse_campaign(data, base.source, base.base_dir)
+    except CampaignError as exc:
+        if args.demands and "demands[0]" in str(exc):
+            raise CampaignError(f"--demands {args.demands}: {exc}") from None
+        raise
+
+
+def parse_demands(text: str) -> list[float]:
+    """--demands D1,D2,...: Mbit/s per UE in the scene's order; 0 or - sends nothing."""
+    values = []
+    for i, item in enumerate(text.split(",")):
+        item = item.strip()
+        if item == "-":
+            values.append(0.0)
+            continue
+        try:
+            v = float(item)
+        except ValueError:
+            raise CampaignError(f"--demands {text}: value {i + 1} ({item!r}) is not a number; give Mbit/s "
+                                "per UE in the scene's order, 0 or - for none, e.g. 20,20,0,5.5") from None
+        if not math.isfinite(v) or v < 0:
+            raise CampaignError(f"--demands {text}: value {i + 1} ({item}) must be a finite rate >= 0 "
+                                "in Mbit/s (0 or - for a UE that sends nothing)")
+        values.append(v)
+    if not any(values):
+        raise CampaignError(f"--demands {text}: every demand is 0; give at least one UE a rate in Mbit/s")
+    return values
+
+
+def headline_view(headline: pd.DataFrame) -> pd.DataFrame:
+    """The headline table narrowed for the terminal: the gains, the position
+    each is over with the UEs it serves, and the same-service gains."""
+    def over(position, served) -> str:
+        return "-" if position is None or pd.isna(position) else f"{position} ({served:g} UEs)"
+
+    rows = []
+    for h in headline.itertuples(index=False):
+        rows.append({"workload": h.workload, "reference": h.reference,
+                     "served UEs": h.served_ues_reference,
+                     "thr gain %": h.up_to_throughput_gain_pct,
+                     "over": over(h.vs_position_throughput, h.served_ues_vs_throughput),
+                     "same service": h.up_to_throughput_gain_same_service_pct,
+                     "over (same service)": over(h.vs_position_throughput_same_service,
+                                                 h.served_ues_vs_throughput_same_service),
+                     "paper": h.paper_throughput_gain_pct,
+                     "delay red. %": h.up_to_delay_reduction_pct,
+                     "over (delay)": over(h.vs_position_delay, h.served_ues_vs_delay),
+                     "same service (delay)": h.up_to_delay_reduction_same_service_pct,
+                     "over (delay, same service)": over(h.vs_position_delay_same_service,
+                                                        h.served_ues_vs_delay_same_service),
+                     "paper (delay)": h.paper_delay_reduction_pct})
+    return pd.DataFrame(rows)
 
 
 def extract_scene(args: argparse.Namespace) -> Path:
@@ -148,12 +222,14 @@ def main(argv: list[str] | None = None) -> int:
         print("interrupted: the finished runs are stored; run the same command again to resume.")
         return 130
     if report.summary is not None and not report.summary.empty:
-        cols = ["workload", "position", "runs", "median_throughput_mbps", "median_delay_ms", "los_ues", "ues"]
+        cols = ["workload", "position", "runs", "median_throughput_mbps", "median_delay_ms", "served_ues",
+                "jain_index", "los_ues", "ues"]
         print("\n" + aggregate.to_markdown(report.summary[cols]))
     if report.headline is not None and not report.headline.empty:
         print("largest median gains of each optimiser's position (reference) over the offsets, "
-              "the paper's 'up to' numbers beside:")
-        print(aggregate.to_markdown(report.headline.drop(columns=["scene", "radio"])))
+              "the paper's 'up to' numbers beside; served = UEs served by the reference / by the "
+              "position compared; same service = only over positions serving as many UEs:")
+        print(aggregate.to_markdown(headline_view(report.headline)))
     for failure in report.failures:
         print(f"FAILED {failure['workload']}/{failure['position']}/run {failure['run']}: {failure['message']}")
     print(f"tables: {out / 'tables'}   figures: {out / 'figures'}   manifest: {out / 'manifest.json'}")

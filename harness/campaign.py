@@ -59,7 +59,7 @@ QUICK = {"runs": 2, "duration_s": 1.5, "warmup_s": 1.0, "name_suffix": "-quick"}
 
 KNOWN_FIELDS = {"format", "name", "description", "scenes", "cases", "mcs", "demands", "cases_file",
                 "positions", "offset_m", "optimizer", "runs", "first_run", "seed", "duration_s",
-                "warmup_s", "radio", "timeout_s"}
+                "warmup_s", "radio", "timeout_s", "load_scales"}
 
 
 class CampaignError(ValueError):
@@ -90,6 +90,7 @@ class Workload:
     name: str
     kind: str  # "case", "mcs" or "demands"
     value: Any
+    scale: float = 1.0  # load_scales: every demand of the workload times this
 
 
 @dataclass
@@ -110,6 +111,7 @@ class Campaign:
     warmup_s: float
     radio: list[dict[str, Any]]
     timeout_s: float
+    load_scales: list[float] = field(default_factory=lambda: [1.0])
     raw: dict[str, Any] = field(default_factory=dict)
 
     def resolved(self) -> dict[str, Any]:
@@ -120,7 +122,9 @@ class Campaign:
             "description": self.description,
             "source": self.source,
             "scenes": [str(p) for p in self.scenes],
-            "workloads": [{"name": w.name, "kind": w.kind, "value": w.value} for w in self.workloads],
+            "workloads": [{"name": w.name, "kind": w.kind, "value": w.value, "scale": w.scale}
+                          for w in self.workloads],
+            "load_scales": self.load_scales,
             "cases_file": str(self.cases_file) if self.cases_file else None,
             "positions": [p.__dict__ for p in self.positions],
             "optimizer": self.optimizer,
@@ -212,6 +216,52 @@ def _check_method_options(source: str, where: str, method: str, options: Mapping
                     f"{', '.join(known) if known else 'none'}")
 
 
+def _scene_ue_ids(path: Path) -> list[str]:
+    ues = json.loads(path.read_text()).get("ues", [])
+    return [str(u.get("id")) for u in ues if isinstance(u, Mapping)]
+
+
+def _demand_list(source: str, where: str, values: list | tuple, scenes: list[Path]) -> Workload:
+    """A demands list (Mbit/s per UE in the scene's order; 0, - or null: the UE
+    sends nothing) as the {UE id: Mbit/s} the planner reads.  The list names
+    UEs by position, so every scene must have the same UE ids."""
+    out: list[float] = []
+    for j, v in enumerate(values):
+        if v is None or v == "-":
+            out.append(0.0)
+            continue
+        out.append(_number(source, f"{where}[{j}]", v, 0.0))
+    if not any(out):
+        raise _fail(source, where, "every demand is 0: give at least one UE a demand in Mbit/s")
+    ids = [_scene_ue_ids(p) for p in scenes]
+    if any(i != ids[0] for i in ids[1:]):
+        raise _fail(source, where, "a list gives demands by UE order, but the scenes have different "
+                    "UEs; give {UE id: Mbit/s} or one scene")
+    if len(out) != len(ids[0]):
+        raise _fail(source, where, f"{len(out)} values for {len(ids[0])} UEs ({', '.join(ids[0])}); "
+                    "give one demand per UE in the scene's order")
+    label = "demands-" + "-".join(f"{v:g}" for v in out)
+    return Workload(label, "demands", {uid: v for uid, v in zip(ids[0], out) if v > 0})
+
+
+def _load_scales(source: str, given: Any) -> list[float]:
+    """load_scales: finite, > 0, no repeats (each names its workloads)."""
+    if not isinstance(given, (list, tuple)) or not given:
+        raise _fail(source, "load_scales", f"expected a non-empty list of factors > 0, e.g. "
+                    f"[0.25, 0.5, 1.0], got {given!r}")
+    scales = [_number(source, f"load_scales[{i}]", v, 0.0, strict_low=True) for i, v in enumerate(given)]
+    if len(set(scales)) != len(scales):
+        raise _fail(source, "load_scales", f"repeated factor in {scales}; give each once")
+    return scales
+
+
+def _scaled(workloads: list[Workload], scales: list[float]) -> list[Workload]:
+    """Each workload at each load scale; [1.0] (the default) keeps the names."""
+    if scales == [1.0]:
+        return workloads
+    return [Workload(f"{w.name}-x{s:g}", w.kind, w.value, s) for w in workloads for s in scales]
+
+
 def parse_campaign(data: Mapping[str, Any], source: str = "<campaign>", base_dir: Path | None = None) -> Campaign:
     """Validate a campaign mapping; relative paths are relative to ``base_dir``."""
     base_dir = base_dir or REPO_ROOT
@@ -254,8 +304,12 @@ def parse_campaign(data: Mapping[str, Any], source: str = "<campaign>", base_dir
         label = "mcs-" + "".join(str(v) for v in vals)
         workloads.append(Workload(label, "mcs", copy.deepcopy(m)))
     for i, dm in enumerate(d.get("demands", []) or []):
+        if isinstance(dm, (list, tuple)):
+            workloads.append(_demand_list(source, f"demands[{i}]", dm, scenes))
+            continue
         if not isinstance(dm, Mapping) or not dm:
-            raise _fail(source, f"demands[{i}]", "expected {UE id: Mbit/s}")
+            raise _fail(source, f"demands[{i}]", "expected {UE id: Mbit/s} or a list of Mbit/s, "
+                        "one per UE in the scene's order (0 or - for a UE that sends nothing)")
         for uid, v in dm.items():
             _number(source, f"demands[{i}].{uid}", v, 0.0, strict_low=True)
         workloads.append(Workload(f"demands-{i + 1}", "demands", dict(dm)))
@@ -264,6 +318,8 @@ def parse_campaign(data: Mapping[str, Any], source: str = "<campaign>", base_dir
     names = [w.name for w in workloads]
     if len(set(names)) != len(names):
         raise _fail(source, "cases", "the same workload appears twice")
+    load_scales = _load_scales(source, d.get("load_scales", [1.0]))
+    workloads = _scaled(workloads, load_scales)
 
     cases_file = d.get("cases_file")
     if cases_file is not None:
@@ -312,7 +368,7 @@ def parse_campaign(data: Mapping[str, Any], source: str = "<campaign>", base_dir
                     scenes=scenes, workloads=workloads, cases_file=cases_file, positions=positions,
                     optimizer=opt, runs=int(runs), first_run=int(first_run), seed=int(seed),
                     duration_s=duration, warmup_s=warmup, radio=[dict(r) for r in radio],
-                    timeout_s=timeout, raw=dict(data))
+                    timeout_s=timeout, load_scales=load_scales, raw=dict(data))
 
 
 def load_campaign(path: str | Path) -> Campaign:

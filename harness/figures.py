@@ -1,9 +1,12 @@
-"""The paper's Figures 9-11 for a campaign: per workload, the CCDF of the
-aggregate throughput and the CDF of the mean delay over runs, one curve per
-UAV position."""
+"""Figures for a campaign, per scene, workload and radio variant: the paper's
+Figures 9-11 (the CCDF of the aggregate throughput and the CDF of the mean
+delay over runs, one curve per UAV position), and two of this project's:
+service and fairness per position (served UEs, Jain's index) and the
+throughput of every UE at every position beside its demand."""
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 import matplotlib
@@ -13,10 +16,23 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from .aggregate import SERVED_FRACTION  # noqa: E402
+
+log = logging.getLogger(__name__)
+
 #: VTOPA's position (optimal) and RLTOPA's stand out from the offsets, as in the paper.
 STYLES = {"optimal": {"color": "black", "linewidth": 2.4, "zorder": 5},
           "rltopa": {"color": "darkmagenta", "linewidth": 2.0, "linestyle": "--", "zorder": 4}}
 LABELS = {"optimal": "VTOPA", "rltopa": "RLTOPA"}
+#: Other positions: a colour, a line style and a marker each, so that curves
+#: and bars stay apart in grey-scale print too.
+_COLOURS = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:cyan", "tab:brown", "tab:pink",
+            "tab:olive", "tab:gray"]
+_LINESTYLES = [":", "-.", (0, (5, 1)), (0, (3, 1, 1, 1, 1, 1)), (0, (1, 1)), (0, (8, 2)), "-"]
+_MARKERS = ["o", "s", "^", "v", "D", "P", "X", "<", ">"]
+_HATCHES = {"optimal": "", "rltopa": "//"}
+_OTHER_HATCHES = ["..", "xx", "\\\\", "--", "++", "oo", "||", "**", "OO"]
+_BAR_COLOURS = {"optimal": "0.15", "rltopa": "darkmagenta"}
 
 
 def ecdf(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -25,46 +41,212 @@ def ecdf(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return x, np.arange(1, len(x) + 1) / len(x)
 
 
+def _others(positions: list[str]) -> dict[str, int]:
+    """Index of each non-method position, for its colour, line style and marker."""
+    rest = [p for p in positions if p not in STYLES]
+    return {p: i for i, p in enumerate(rest)}
+
+
+def line_style(position: str, index: int) -> dict:
+    if position in STYLES:
+        return STYLES[position]
+    return {"color": _COLOURS[index % len(_COLOURS)], "linewidth": 1.5,
+            "linestyle": _LINESTYLES[index % len(_LINESTYLES)]}
+
+
+def bar_style(position: str, index: int) -> dict:
+    return {"color": _BAR_COLOURS.get(position, _COLOURS[index % len(_COLOURS)]),
+            "hatch": _HATCHES.get(position, _OTHER_HATCHES[index % len(_OTHER_HATCHES)]),
+            "edgecolor": "white" if position == "optimal" else "black", "linewidth": 0.6}
+
+
 def _label(position: str, g: pd.DataFrame) -> str:
     row = g.iloc[0]
     return f"{LABELS.get(position, position)} ({row.uav_x:g}, {row.uav_y:g}, {row.uav_z:g})"
 
 
-def _plot(runs: pd.DataFrame, metric: str, complementary: bool, xlabel: str, title: str,
-          out: Path) -> list[Path]:
-    fig, ax = plt.subplots(figsize=(6.4, 4.4))
-    for position, g in runs.groupby("position", sort=False):
-        x, p = ecdf(g[metric].to_numpy())
-        y = 1.0 - p if complementary else p  # CCDF: P(X > x), right-continuous steps
-        ax.step(np.r_[x[0], x], np.r_[1.0 if complementary else 0.0, y], where="post",
-                label=_label(position, g), **STYLES.get(position, {"linewidth": 1.4}))
-    ax.set_xlabel(xlabel)
-    ax.set_ylabel("CCDF  P(X > x)" if complementary else "CDF  P(X \u2264 x)")
-    ax.set_ylim(-0.02, 1.02)
-    ax.set_title(title, fontsize=10)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7, loc="best", title="UAV position (x, y, z) m", title_fontsize=7)
-    fig.tight_layout()
+def _save(fig, out: Path) -> list[Path]:
     paths = []
     for suffix in (".png", ".pdf"):
         path = out.with_suffix(suffix)
-        fig.savefig(path, dpi=150)
+        fig.savefig(path, dpi=150, bbox_inches="tight")
         paths.append(path)
     plt.close(fig)
     return paths
 
 
-def campaign_figures(runs: pd.DataFrame, out_dir: Path) -> list[Path]:
-    """Two figures (PNG and PDF) per scene, workload and radio variant."""
+def _plot(runs: pd.DataFrame, metric: str, complementary: bool, xlabel: str, title: str,
+          out: Path) -> list[Path]:
+    """One step curve per position; runs without a value (a delay when nothing
+    was received) are left out, with a warning and a note under the axes."""
+    fig, ax = plt.subplots(figsize=(7.6, 4.4))
+    order = list(dict.fromkeys(runs["position"]))
+    index = _others(order)
+    left_out = []
+    for position, g in runs.groupby("position", sort=False):
+        values = g[metric].to_numpy(float)
+        finite = values[np.isfinite(values)]
+        if len(finite) < len(values):
+            left_out.append(f"{LABELS.get(position, position)} {len(values) - len(finite)} of {len(values)}")
+        if len(finite) == 0:
+            continue
+        x, p = ecdf(finite)
+        y = 1.0 - p if complementary else p  # CCDF: P(X > x), right-continuous steps
+        ax.step(np.r_[x[0], x], np.r_[1.0 if complementary else 0.0, y], where="post",
+                label=_label(position, g), **line_style(position, index.get(position, 0)))
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("CCDF  P(X > x)" if complementary else "CDF  P(X \u2264 x)")
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_title(title, fontsize=10)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), title="UAV position (x, y, z) m",
+              title_fontsize=7)
+    if left_out:
+        note = f"runs without a {xlabel.split(' (')[0]} (nothing received) left out: " + ", ".join(left_out)
+        log.warning("%s: %s", out.name, note)
+        fig.text(0.01, -0.02, note, fontsize=7, color="firebrick", va="top")
+    fig.tight_layout()
+    return _save(fig, out)
+
+
+def _position_order(runs: pd.DataFrame) -> list[str]:
+    return list(dict.fromkeys(runs["position"]))
+
+
+def _service(runs: pd.DataFrame, title: str, out: Path) -> list[Path]:
+    """Two panels of bars per position: served UEs and Jain's index, the bar
+    the median over runs, the whisker the runs' range, a dot per run."""
+    order = _position_order(runs)
+    index = _others(order)
+    by = runs.groupby("position", sort=False)
+    demand_ues = int(np.nanmax(runs["demand_ues"])) if runs["demand_ues"].notna().any() else 0
+    fig, axes = plt.subplots(1, 2, figsize=(10.0, 4.2))
+    rng = np.random.default_rng(0)
+    panels = (("served_ues", f"served UEs (\u2265 {SERVED_FRACTION:.0%} of demand)"),
+              ("jain_index", "Jain's index of throughput / demand"))
+    for ax, (metric, ylabel) in zip(axes, panels):
+        for i, position in enumerate(order):
+            v = by.get_group(position)[metric].to_numpy(float)
+            v = v[np.isfinite(v)]
+            if len(v) == 0:
+                continue
+            med = float(np.median(v))
+            ax.bar(i, med, width=0.7, **bar_style(position, index.get(position, 0)))
+            ax.errorbar(i, med, yerr=[[med - v.min()], [v.max() - med]], fmt="none", ecolor="black",
+                        elinewidth=1.0, capsize=4, zorder=6)
+            ax.scatter(i + rng.uniform(-0.18, 0.18, len(v)), v, s=9, facecolor="white",
+                       edgecolor="black", linewidth=0.6, zorder=7)
+            ax.annotate(f"{med:.2f}" if metric == "jain_index" else f"{med:g}", (i, v.max()),
+                        xytext=(0, 4), textcoords="offset points", ha="center", va="bottom", fontsize=8)
+        ax.set_xticks(range(len(order)), [LABELS.get(p, p) for p in order], rotation=30, ha="right")
+        ax.set_xlabel("UAV position")
+        ax.set_ylabel(ylabel)
+        ax.grid(True, axis="y", alpha=0.3)
+    if demand_ues:
+        axes[0].axhline(demand_ues, color="firebrick", linestyle="--", linewidth=1.2,
+                        label=f"UEs with a demand ({demand_ues})")
+        axes[0].set_ylim(0, demand_ues * 1.18 + 0.5)
+        axes[0].yaxis.get_major_locator().set_params(integer=True)
+    axes[1].set_ylim(0, 1.16)
+    axes[1].axhline(1.0, color="firebrick", linestyle="--", linewidth=1.2, label="1 = equal shares")
+    for ax in axes:  # the handles: a bar, a whisker, a dot, the reference line
+        handles, labels = ax.get_legend_handles_labels()
+        handles += [plt.Rectangle((0, 0), 1, 1, facecolor="0.7", edgecolor="black"),
+                    plt.Line2D([], [], color="black", marker="|", markersize=10, linestyle="none"),
+                    plt.Line2D([], [], marker="o", markersize=4, markerfacecolor="white",
+                               markeredgecolor="black", linestyle="none")]
+        labels += ["median over runs", "range over runs", "one run"]
+        ax.legend(handles, labels, fontsize=7, loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=2,
+                  frameon=False)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return _save(fig, out)
+
+
+def _per_ue(runs: pd.DataFrame, ues: pd.DataFrame, title: str, out: Path) -> list[Path]:
+    """Grouped bars: per UE (x), the median throughput over runs at each
+    position, its range as a whisker; the demand and 10 % of it marked."""
+    order = _position_order(runs)
+    index = _others(order)
+    ues = ues[ues["offered_mbps"] > 0]
+    ue_order = list(dict.fromkeys(ues["ue"]))
+    stats = (ues.groupby(["ue", "position"], sort=False)["throughput_mbps"]
+             .agg(["median", "min", "max"]))
+    demand = ues.groupby("ue", sort=False)["offered_mbps"].max().reindex(ue_order)
+    width = 0.84 / max(len(order), 1)
+    fig, ax = plt.subplots(figsize=(max(7.0, 1.0 + 0.9 * len(ue_order) * max(1, len(order) / 5)), 4.4))
+    top_thr = float(np.nanmax(stats["max"])) if len(stats) else 1.0
+    # Demands far above what any UE gets (saturated cases) would squash the bars: clip and label them.
+    ceiling = max(top_thr * 1.3, 1e-9)
+    clip = float(demand.max()) > ceiling
+    unserved = []
+    for j, position in enumerate(order):
+        xs, med, lo, hi = [], [], [], []
+        for i, ue in enumerate(ue_order):
+            if (ue, position) in stats.index:
+                s = stats.loc[(ue, position)]
+                xs.append(i - 0.42 + width * (j + 0.5))
+                med.append(s["median"]), lo.append(s["min"]), hi.append(s["max"])
+        if not xs:
+            continue
+        med, lo, hi = np.array(med), np.array(lo), np.array(hi)
+        label = _label(position, runs[runs["position"] == position])
+        ax.bar(xs, med, width=width, label=label, **bar_style(position, index.get(position, 0)))
+        ax.errorbar(xs, med, yerr=np.vstack([med - lo, hi - med]), fmt="none", ecolor="black", elinewidth=0.7,
+                    capsize=1.5, zorder=6)
+        unserved.append((np.array(xs), med, np.array(demand.reindex(
+            [ue for ue in ue_order if (ue, position) in stats.index]))))
+    # A bar too low to see is not an absent one: a cross marks every median below the service line.
+    xs = np.concatenate([x[m < SERVED_FRACTION * d * (1 - 1e-9)] for x, m, d in unserved]) if unserved else []
+    if len(xs):
+        ax.scatter(xs, np.zeros(len(xs)), marker="x", s=22, color="black", linewidth=1.0, zorder=8,
+                   clip_on=False, label=f"median below {SERVED_FRACTION:.0%} of demand (not served)")
+    for i, (ue, d) in enumerate(demand.items()):
+        shown = min(d, ceiling * 0.97) if clip else d
+        ax.hlines(shown, i - 0.45, i + 0.45, color="firebrick", linewidth=2.0, zorder=7,
+                  label=("demand (\u2191 value: beyond the axis)" if clip else "demand") if i == 0 else None)
+        ax.hlines(SERVED_FRACTION * d, i - 0.45, i + 0.45, color="firebrick", linewidth=1.0,
+                  linestyle=":", zorder=7, label=f"{SERVED_FRACTION:.0%} of demand (served)" if i == 0 else None)
+        if d > shown:
+            ax.annotate(f"\u2191 {d:g}", (i, shown), xytext=(0, -3), textcoords="offset points",
+                        ha="center", va="top", fontsize=7, color="firebrick")
+    if clip:
+        ax.set_ylim(0, ceiling)
+    else:
+        ax.set_ylim(0, max(float(demand.max()), top_thr) * 1.15)
+    ax.set_xticks(range(len(ue_order)), ue_order)
+    ax.set_xlabel("UE (with a demand)")
+    ax.set_ylabel("throughput (Mbit/s), median over runs")
+    ax.grid(True, axis="y", alpha=0.3)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), title="UAV position (x, y, z) m",
+              title_fontsize=7)
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    return _save(fig, out)
+
+
+def campaign_figures(runs: pd.DataFrame, out_dir: Path, ues: pd.DataFrame | None = None) -> list[Path]:
+    """Per scene, workload and radio variant, PNG and PDF: the throughput CCDF,
+    the delay CDF, service and fairness (with the runs' service columns) and
+    per-UE throughput (with ``ues``)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     paths: list[Path] = []
+    several_radios = runs["radio"].nunique() > 1
     for (scene, workload, radio), g in runs.groupby(["scene", "workload", "radio"], sort=False):
-        stem = f"{scene}-{workload}" + (f"-radio{radio}" if runs["radio"].nunique() > 1 else "")
+        stem = f"{scene}-{workload}" + (f"-radio{radio}" if several_radios else "")
         n = g.groupby("position").size().min()
-        what = f"{scene}, use case {workload}" + (f", radio variant {radio}" if runs["radio"].nunique() > 1 else "")
+        what = f"{scene}, use case {workload}" + (f", radio variant {radio}" if several_radios else "")
         paths += _plot(g, "throughput_mbps", True, "aggregate throughput (Mbit/s)",
                        f"{what}: aggregate throughput, {n} runs per position",
                        out_dir / f"{stem}-throughput-ccdf")
         paths += _plot(g, "mean_delay_ms", False, "mean delay (ms)",
                        f"{what}: mean delay, {n} runs per position", out_dir / f"{stem}-delay-cdf")
+        if {"served_ues", "jain_index", "demand_ues"} <= set(g.columns) and g["served_ues"].notna().any():
+            paths += _service(g, f"{what}: service and fairness, {n} runs per position",
+                              out_dir / f"{stem}-service")
+        if ues is not None and not ues.empty:
+            u = ues[(ues["scene"] == scene) & (ues["workload"] == workload) & (ues["radio"] == radio)]
+            if not u.empty:
+                paths += _per_ue(g, u, f"{what}: throughput per UE, {n} runs per position",
+                                 out_dir / f"{stem}-per-ue")
     return paths

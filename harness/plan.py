@@ -28,6 +28,7 @@ class PlannedRun:
     radio: int
     position: str
     run: int
+    load_scale: float = 1.0
 
 
 @dataclass
@@ -41,6 +42,7 @@ class Group:
     positions: dict[str, list[float]]
     placements: dict[str, dict[str, Any]] = field(default_factory=dict)
     predictions: dict[str, dict[str, Any]] = field(default_factory=dict)
+    load_scale: float = 1.0
 
 
 @dataclass
@@ -97,6 +99,17 @@ def _demands(workload: Workload, scene_path: Path, scene_obj, cases_file: Path |
         raise CampaignError(f"{workload.kind} {workload.name} on {scene_path}: {exc}") from exc
 
 
+def _scaled_demands(campaign: Campaign, workload: Workload, demands: dict[str, float],
+                    scene_path: Path, scene_obj) -> dict[str, float]:
+    """The workload's demands times its load scale, checked like explicit demands."""
+    scaled = {uid: round(v * workload.scale, 9) for uid, v in demands.items()}
+    try:
+        return _demands(Workload(workload.name, "demands", scaled), scene_path, scene_obj, None)
+    except CampaignError as exc:
+        raise CampaignError(f"{campaign.source}: load_scales: {workload.scale:g} makes {exc}; "
+                            "choose a smaller factor") from None
+
+
 def _placement_key(pos: Position, opt: dict[str, Any]) -> str:
     """Placements are shared by positions with the same method and options."""
     method = pos.method or opt["method"]
@@ -129,8 +142,11 @@ def make_plan(campaign: Campaign, sim_id: str,
         scene_label = scene_obj.name or scene_path.stem
         for workload in campaign.workloads:
             demands = _demands(workload, scene_path, scene_obj, campaign.cases_file)
+            if workload.scale != 1.0:  # load_scales: the same mix, lighter or heavier
+                demands = _scaled_demands(campaign, workload, demands, scene_path, scene_obj)
             for radio_index, radio in enumerate(campaign.radio):
-                group = Group(scene_label, workload.name, radio_index, demands, {})
+                group = Group(scene_label, workload.name, radio_index, demands, {},
+                              load_scale=workload.scale)
                 for key, (method, options) in _methods_needed(campaign).items():
                     progress(f"optimising {scene_label} {workload.name} with {key}")
                     try:
@@ -179,5 +195,5 @@ def make_plan(campaign: Campaign, sim_id: str,
                         if radio:
                             spec["radio"] = radio
                         runs.append(PlannedRun(run_key(spec, sim_id), spec, scene_label, workload.name,
-                                               radio_index, name, run))
+                                               radio_index, name, run, workload.scale))
     return Plan(runs, groups, sim_id, list(campaign.positions))

@@ -156,12 +156,15 @@ def write_outputs(plan: Plan, store: ResultStore, out_dir: Path, report: Report)
           "## Improvement of each optimiser's position over the others (%, 95 % bootstrap CI "
           "over runs)", "",
           aggregate.to_markdown(_compact_improvement(improvement)),
-          "## Largest gains beside the paper's headline numbers", "", aggregate.to_markdown(report.headline),
+          "## Largest gains beside the paper's headline numbers", "",
+          "The `*_same_service*` columns compare only with positions that serve at least as many "
+          "UEs (>= 10 % of their demand) as the reference; `served_ues_*` say how many each side "
+          "serves (median over runs).", "", aggregate.to_markdown(report.headline),
           "## Optimiser's prediction vs ns-3", "", aggregate.to_markdown(prediction, ".2f")]
     (tables / "results.md").write_text("\n".join(md))
     (tables / "improvement.md").write_text(aggregate.to_markdown(_compact_improvement(improvement)))
     (tables / "prediction.md").write_text(aggregate.to_markdown(prediction, ".2f"))
-    report.figures = figures.campaign_figures(runs, out_dir / "figures") if not runs.empty else []
+    report.figures = figures.campaign_figures(runs, out_dir / "figures", ues) if not runs.empty else []
     for g in plan.groups:
         name = f"{g.scene}-{g.workload}" + (f"-radio{g.radio}" if len({x.radio for x in plan.groups}) > 1 else "")
         write_json_atomic(out_dir / "placements" / f"{name}.json",
@@ -173,6 +176,13 @@ def _compact_improvement(improvement: pd.DataFrame) -> pd.DataFrame:
         return improvement
     out = improvement[["scene", "workload", "radio", "reference", "position", "runs_optimal",
                        "runs_other"]].copy()
+    # Service beside the gains: a gain over a position that drops UEs is not like for like.
+    out["served UEs ref/other"] = [f"{a:g} / {b:g}" if pd.notna(a) and pd.notna(b) else "-"
+                                   for a, b in zip(improvement["served_ues_reference"],
+                                                   improvement["served_ues_other"])]
+    out["Jain ref/other"] = [f"{a:.2f} / {b:.2f}" if pd.notna(a) and pd.notna(b) else "-"
+                             for a, b in zip(improvement["jain_index_reference"],
+                                             improvement["jain_index_other"])]
     for col, label in (("median_throughput_gain", "thr gain median"), ("mean_throughput_gain", "thr gain mean"),
                        ("median_delay_reduction", "delay red. median"), ("mean_delay_reduction", "delay red. mean")):
         out[label] = [f"{v:+.1f} [{lo:+.1f}, {hi:+.1f}]" if pd.notna(v) else "n/a"

@@ -67,4 +67,4 @@ def test_ecdf():
 
 def test_markdown_table():
     md = aggregate.to_markdown(pd.DataFrame({"a": [1.234, float("nan")], "b": ["x", None]}))
-    assert md.splitlines() == ["| a | b |", "|---|---|", "| 1.2 | x |", "|  |  |"]
+    assert md.splitlines() == ["| a | b |", "|---|---|", "| 1.2 | x |", "| - | - |"]
