@@ -19,6 +19,7 @@ from typing import Any, Mapping
 import yaml
 
 from optimizer.methods import METHOD_OPTIONS, METHODS as METHOD_REGISTRY
+from scenes.names import NameError_, check_name
 
 FORMAT = "vtopa-campaign/1"
 REPO_ROOT = Path(__file__).resolve().parent.parent
@@ -60,6 +61,11 @@ QUICK = {"runs": 2, "duration_s": 1.5, "warmup_s": 1.0, "name_suffix": "-quick"}
 KNOWN_FIELDS = {"format", "name", "description", "scenes", "cases", "mcs", "demands", "cases_file",
                 "positions", "offset_m", "optimizer", "runs", "first_run", "seed", "duration_s",
                 "warmup_s", "radio", "timeout_s", "load_scales"}
+
+
+#: Size limits (docs/limits.md): runs per position, and runs of a campaign in all.
+MAX_RUNS = 10000
+MAX_TOTAL_RUNS = 1_000_000
 
 
 class CampaignError(ValueError):
@@ -174,8 +180,7 @@ def _position(source: str, i: int, entry: Any, offset_m: float) -> Position:
     if not isinstance(entry, Mapping):
         raise _fail(source, where, f"expected a name or an object, got {entry!r}")
     name = entry.get("name")
-    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_.+-]+", name):
-        raise _fail(source, f"{where}.name", "give each position a name of letters, digits, . _ + -")
+    _check_name(source, f"{where}.name", name)
     keys = set(entry) - {"name"}
     if keys == {"at"}:
         at = entry["at"]
@@ -201,6 +206,14 @@ def _position(source: str, i: int, entry: Any, offset_m: float) -> Position:
                         offset=tuple(_number(source, f"{where}.offset", v) for v in off))
     raise _fail(source, where, "expected exactly one of: at, method (with optional options), "
                 "or offset (with optional from)")
+
+
+def _check_name(source: str, where: str, name: Any) -> str:
+    """Names that become file names go through scenes.names (no '/', '..', absolute paths)."""
+    try:
+        return check_name(name, f"{source}: {where}")
+    except NameError_ as exc:
+        raise CampaignError(str(exc)) from None
 
 
 def _freeze(v: Any) -> Any:
@@ -274,8 +287,7 @@ def parse_campaign(data: Mapping[str, Any], source: str = "<campaign>", base_dir
         raise _fail(source, "format", f"unknown format {data.get('format')!r}; expected {FORMAT!r}")
     d = dict(data)
     name = d.get("name", "campaign")
-    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_.+-]+", name):
-        raise _fail(source, "name", "use letters, digits, . _ + - (it names the results folder)")
+    _check_name(source, "name", name)  # it names the results folder
 
     scenes = []
     # Without "scenes", the shipped default (relative to the project, not the file).
@@ -292,6 +304,7 @@ def parse_campaign(data: Mapping[str, Any], source: str = "<campaign>", base_dir
     for i, c in enumerate(_as_list(d.get("cases", [])) if "cases" in d else []):
         if not isinstance(c, str):
             raise _fail(source, f"cases[{i}]", "expected a case name of the scene's cases file")
+        _check_name(source, f"cases[{i}]", c)  # it names placements and figures
         workloads.append(Workload(c, "case", c))
     for i, m in enumerate(d.get("mcs", []) or []):
         where = f"mcs[{i}]"
@@ -330,6 +343,8 @@ def parse_campaign(data: Mapping[str, Any], source: str = "<campaign>", base_dir
     offset_m = _number(source, "offset_m", d.get("offset_m", DEFAULT_CAMPAIGN["offset_m"]), 0.0)
     positions = [_position(source, i, e, offset_m)
                  for i, e in enumerate(_as_list(d.get("positions", DEFAULT_CAMPAIGN["positions"])))]
+    if not positions:
+        raise _fail(source, "positions", "is empty: no position, no run; list at least one, e.g. [optimal]")
     pnames = [p.name for p in positions]
     if len(set(pnames)) != len(pnames):
         raise _fail(source, "positions", f"duplicated position names: {pnames}")
@@ -352,6 +367,8 @@ def parse_campaign(data: Mapping[str, Any], source: str = "<campaign>", base_dir
         raise _fail(source, "optimizer.model", "choose paper or itu")
 
     runs = _number(source, "runs", d.get("runs", DEFAULT_CAMPAIGN["runs"]), 1, integer=True)
+    if runs > MAX_RUNS:  # docs/limits.md
+        raise _fail(source, "runs", f"must be <= {MAX_RUNS} per position, got {runs!r} (docs/limits.md)")
     first_run = _number(source, "first_run", d.get("first_run", 1), 1, integer=True)
     seed = _number(source, "seed", d.get("seed", 1), 1, integer=True)
     duration = _number(source, "duration_s", d.get("duration_s", DEFAULT_CAMPAIGN["duration_s"]), 0.0, strict_low=True)
@@ -364,6 +381,11 @@ def parse_campaign(data: Mapping[str, Any], source: str = "<campaign>", base_dir
         if not isinstance(r, Mapping):
             raise _fail(source, f"radio[{i}]", "expected an object of radio overrides (see docs/simulator.md)")
 
+    total = len(scenes) * len(workloads) * len(radio) * len(positions) * int(runs)
+    if total > MAX_TOTAL_RUNS:  # docs/limits.md
+        raise _fail(source, "runs", f"{len(scenes)} scenes x {len(workloads)} workloads x {len(radio)} radio "
+                    f"variants x {len(positions)} positions x {runs} runs = {total} runs in all; at most "
+                    f"{MAX_TOTAL_RUNS} (docs/limits.md): split the campaign")
     return Campaign(name=name, description=str(d.get("description", "")), source=source, base_dir=base_dir,
                     scenes=scenes, workloads=workloads, cases_file=cases_file, positions=positions,
                     optimizer=opt, runs=int(runs), first_run=int(first_run), seed=int(seed),

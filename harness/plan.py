@@ -129,6 +129,7 @@ def make_plan(campaign: Campaign, sim_id: str,
     """Resolve every scene x workload x radio variant x position x run."""
     from optimizer import evaluate_at, place
     from scenes import SceneError, load_scene
+    from scenes.names import slug
 
     opt = campaign.optimizer
     runs: list[PlannedRun] = []
@@ -139,7 +140,7 @@ def make_plan(campaign: Campaign, sim_id: str,
         except SceneError as exc:
             raise CampaignError(str(exc)) from exc
         scene_dict = json.loads(scene_path.read_text())
-        scene_label = scene_obj.name or scene_path.stem
+        scene_label = slug(scene_obj.name or scene_path.stem)  # it names files (placements, figures)
         for workload in campaign.workloads:
             demands = _demands(workload, scene_path, scene_obj, campaign.cases_file)
             if workload.scale != 1.0:  # load_scales: the same mix, lighter or heavier

@@ -19,12 +19,14 @@ from typing import Any, Callable
 
 import pandas as pd
 
+from scenes.names import slug
+
 from . import aggregate, figures
 from .campaign import Campaign
 from .executors import LocalExecutor, DaskExecutor, Outcome
 from .ns3_install import POINTER_FILE, REPO_ROOT, installed_prefix
 from .plan import Plan, PlannedRun, canonical, make_plan, simulator_id
-from .store import ResultStore, write_json_atomic
+from .store import ResultStore, StoreError, write_json_atomic
 
 MANIFEST = "manifest.json"
 
@@ -167,8 +169,9 @@ def write_outputs(plan: Plan, store: ResultStore, out_dir: Path, report: Report)
     report.figures = figures.campaign_figures(runs, out_dir / "figures", ues) if not runs.empty else []
     for g in plan.groups:
         name = f"{g.scene}-{g.workload}" + (f"-radio{g.radio}" if len({x.radio for x in plan.groups}) > 1 else "")
-        write_json_atomic(out_dir / "placements" / f"{name}.json",
-                          {"positions": g.positions, "placements": g.placements, "predictions": g.predictions})
+        write_json_atomic(out_dir / "placements" / f"{slug(name)}.json",
+                          {"positions": g.positions, "placements": g.placements, "predictions": g.predictions},
+                          root=out_dir)
 
 
 def _compact_improvement(improvement: pd.DataFrame) -> pd.DataFrame:
@@ -191,10 +194,24 @@ def _compact_improvement(improvement: pd.DataFrame) -> pd.DataFrame:
     return out
 
 
+def _previous_manifest(path: Path) -> dict[str, Any]:
+    """The manifest so far; an unreadable one starts a new history (kept aside)."""
+    if not path.is_file():
+        return {}
+    try:
+        data = json.loads(path.read_bytes().decode("utf-8"))
+        if isinstance(data, dict) and isinstance(data.get("invocations", []), list):
+            return data
+    except (ValueError, RecursionError):
+        pass
+    path.replace(path.with_name(path.name + ".corrupt"))
+    return {}
+
+
 def write_manifest(campaign: Campaign, plan: Plan | None, out_dir: Path, report: Report,
                    executor_info: dict[str, Any], started: float, command: list[str]) -> None:
     path = out_dir / MANIFEST
-    previous = json.loads(path.read_text()) if path.is_file() else {}
+    previous = _previous_manifest(path)
     invocation = {
         "started": dt.datetime.fromtimestamp(started).isoformat(timespec="seconds"),
         "seconds": round(time.time() - started, 2),
@@ -235,9 +252,20 @@ def run_campaign(campaign: Campaign, out_dir: Path, executor: LocalExecutor | Da
     (an older simulator's or dropped parameters'); otherwise they are counted.
     """
     started = time.time()
-    out_dir.mkdir(parents=True, exist_ok=True)
     report = Report(out_dir)
-    store = ResultStore(out_dir)
+    store = ResultStore(out_dir, log=log)
+    store.lock()  # a clear error if the directory is read-only or another runner uses it
+    try:
+        _run_locked(campaign, out_dir, executor, store, report, started, show_progress, log, command, prune)
+    finally:
+        store.unlock()
+    return report
+
+
+def _run_locked(campaign: Campaign, out_dir: Path, executor: LocalExecutor | DaskExecutor,
+                store: ResultStore, report: Report, started: float, show_progress: bool,
+                log: Callable[[str], None], command: list[str] | None, prune: bool) -> None:
+    """run_campaign's work, while this process holds the output directory's lock."""
     prefix = installed_prefix()
     plan = make_plan(campaign, simulator_id(str(prefix) if prefix else None), progress=log)
     write_json_atomic(out_dir / "campaign.json", json.loads(canonical(campaign.resolved())))
@@ -258,5 +286,8 @@ def run_campaign(campaign: Campaign, out_dir: Path, executor: LocalExecutor | Da
                     log(f"{stale} stored runs in {out_dir} are not part of this campaign "
                         "(another simulator build or other parameters); --prune removes them")
     finally:
-        write_manifest(campaign, plan, out_dir, report, executor.describe(), started, command or sys.argv)
-    return report
+        try:
+            write_manifest(campaign, plan, out_dir, report, executor.describe(), started, command or sys.argv)
+        except StoreError as exc:
+            log(f"error: {out_dir / MANIFEST} was not written: {exc}")
+            raise

@@ -8,6 +8,7 @@ person fixing it needs to find the line.
 
 from __future__ import annotations
 
+import difflib
 import json
 import math
 from collections.abc import Mapping
@@ -16,16 +17,22 @@ from typing import Any
 
 import numpy as np
 
+from .jsonfile import MAX_NESTING, nesting_depth, read_json
 from .model import FORMAT, UE, Building, Scene
-from .polygon import VERTEX_TOL, first_self_intersection, points_in_polygon, \
+from .polygon import VERTEX_TOL, first_self_intersection, is_collinear, points_in_polygon, \
     points_on_boundary, signed_area
+
+#: The fields and limits of vtopa-scene/1, shared with the C++ reader (run-spec.cc).
+SCHEMA_PATH = Path(__file__).with_name("scene-schema.json")
+SCHEMA: dict[str, Any] = json.loads(SCHEMA_PATH.read_text())
+FIELDS: dict[str, dict[str, list[str]]] = SCHEMA["fields"]
+LIMITS: dict[str, float] = SCHEMA["limits"]
 
 #: Corner coordinates that should agree (top vs bottom x, y; roof z) may
 #: differ by this much (metres) and still count as equal.
 COORD_TOL = 1e-6
 #: Smallest footprint area accepted (m^2); below it a footprint is degenerate.
 MIN_AREA = 1e-6
-_KNOWN_KEYS = {"format", "name", "note", "venue", "buildings", "ues"}
 
 
 class SceneError(ValueError):
@@ -42,13 +49,44 @@ class _Ctx:
         return SceneError(f"{self.source}: {where}: {what}")
 
 
+def _check_fields(ctx: _Ctx, where: str, obj: Mapping[str, Any], level: str) -> None:
+    """Unknown and missing fields as the C++ reader treats them (scene-schema.json):
+    a typo must not silently drop a part of the scene."""
+    required, optional = FIELDS[level]["required"], FIELDS[level]["optional"]
+    known = required + optional
+    for key in obj:
+        if key not in known:
+            near = difflib.get_close_matches(str(key), known, n=1)
+            hint = f" (a typo of {near[0]!r}?)" if near else ""
+            raise ctx.fail(f"{where}{key}", f"unknown field{hint}; known fields here: "
+                                           f"{', '.join(known)}; fix the name or remove it")
+    for key in required:
+        if key not in obj:
+            raise ctx.fail(f"{where}{key}", "missing; add this field (required: "
+                                           f"{', '.join(required)})")
+
+
+def _check_count(ctx: _Ctx, where: str, n: int, limit_name: str, what: str) -> None:
+    """Size limits (docs/limits.md) keep the loader, optimiser and simulator bounded."""
+    limit = int(LIMITS[limit_name])
+    if n > limit:
+        raise ctx.fail(where, f"has {n} {what}; at most {limit} are supported "
+                              "(docs/limits.md); split or simplify the scene")
+
+
+def _short(v: Any) -> str:
+    """A value in a message, cut short: a message must stay readable for a huge input."""
+    text = repr(v)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
 def _is_number(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
 def _number(ctx: _Ctx, where: str, v: Any) -> float:
     if not _is_number(v):
-        raise ctx.fail(where, f"expected a number, got {type(v).__name__} {v!r}; "
+        raise ctx.fail(where, f"expected a number, got {type(v).__name__} {_short(v)}; "
                               "write a plain JSON number")
     f = float(v)
     if not math.isfinite(f):
@@ -59,24 +97,27 @@ def _number(ctx: _Ctx, where: str, v: Any) -> float:
 def _point(ctx: _Ctx, where: str, v: Any, dim: int) -> np.ndarray:
     if not isinstance(v, (list, tuple)) or len(v) != dim:
         raise ctx.fail(where, f"expected a list of {dim} numbers [x, y{', z' if dim == 3 else ''}]"
-                              f", got {v!r}")
+                              f", got {_short(v)}")
     return np.array([_number(ctx, f"{where}[{k}]", c) for k, c in enumerate(v)])
 
 
 def _venue(ctx: _Ctx, v: Any) -> dict[str, tuple[float, float]]:
     if not isinstance(v, Mapping):
         raise ctx.fail("venue", 'expected an object {"x": [lo, hi], "y": [lo, hi], "z": [lo, hi]}')
+    _check_fields(ctx, "venue.", v, "venue")
     out = {}
     for axis in "xyz":
-        if axis not in v:
-            raise ctx.fail("venue", f'missing "{axis}"; give "{axis}": [lo, hi] in metres')
         r = v[axis]
         if not isinstance(r, (list, tuple)) or len(r) != 2:
-            raise ctx.fail(f"venue.{axis}", f"expected [lo, hi], got {r!r}")
+            raise ctx.fail(f"venue.{axis}", f"expected [lo, hi], got {_short(r)}")
         lo = _number(ctx, f"venue.{axis}[0]", r[0])
         hi = _number(ctx, f"venue.{axis}[1]", r[1])
         if not lo < hi:
             raise ctx.fail(f"venue.{axis}", f"lo {lo:g} is not below hi {hi:g}; swap or widen them")
+        if max(abs(lo), abs(hi)) > LIMITS["coordinate_abs_m"] or hi - lo > LIMITS["venue_span_m"]:
+            raise ctx.fail(f"venue.{axis}", f"[{lo:g}, {hi:g}] is too large: a venue spans at most "
+                                            f"{LIMITS['venue_span_m']:g} m per axis within "
+                                            f"+-{LIMITS['coordinate_abs_m']:g} m (docs/limits.md)")
         out[axis] = (lo, hi)
     if out["z"][0] > 0.0:
         raise ctx.fail("venue.z", f"lo {out['z'][0]:g} is above the ground z = 0; start it at 0")
@@ -98,21 +139,23 @@ def _entry_id(ctx: _Ctx, kind: str, i: int, entry: Any) -> tuple[str, str]:
         raise ctx.fail(f"{kind}[{i}]", f"expected an object, got {type(entry).__name__}")
     eid = entry.get("id")
     if not isinstance(eid, str) or not eid:
-        raise ctx.fail(f"{kind}[{i}]", f'"id" must be a non-empty string, got {eid!r}')
+        raise ctx.fail(f"{kind}[{i}]", f'"id" must be a non-empty string, got {_short(eid)}')
     return eid, f"{kind}[{i}] (id {eid!r})"
 
 
 def _building(ctx: _Ctx, i: int, b: Any, venue: dict) -> Building:
     bid, where = _entry_id(ctx, "buildings", i, b)
+    _check_fields(ctx, f"{where}: ", b, "building")
     corners = {}
     for key in ("bottom_corners", "top_corners"):
         raw = b.get(key)
         if not isinstance(raw, (list, tuple)):
             raise ctx.fail(f"{where}: {key}",
-                           f"missing or not a list of [x, y, z] points; got {raw!r}")
+                           f"missing or not a list of [x, y, z] points; got {_short(raw)}")
         if len(raw) < 3:
             raise ctx.fail(f"{where}: {key}",
                            f"has {len(raw)} vertices; a footprint needs at least 3")
+        _check_count(ctx, f"{where}: {key}", len(raw), "vertices_per_footprint", "vertices")
         corners[key] = np.array([_point(ctx, f"{where}: {key}[{j}]", p, 3)
                                  for j, p in enumerate(raw)])
     bot, top = corners["bottom_corners"], corners["top_corners"]
@@ -150,6 +193,10 @@ def _building(ctx: _Ctx, i: int, b: Any, venue: dict) -> Building:
             raise ctx.fail(f"{where}: bottom_corners[{nxt}]",
                            f"repeats vertex {j}; the footprint does not close into a simple "
                            "ring; remove the duplicate")
+    if is_collinear(fp):
+        raise ctx.fail(f"{where}: bottom_corners",
+                       "the footprint has no area (its vertices are collinear); "
+                       "give the outline of the building")
     hit = first_self_intersection(fp)
     if hit is not None:
         e1, e2 = hit
@@ -171,8 +218,9 @@ def _building(ctx: _Ctx, i: int, b: Any, venue: dict) -> Building:
     return Building(id=bid, footprint=fp, height=float(roof))
 
 
-def _ue(ctx: _Ctx, i: int, u: Any, venue: dict, buildings: list[Building]) -> UE:
+def _ue(ctx: _Ctx, i: int, u: Any, venue: dict) -> UE:
     uid, where = _entry_id(ctx, "ues", i, u)
+    _check_fields(ctx, f"{where}: ", u, "ue")
     p = _point(ctx, f"{where}: position", u.get("position"), 3)
     if p[2] <= 0.0:
         raise ctx.fail(f"{where}: position[2]",
@@ -182,17 +230,37 @@ def _ue(ctx: _Ctx, i: int, u: Any, venue: dict, buildings: list[Building]) -> UE
         raise ctx.fail(f"{where}: position",
                        f"{axis} = {p['xyz'.index(axis)]:g} lies outside the venue {axis} range "
                        f"{list(venue[axis])}; move the UE or enlarge the venue")
-    for b in buildings:
-        if p[2] <= b.height + COORD_TOL:
-            inside = points_in_polygon(p[None, :2], b.footprint)[0]
-            on_edge = points_on_boundary(p[None, :2], b.footprint, COORD_TOL)[0]
-            if inside or on_edge:
-                raise ctx.fail(f"{where}: position",
-                               f"({p[0]:g}, {p[1]:g}, {p[2]:g}) is "
-                               f"{'inside' if inside and not on_edge else 'on the wall of'} "
-                               f"building {b.id!r}; move the UE outside its footprint or above "
-                               f"its roof ({b.height:g} m)")
     return UE(id=uid, position=p)
+
+
+def _check_ues_outside(ctx: _Ctx, ues: list[UE], buildings: list[Building]) -> None:
+    """No UE inside or on the wall of a building below its roof.  Each building
+    tests only the UEs in its bounding box, all at once, so the limits
+    (2000 buildings, 256 UEs) stay well under a second."""
+    if not ues or not buildings:
+        return
+    pos = np.array([u.position for u in ues])
+    hits: dict[int, tuple[Building, bool, bool]] = {}
+    for b in buildings:
+        lo, hi = b.footprint.min(axis=0) - COORD_TOL, b.footprint.max(axis=0) + COORD_TOL
+        near = np.flatnonzero(np.all((pos[:, :2] >= lo) & (pos[:, :2] <= hi), axis=1)
+                              & (pos[:, 2] <= b.height + COORD_TOL))
+        if near.size == 0:
+            continue
+        inside = points_in_polygon(pos[near, :2], b.footprint)
+        on_edge = points_on_boundary(pos[near, :2], b.footprint, COORD_TOL)
+        for n, k in enumerate(near):
+            if (inside[n] or on_edge[n]) and k not in hits:
+                hits[int(k)] = (b, bool(inside[n]), bool(on_edge[n]))
+    if hits:
+        k = min(hits)
+        b, inside_k, on_edge_k = hits[k]
+        p = ues[k].position
+        raise ctx.fail(f"ues[{k}] (id {ues[k].id!r}): position",
+                       f"({p[0]:g}, {p[1]:g}, {p[2]:g}) is "
+                       f"{'inside' if inside_k and not on_edge_k else 'on the wall of'} "
+                       f"building {b.id!r}; move the UE outside its footprint or above "
+                       f"its roof ({b.height:g} m)")
 
 
 def _check_unique(ctx: _Ctx, kind: str, ids: list[str]) -> None:
@@ -215,42 +283,42 @@ def load_scene(path_or_dict: str | Path | Mapping[str, Any],
     if isinstance(path_or_dict, Mapping):
         data = path_or_dict
         label = source or "<scene>"
+        if nesting_depth(data) > MAX_NESTING:
+            raise SceneError(f"{label}: nested more than {MAX_NESTING} levels deep; a scene "
+                             "needs a handful")
     else:
         path = str(path_or_dict)
         label = source or path
-        try:
-            text = Path(path).read_text()
-        except OSError as exc:
-            raise SceneError(f"{label}: cannot read the scene file: {exc.strerror}") from exc
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise SceneError(f"{label}: line {exc.lineno} column {exc.colno}: not valid JSON "
-                             f"({exc.msg})") from exc
+        data = read_json(path, "scene", SceneError, label=label)
     ctx = _Ctx(label)
     if not isinstance(data, Mapping):
-        raise ctx.fail("top level", "expected a JSON object")
+        raise ctx.fail("top level", f"expected a JSON object, got {type(data).__name__}")
     fmt = data.get("format")
     if fmt != FORMAT:
-        raise ctx.fail("format", f"unknown format {fmt!r}; this reader knows {FORMAT!r} "
+        raise ctx.fail("format", f"unknown format {_short(fmt)}; this reader knows {FORMAT!r} "
                                  f'(add "format": "{FORMAT}" if the file follows it)')
+    _check_fields(ctx, "", data, "scene")
     name = data.get("name", "")
     if not isinstance(name, str):
-        raise ctx.fail("name", f"expected a string, got {name!r}")
+        raise ctx.fail("name", f"expected a string, got {_short(name)}")
     note = data.get("note")
     if note is not None and not isinstance(note, str):
-        raise ctx.fail("note", f"expected a string, got {note!r}")
+        raise ctx.fail("note", f"expected a string, got {_short(note)}")
     venue = _venue(ctx, data.get("venue"))
-    raw_b = data.get("buildings", [])
+    raw_b = data.get("buildings")
     if not isinstance(raw_b, list):
-        raise ctx.fail("buildings", "expected a list of buildings")
+        raise ctx.fail("buildings", "expected a list of buildings (may be empty: [])")
+    _check_count(ctx, "buildings", len(raw_b), "buildings", "buildings")
     buildings = [_building(ctx, i, b, venue) for i, b in enumerate(raw_b)]
     _check_unique(ctx, "buildings", [b.id for b in buildings])
     raw_u = data.get("ues")
     if not isinstance(raw_u, list) or not raw_u:
         raise ctx.fail("ues", "expected a non-empty list of UEs")
-    ues = [_ue(ctx, i, u, venue, buildings) for i, u in enumerate(raw_u)]
+    _check_count(ctx, "ues", len(raw_u), "ues", "UEs")
+    ues = [_ue(ctx, i, u, venue) for i, u in enumerate(raw_u)]
+    _check_ues_outside(ctx, ues, buildings)
     _check_unique(ctx, "ues", [u.id for u in ues])
-    extra = {k: v for k, v in data.items() if k not in _KNOWN_KEYS}
+    extra = {k: v for k, v in data.items() if k not in ("format", "name", "note", "venue",
+                                                        "buildings", "ues")}
     return Scene(name=name, venue=venue, buildings=buildings, ues=ues,
                  source=path, note=note, extra=extra)

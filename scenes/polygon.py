@@ -45,31 +45,65 @@ def segments_touch(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray,
             or _on_segment(a, b, c, tol) or _on_segment(a, b, d, tol))
 
 
+def is_collinear(poly: np.ndarray, tol: float = BOUNDARY_TOL) -> bool:
+    """True if every vertex lies within ``tol`` of one line: a footprint without area
+    (reported as such, not as self-intersecting)."""
+    pts = np.asarray(poly, float)
+    far = pts[np.argmax(np.hypot(*(pts - pts[0]).T))]
+    d = far - pts[0]
+    length = float(np.hypot(*d))
+    if length <= tol:
+        return True
+    off = np.abs(d[0] * (pts[:, 1] - pts[0, 1]) - d[1] * (pts[:, 0] - pts[0, 0])) / length
+    return bool(np.all(off <= tol))
+
+
+def _near_segment(ax, ay, bx, by, px, py, tol: float) -> np.ndarray:
+    """(n,) bool: point p within ``tol`` of the closed segment ab (arrays of coordinates)."""
+    dx, dy = bx - ax, by - ay
+    L2 = dx * dx + dy * dy
+    t = ((px - ax) * dx + (py - ay) * dy) / np.where(L2 > 0, L2, 1.0)
+    t = np.clip(np.where(L2 > 0, t, 0.0), 0.0, 1.0)
+    ex, ey = ax + t * dx - px, ay + t * dy - py
+    return ex * ex + ey * ey <= tol * tol
+
+
 def first_self_intersection(poly: np.ndarray) -> tuple[int, int] | None:
-    """The first pair of edges (i, j) of ``poly`` that touch, else None.
+    """The first pair of edges (i, j), i < j, of ``poly`` that touch, else None.
 
     Edge i joins vertex i to vertex i+1 (mod k).  Neighbouring edges share a
     vertex by construction and are only reported if they fold back onto each
-    other (a spike).  O(k^2), fine for building footprints.
+    other (a spike).  All pairs at once with numpy: O(k^2) memory and time, but
+    milliseconds at the 256-vertex limit (docs/limits.md) instead of seconds.
     """
-    k = len(poly)
-    for i in range(k):
-        a, b = poly[i], poly[(i + 1) % k]
-        for j in range(i + 1, k):
-            c, d = poly[j], poly[(j + 1) % k]
-            if j == i + 1 or (i == 0 and j == k - 1):
-                # Adjacent edges: shared vertex; a spike is a fold-back.
-                shared = b if j == i + 1 else a
-                other_i = a if j == i + 1 else b
-                other_j = d if j == i + 1 else c
-                u, v = other_i - shared, other_j - shared
-                cross = u[0] * v[1] - u[1] * v[0]
-                if abs(cross) <= BOUNDARY_TOL * max(np.hypot(*u), np.hypot(*v)) and u @ v > 0:
-                    return (i, j)
-                continue
-            if segments_touch(a, b, c, d):
-                return (i, j)
-    return None
+    P = np.asarray(poly, float)
+    k = len(P)
+    Q = np.roll(P, -1, axis=0)
+    i, j = np.triu_indices(k, 1)
+    ax, ay, bx, by = P[i, 0], P[i, 1], Q[i, 0], Q[i, 1]
+    cx, cy, dx, dy = P[j, 0], P[j, 1], Q[j, 0], Q[j, 1]
+    d1 = (dx - cx) * (ay - cy) - (dy - cy) * (ax - cx)
+    d2 = (dx - cx) * (by - cy) - (dy - cy) * (bx - cx)
+    d3 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+    d4 = (bx - ax) * (dy - ay) - (by - ay) * (dx - ax)
+    with np.errstate(invalid="ignore", over="ignore"):
+        proper = ((d1 > 0) != (d2 > 0)) & ((d3 > 0) != (d4 > 0)) & (d1 * d2 * d3 * d4 != 0)
+        tol = BOUNDARY_TOL
+        touch = (proper | _near_segment(cx, cy, dx, dy, ax, ay, tol)
+                 | _near_segment(cx, cy, dx, dy, bx, by, tol)
+                 | _near_segment(ax, ay, bx, by, cx, cy, tol)
+                 | _near_segment(ax, ay, bx, by, dx, dy, tol))
+        # Adjacent edges share a vertex; a spike is a fold-back (collinear, same way).
+        nxt = j == i + 1
+        adjacent = nxt | ((i == 0) & (j == k - 1))
+        sx, sy = np.where(nxt, bx, ax), np.where(nxt, by, ay)
+        ux, uy = np.where(nxt, ax, bx) - sx, np.where(nxt, ay, by) - sy
+        vx, vy = np.where(nxt, dx, cx) - sx, np.where(nxt, dy, cy) - sy
+        scale = np.maximum(np.hypot(ux, uy), np.hypot(vx, vy))
+        spike = (np.abs(ux * vy - uy * vx) <= tol * scale) & (ux * vx + uy * vy > 0)
+    hit = np.where(adjacent, spike, touch)
+    first = np.flatnonzero(hit)
+    return None if first.size == 0 else (int(i[first[0]]), int(j[first[0]]))
 
 
 def points_in_polygon(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
