@@ -505,3 +505,98 @@ def test_read_only_dir_in_a_real_run(tmp_path):
     (out / "runs").write_text("not a directory")
     with pytest.raises(StoreError, match=r"runs"):
         run_fake(tmp_path, out)
+
+
+# -- vision input limits (defects 2 and 10) -------------------------------------
+
+def _png(path: Path, w: int, h: int) -> Path:
+    """A PNG whose header says w x h (no pixel data needed to be refused)."""
+    import struct
+    import zlib
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    path.write_bytes(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
+                     + chunk(b"IEND", b""))
+    return path
+
+
+def _views(folder: Path, top_camera: dict | None = None, sizes=((64, 64), (64, 64)), venue=None) -> Path:
+    import cv2
+
+    folder.mkdir(exist_ok=True)
+    files = []
+    for i, (w, h) in enumerate(sizes):
+        f = folder / f"v{i}.png"
+        if w * h <= 10**6:
+            cv2.imwrite(str(f), np.zeros((h, w, 3), np.uint8))
+        else:
+            _png(f, w, h)
+        files.append(f.name)
+    doc = {"format": "vtopa-views/1",
+           "views": [{"file": files[0], "kind": "top", "camera": top_camera or {}},
+                     {"file": files[1], "kind": "oblique", "camera": {"azimuth_deg": 45, "elevation_deg": 45}}]}
+    if venue:
+        doc["venue"] = venue
+    (folder / "views.json").write_text(json.dumps(doc))
+    return folder
+
+
+def test_views_limits_and_messages(tmp_path):
+    from vision.errors import VisionError
+    from vision.views import read_views
+
+    cases = [
+        (dict(top_camera={"look_at": [1e308, 0, 0]}), r"look_at\[0\]'.*outside"),
+        (dict(sizes=((1, 1), (64, 64))), r"v0.png: field 'views\[0\]\.file': is 1 x 1 pixels; .*at least 32"),
+        (dict(sizes=((20000, 20000), (64, 64))), r"is 20000 x 20000 pixels, more than"),
+        (dict(top_camera={"gsd_m": 1e-6}), r"gsd_m'.*outside \[0.01, 100\]"),
+        (dict(top_camera={"gsd_m": 0.01}, venue={"x": [0, 1000], "y": [0, 100], "z": [0, 100]}),
+         r"venue'.*100,000 pixels"),
+        (dict(venue={"x": [0, 1e308], "y": [0, 100], "z": [0, 100]}), r"venue\.x"),
+    ]
+    for i, (kw, match) in enumerate(cases):
+        folder = _views(tmp_path / f"set{i}", **kw)
+        t = time.perf_counter()
+        with pytest.raises(VisionError, match=match):
+            read_views(folder)
+        assert time.perf_counter() - t < 5
+    ok = read_views(_views(tmp_path / "ok", {"gsd_m": 0.2, "look_at": [5, 5, 0]}))
+    assert ok.top.gsd_m == 0.2
+
+
+def test_views_non_utf8_and_deep(tmp_path):
+    from vision.errors import VisionError
+    from vision.views import read_views
+
+    folder = _views(tmp_path / "s")
+    (folder / "views.json").write_bytes(b'{"format": "\xff"}')
+    with pytest.raises(VisionError, match="views.json: is not valid JSON"):
+        read_views(folder)
+    (folder / "views.json").write_text("[" * 100000 + "]" * 100000)
+    with pytest.raises(VisionError, match="nested too deeply"):
+        read_views(folder)
+
+
+def test_vision_extract_to_a_directory_is_refused(tmp_path):
+    from vision.__main__ import main
+
+    rc = main(["extract", str(tmp_path), "-o", str(tmp_path)])
+    assert rc == 2
+
+
+def test_optimize_with_100000_ues_fails_fast(tmp_path):
+    import subprocess
+    import sys
+
+    doc = porto(ues=[{"id": f"U{i}", "position": [1 + (i % 90), 1 + 0.0009 * i, 1.5]} for i in range(100000)])
+    f = tmp_path / "many.json"
+    f.write_text(json.dumps(doc))
+    t = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-m", "optimizer", str(f), "--mcs", "0"], capture_output=True,
+                          text=True, cwd=SCENES_DIR.parent, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    assert f"{f}: ues: has 100000 UEs; at most 256" in proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert time.perf_counter() - t < 60

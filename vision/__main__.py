@@ -35,14 +35,31 @@ def _render(args: argparse.Namespace) -> int:
     return 0
 
 
+def _output_file(path: str, what: str) -> Path:
+    """An output file path that is not a directory (checked before the work)."""
+    out = Path(path)
+    if out.is_dir():
+        raise VisionError(out, "is a directory", f"give a file name for the {what}, e.g. "
+                          f"{out / ('scene.json' if what == 'scene' else 'score.json')}")
+    return out
+
+
+def _write(out: Path, text: str) -> None:
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(text)
+    except OSError as exc:
+        raise VisionError(out, f"cannot be written ({exc.strerror or exc})",
+                          "check the path and its permissions") from None
+
+
 def _extract(args: argparse.Namespace) -> int:
     from .extract import extract
+    out = _output_file(args.out, "scene")
     ex = extract(args.dir, backend=args.detector, weights=args.weights,
                  confidence=args.confidence, height_method=args.height_method,
                  ue_height_m=args.ue_height)
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(ex.scene, indent=2) + "\n")
+    _write(out, json.dumps(ex.scene, indent=2) + "\n")
     sc = ex.scene
     print(f"{args.dir}: {len(sc['buildings'])} buildings, {len(sc['ues'])} UEs "
           f"(scale {ex.scale.gsd_m:.4f} m/px from {ex.scale.source}; "
@@ -67,8 +84,8 @@ def _score(args: argparse.Namespace) -> int:
     from .score import format_score, score
     s = score(args.extracted, args.truth, ue_tol_m=args.ue_tol)
     print(format_score(s))
-    out = Path(args.out) if args.out else Path(args.extracted).with_suffix(".score.json")
-    out.write_text(json.dumps(s.to_dict(), indent=2) + "\n")
+    out = _output_file(args.out, "score") if args.out else Path(args.extracted).with_suffix(".score.json")
+    _write(out, json.dumps(s.to_dict(), indent=2) + "\n")
     print(f"wrote {out}")
     return 0
 
