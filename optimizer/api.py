@@ -14,7 +14,7 @@ from .geometry import inside_buildings
 from .links import LinkModel, Radio, make_model
 from .methods import METHODS, MethodResult
 from .placement import Placement
-from .problem import Problem
+from .problem import TIE_COLUMNS, Problem
 
 #: Tied positions listed in the output (the counts cover all of them).
 MAX_LISTED_TIES = 20
@@ -46,7 +46,16 @@ def _placement(problem: Problem, point: np.ndarray, method: str, res: MethodResu
             "snr_db": round(float(ev.snr_db[0, j]), 4),
             "capacity_mbps": round(float(ev.capacity_mbps[0, j]), 4),
             "rate_mbps": round(float(ev.rate_mbps[0, j]), 6),
+            "served": bool(ev.served[0, j]),
         })
+        if ev.airtime is not None:
+            a = ev.airtime
+            dl = float(a.delay_ms[0, j])
+            ues[-1].update({
+                "link_mcs": int(a.link_mcs[0, j]) if a.link_mcs[0, j] >= 0 else None,
+                "saturated": bool(a.saturated[0, j]),
+                "predicted_delay_ms": round(dl, 4) if np.isfinite(dl) else None,
+            })
     names = problem.ue_ids
     inter = [{"ues": [names[j] for j in i.ues], "points": i.points}
              for i in problem.intersections]
@@ -57,11 +66,24 @@ def _placement(problem: Problem, point: np.ndarray, method: str, res: MethodResu
             keys, _ = problem.evaluate_all()
         if keys is not None:
             best = ev.keys()[0]
-            tied_total = int(np.all(keys[:, :2] == best[None, :2], axis=1).sum())
+            tied_total = int(np.all(keys[:, :TIE_COLUMNS] == best[None, :TIE_COLUMNS], axis=1).sum())
             r_tied = int((keys[:, 0] == best[0]).sum())
     ties = problem.grid.points(res.ties[:MAX_LISTED_TIES]) if res is not None else point[None, :]
     g = problem.grid
-    extra = {"mcs_table": mcs.SOURCE, "demand_total_mbps": float(problem.demands.sum())}
+    extra = {"mcs_table": mcs.SOURCE, "demand_total_mbps": float(problem.demands.sum()),
+             "objective": problem.objective, "served_count": int(ev.served_count[0]),
+             "jain_index": round(float(ev.jain[0]), 6)}
+    if ev.airtime is not None:
+        a = ev.airtime
+        rate = float(a.access_rate_hz[0])
+        extra["airtime"] = {
+            "load": round(float(a.load[0]), 6),
+            "headroom": round(float(1.0 - a.load[0]), 6),
+            "saturated_ues": [problem.ue_ids[j] for j in np.flatnonzero(a.saturated[0])],
+            "contenders": int(a.contenders[0]),
+            "access_rate_hz": round(rate, 3) if np.isfinite(rate) else None,
+            "calibration": problem.model.calibration.describe(),
+        }
     if res is not None and res.info:
         extra[method] = dict(res.info)
     return Placement(
@@ -81,29 +103,36 @@ def _placement(problem: Problem, point: np.ndarray, method: str, res: MethodResu
 
 def build_problem(scene: Scene | str | Mapping, demands_mbps: Mapping[str, float],
                   model: str | LinkModel = "paper", radio: Radio | None = None,
-                  nlos_loss_db: float = 20.0) -> Problem:
+                  nlos_loss_db: float = 20.0, objective: str = "paper",
+                  calibration: object = None) -> Problem:
     """Algorithm 1's set-up (spheres, P_a, valid positions) for a scene and demands."""
     sc = _scene(scene)
-    lm = model if isinstance(model, LinkModel) else make_model(model, sc, radio, nlos_loss_db)
-    return Problem.build(sc, dict(demands_mbps), lm)
+    lm = model if isinstance(model, LinkModel) else make_model(model, sc, radio, nlos_loss_db,
+                                                               calibration)
+    return Problem.build(sc, dict(demands_mbps), lm, objective=objective)
 
 
 def place(scene: Scene | str | Mapping, demands_mbps: Mapping[str, float],
           method: str = "pso", model: str | LinkModel = "paper", seed: int = 0,
           count_ties: bool = False, radio: Radio | None = None, nlos_loss_db: float = 20.0,
+          objective: str = "paper", calibration: object = None,
           **options: object) -> Placement:
     """Where VTOPA puts the UAV for ``demands_mbps`` (UE id -> Mbit/s).
 
-    method : one of :data:`optimizer.methods.METHODS`; model : "paper" or "itu"
-    (or a LinkModel); seed seeds the method's numpy Generator; count_ties
-    also counts the whole tied set for methods that do not score every
-    position (costs one exhaustive evaluation); options go to the method
-    (e.g. PSO's particles, iterations, w, c1, c2, patience).
+    method : one of :data:`optimizer.methods.METHODS`; model : "paper", "itu" or
+    "airtime" (or a LinkModel); objective : one of
+    :data:`optimizer.problem.OBJECTIVES`; calibration : the airtime model's table
+    (a path or a :class:`~optimizer.airtime.Calibration`; default the shipped one);
+    seed seeds the method's numpy Generator; count_ties also counts the whole tied
+    set for methods that do not score every position (costs one exhaustive
+    evaluation); options go to the method (e.g. PSO's particles, iterations, w,
+    c1, c2, patience).
     """
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
     t0 = time.perf_counter()
-    problem = build_problem(scene, demands_mbps, model, radio, nlos_loss_db)
+    problem = build_problem(scene, demands_mbps, model, radio, nlos_loss_db, objective,
+                            calibration)
     res = METHODS[method](problem, seed=seed, **options)
     point = problem.grid.points(np.array([res.best]))[0]
     seconds = time.perf_counter() - t0
@@ -112,10 +141,12 @@ def place(scene: Scene | str | Mapping, demands_mbps: Mapping[str, float],
 
 def evaluate_at(scene: Scene | str | Mapping, demands_mbps: Mapping[str, float],
                 position: np.ndarray | list[float], model: str | LinkModel = "paper",
-                radio: Radio | None = None, nlos_loss_db: float = 20.0) -> Placement:
+                radio: Radio | None = None, nlos_loss_db: float = 20.0,
+                objective: str = "paper", calibration: object = None) -> Placement:
     """Score a given UAV position (anywhere in the venue, outside buildings); method "at"."""
     t0 = time.perf_counter()
-    problem = build_problem(scene, demands_mbps, model, radio, nlos_loss_db)
+    problem = build_problem(scene, demands_mbps, model, radio, nlos_loss_db, objective,
+                            calibration)
     p = np.asarray(position, float).reshape(3)
     v = problem.scene.venue
     for k, axis in enumerate("xyz"):

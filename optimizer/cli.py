@@ -1,4 +1,4 @@
-"""Command line: ``python -m optimizer SCENE (--case A | --mcs 0,0,1,...) [options]``."""
+"""Command line: ``./vtopa optimize SCENE (--case A | --mcs 0,0,1,... | --demands D1,...) [options]``."""
 
 from __future__ import annotations
 
@@ -14,28 +14,44 @@ from . import mcs
 from .api import evaluate_at, place
 from .links import MODELS
 from . import rltopa
+from .airtime import CalibrationError
 from .methods import METHODS
+from .problem import OBJECTIVES
 
 
 def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
-        prog="python -m optimizer",
+        prog="./vtopa optimize",
         description="Place the UAV as VTOPA does (the paper's Algorithm 1) for a scene and "
                     "the UEs' demands; print a table, or vtopa-placement/1 JSON with --json.",
-        epilog="example: python -m optimizer scenes/porto.json --case A --method exhaustive")
+        epilog="examples: ./vtopa optimize scenes/porto.json --case A --method exhaustive;  "
+               "./vtopa optimize scenes/porto.json --case A --model airtime "
+               "--objective served-throughput --json")
     ap.add_argument("scene", type=Path, help="scene file (vtopa-scene/1)")
     demand = ap.add_mutually_exclusive_group(required=True)
     demand.add_argument("--case", help="use case name from the cases file (e.g. A, B, C)")
     demand.add_argument("--mcs", help="one 802.11ac MCS index (0-9) per UE, in the scene's "
                                       "order, comma-separated; -1 = the UE sends nothing")
+    demand.add_argument("--demands", help="one demand in Mbit/s per UE, in the scene's order, "
+                                          "comma-separated, e.g. 20,20,5.5,0; 0 = the UE sends "
+                                          "nothing")
     ap.add_argument("--cases", type=Path, default=None,
                     help="cases file (vtopa-cases/1); default: <scene>.cases.json or "
                          "cases.json beside the scene")
     ap.add_argument("--method", choices=sorted(METHODS), default="pso",
                     help="search method (default pso)")
     ap.add_argument("--model", choices=MODELS, default="paper",
-                    help="link model: paper (Friis + L_obs, Eq. 2) or itu (ITU-R P.1411 as "
-                         "ns-3); default paper")
+                    help="link model: paper (Friis + L_obs, Eq. 2), itu (ITU-R P.1411 as "
+                         "ns-3) or airtime (ITU links + ns-3's MAC: served UEs, MCS, DCF "
+                         "airtime sharing; predicts what ns-3 measures); default paper")
+    ap.add_argument("--objective", choices=OBJECTIVES, default="paper",
+                    help="what the search maximises: paper (R, then LoS links, then mean "
+                         "distance), served-throughput (UEs served, then R, then Jain's "
+                         "index, then airtime headroom) or proportional-fair (sum of log "
+                         "throughputs of P_a's UEs); default paper")
+    ap.add_argument("--calibration", type=Path, default=None,
+                    help="airtime model's calibration table (default: the shipped "
+                         "optimizer/data/airtime-calibration.json, made by ./vtopa calibrate)")
     ap.add_argument("--nlos-loss-db", type=float, default=20.0,
                     help="L_obs of the paper model (dB, default 20)")
     ap.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
@@ -94,7 +110,28 @@ def _xyz(flag: str, text: str) -> list[float]:
     return xyz
 
 
+def parse_demands(text: str, ue_ids: list[str], flag: str = "--demands") -> dict[str, float]:
+    """``D1,D2,...`` (Mbit/s per UE in the scene's order; 0 = sends nothing) as {UE: Mbit/s}."""
+    try:
+        vals = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise ValueError(f"{flag}: expected comma-separated numbers (Mbit/s), got {text!r}") from None
+    if len(vals) != len(ue_ids):
+        raise ValueError(f"{flag}: {len(vals)} values for {len(ue_ids)} UEs "
+                         f"({', '.join(ue_ids)}); give one per UE in order")
+    for uid, v in zip(ue_ids, vals):
+        if not (0.0 <= v <= mcs.MAX_DEMAND_MBPS):
+            raise ValueError(f"{flag}: {v:g} for {uid} must lie in [0, {mcs.MAX_DEMAND_MBPS:g}] "
+                             "Mbit/s")
+    out = {uid: v for uid, v in zip(ue_ids, vals) if v > 0}
+    if not out:
+        raise ValueError(f"{flag}: every demand is 0; give at least one UE a demand")
+    return out
+
+
 def _demands(args: argparse.Namespace, scene) -> dict[str, float]:
+    if args.demands is not None:
+        return parse_demands(args.demands, scene.ue_ids)
     if args.mcs is not None:
         try:
             vals = [int(v) for v in args.mcs.split(",")]
@@ -125,15 +162,18 @@ def main(argv: list[str] | None = None) -> int:
         options = _method_options(args)
         scene = load_scene(args.scene)
         demands = _demands(args, scene)
+        if args.calibration is not None and args.model != "airtime":
+            raise SystemExit("--calibration: only the airtime model uses a calibration "
+                             "(add --model airtime)")
+        common = dict(model=args.model, nlos_loss_db=args.nlos_loss_db,
+                      objective=args.objective, calibration=args.calibration)
         if args.at is not None:
             pos = _xyz("--at", args.at)
-            result = evaluate_at(scene, demands, pos, model=args.model,
-                                 nlos_loss_db=args.nlos_loss_db)
+            result = evaluate_at(scene, demands, pos, **common)
         else:
-            result = place(scene, demands, method=args.method, model=args.model,
-                           seed=args.seed, count_ties=args.count_ties,
-                           nlos_loss_db=args.nlos_loss_db, **options)
-    except (SceneError, ValueError) as exc:
+            result = place(scene, demands, method=args.method, seed=args.seed,
+                           count_ties=args.count_ties, **common, **options)
+    except (SceneError, CalibrationError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     if args.case:

@@ -1,6 +1,6 @@
 """Link models: path loss, SNR and Shannon capacity of UAV-UE links.
 
-Two models behind one interface, chosen by name (``--model``):
+Three models behind one interface, chosen by name (``--model``):
 
 * ``paper``: the paper's Eq. 2, Friis free space plus a constant extra loss
   ``L_obs`` on NLoS links; capacity W log2(1 + SNR) with W = 160 MHz.
@@ -8,6 +8,8 @@ Two models behind one interface, chosen by name (``--model``):
   model on LoS links, NLoS-over-rooftop on the others, attributes from the
   scene by :func:`optimizer.itu.derive_itu_params`.  The UE is the
   transmitter (uplink, as the simulated traffic).
+* ``airtime``: the ITU links, then ns-3's MAC: served UEs, the MCS
+  IdealWifiManager picks, and DCF airtime sharing (:mod:`optimizer.airtime`).
 
 A UE's coverage region (the paper's sphere) is where its LoS SNR meets the
 MCS's required SNR; for ``paper`` that is the ball of radius d_max (Eq. 9).
@@ -159,12 +161,22 @@ class ItuModel(LinkModel):
         return d
 
 
-MODELS = ("paper", "itu")
+MODELS = ("paper", "itu", "airtime")
 
 
 def make_model(name: str, scene: Scene, radio: Radio | None = None,
-               nlos_loss_db: float = 20.0) -> LinkModel:
-    """The link model called ``name`` (one of :data:`MODELS`) for ``scene``."""
+               nlos_loss_db: float = 20.0, calibration=None) -> LinkModel:
+    """The link model called ``name`` (one of :data:`MODELS`) for ``scene``.
+
+    ``airtime`` (:mod:`optimizer.airtime`) defaults to ns-3's noise rather than the
+    paper's -85 dBm, and takes a calibration (path or object; default: the shipped one).
+    """
+    if name == "airtime":
+        from .airtime import AirtimeModel, Calibration, load_calibration
+
+        cal = calibration if isinstance(calibration, Calibration) else (
+            load_calibration(calibration))
+        return AirtimeModel.for_scene(scene, radio, calibration=cal)
     radio = radio or Radio()
     if name == "paper":
         return PaperModel(radio=radio, nlos_loss_db=nlos_loss_db)

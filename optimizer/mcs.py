@@ -37,6 +37,8 @@ SNR_REQ_LINEAR: tuple[float, ...] = (
     283.4653633489649,    # MCS8 24.525 dB
     389.4933077036537,    # MCS9 25.905 dB
 )
+#: The largest demand (Mbit/s) any reader accepts for one UE.
+MAX_DEMAND_MBPS = 10_000.0
 #: The same thresholds in dB.
 SNR_REQ_DB: tuple[float, ...] = tuple(10.0 * math.log10(s) for s in SNR_REQ_LINEAR)
 #: Where the numbers come from, for output files.

@@ -20,7 +20,7 @@ import numpy as np
 
 from . import pso as pso_mod
 from . import rltopa as rltopa_mod
-from .problem import Problem, order
+from .problem import TIE_COLUMNS, Problem, order
 
 
 @dataclass
@@ -28,8 +28,9 @@ class MethodResult:
     """What a method found.
 
     best : flat grid index of the chosen position; ties : (k,) int grid indices the
-    method scored that tie with best on (R, LoS count), best first; evaluations :
-    distinct positions scored; all_keys : (V, 6) keys of every valid position when
+    method scored that tie with best on the first two key columns (paper: R and LoS
+    count), best first; evaluations :
+    distinct positions scored; all_keys : (V, K) keys of every valid position when
     the method scored them all (lets the caller count the whole tied set).
     """
 
@@ -41,7 +42,7 @@ class MethodResult:
 
 
 def _tied(keys: np.ndarray, idx: np.ndarray, best_key: np.ndarray) -> np.ndarray:
-    same = np.all(keys[:, :2] == best_key[None, :2], axis=1)
+    same = np.all(keys[:, :TIE_COLUMNS] == best_key[None, :TIE_COLUMNS], axis=1)
     k, ix = keys[same], idx[same]
     return ix[order(k)]
 

@@ -86,14 +86,29 @@ class Placement:
                 f"{{{', '.join(i['ues'])}}} ({i['points']} pts)" for i in others[:4])
                 + (" ..." if len(others) > 4 else ""))
         lines.append(f"LoS           {self.los_count} of {len(self.ues)} links")
+        if "served_count" in self.extra:
+            lines.append(f"served        {self.extra['served_count']} of {len(self.ues)} UEs "
+                         f"(>= 10 % of demand), Jain's index {self.extra['jain_index']:.3f}, "
+                         f"objective {self.extra.get('objective', 'paper')}")
+        air = self.extra.get("airtime")
+        if air:
+            sat = ", ".join(air["saturated_ues"]) or "none"
+            lines.append(f"airtime       load {air['load']:.2f} of the channel (full A-MPDUs), "
+                         f"saturated UEs: {sat}")
         lines.append("")
-        lines.append(f"{'UE':<6} {'demand':>7} {'MCS':>3} {'in P_a':>6} {'LoS':>4} {'dist m':>7} "
-                     f"{'SNR dB':>7} {'cap Mb/s':>9} {'rate':>7}")
+        head = (f"{'UE':<6} {'demand':>7} {'MCS':>3} {'in P_a':>6} {'LoS':>4} {'dist m':>7} "
+                f"{'SNR dB':>7} {'cap Mb/s':>9} {'rate':>7}")
+        lines.append(head + (f" {'link MCS':>8} {'delay ms':>9}" if air else ""))
         for u in self.ues:
-            lines.append(f"{u['id']:<6} {u['demand_mbps']:>7.1f} {u['mcs']:>3d} "
-                         f"{'yes' if u['in_pa'] else 'no':>6} {'yes' if u['los'] else 'NO':>4} "
-                         f"{u['distance_m']:>7.1f} {u['snr_db']:>7.1f} "
-                         f"{u['capacity_mbps']:>9.1f} {u['rate_mbps']:>7.1f}")
+            row = (f"{u['id']:<6} {u['demand_mbps']:>7.1f} {u['mcs']:>3d} "
+                   f"{'yes' if u['in_pa'] else 'no':>6} {'yes' if u['los'] else 'NO':>4} "
+                   f"{u['distance_m']:>7.1f} {u['snr_db']:>7.1f} "
+                   f"{u['capacity_mbps']:>9.1f} {u['rate_mbps']:>7.1f}")
+            if air:
+                lm = "-" if u.get("link_mcs") is None else str(u["link_mcs"])
+                dl = u.get("predicted_delay_ms")
+                row += f" {lm:>8} {('-' if dl is None else f'{dl:.2f}'):>9}"
+            lines.append(row)
         lines.append("")
         tv = "-" if self.tied_visited is None else str(self.tied_visited)
         tt = "not counted (--count-ties)" if self.tied_total is None else str(self.tied_total)

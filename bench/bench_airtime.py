@@ -1,0 +1,273 @@
+"""Accuracy of the airtime model: its predictions against ns-3, on scenes it was not calibrated on.
+
+    ./vtopa bench airtime [--scenes 20] [--duration 3] [--jobs 2] [-o bench/results/airtime.md]
+
+Data: porto use cases A, B and C at every position of the default campaign
+(VTOPA with the paper's model, VTOPA with the airtime model and
+served-throughput, RLTOPA, the five 10 m offsets), and ``--scenes`` random
+scenes (the generator of bench_optimizer.py: 2-4 buildings, 5-20 UEs) x 3
+positions (VTOPA paper, VTOPA airtime, centroid) x 2 loads: the scene's MCS
+mix (saturated) and the same mix scaled to half the channel's airtime
+(unsaturated).  One ns-3 run each.  The calibration (``./vtopa calibrate``)
+uses only synthetic scenes without buildings, so every scene here is held out.
+
+Reported: aggregate and per-UE throughput errors, the served set and the MCS
+(exact or not), the paper model's aggregate error beside, and the
+optimiser's time per porto case with the airtime model (PSO and exhaustive,
+one core).  Writes the Markdown report, a CSV of every UE-position and a
+predicted-vs-measured figure.  Not a test: nothing asserts.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_v, "1")
+
+import argparse  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "bench"))
+
+from _report import RESULTS, write_report  # noqa: E402
+from bench_optimizer import random_scene  # noqa: E402
+from harness.calibrate import simulator_identity  # noqa: E402
+from harness.executors import LocalExecutor  # noqa: E402
+from optimizer import evaluate_at, place  # noqa: E402
+from optimizer.airtime import AirtimeModel, Queues, check_calibration, load_calibration  # noqa: E402
+from scenes import SCENES_DIR, load_cases, load_scene  # noqa: E402
+
+SERVED_SHARE = 0.1
+OFFSETS = {"left": (0, -10, 0), "right": (0, 10, 0), "front": (10, 0, 0), "back": (-10, 0, 0),
+           "up": (0, 0, 10)}
+
+
+def _spec(scene: dict, uav, demands: dict, duration: float, warmup: float) -> dict:
+    return {"format": "vtopa-run/1", "scene": scene, "uav": [float(v) for v in uav],
+            "demands_mbps": demands, "run": 1, "duration_s": duration, "warmup_s": warmup}
+
+
+def _inside(scene, xyz) -> bool:
+    from optimizer.geometry import inside_buildings
+    v = scene.venue
+    return (all(v[a][0] <= xyz[k] <= v[a][1] for k, a in enumerate("xyz")) and xyz[2] > 0
+            and not inside_buildings(np.array([xyz], float), scene)[0])
+
+
+def porto_cases() -> list[dict]:
+    """(label, scene dict, demands, positions) of porto A-C at the campaign's positions."""
+    import json
+    doc = json.loads((SCENES_DIR / "porto.json").read_text())
+    sc = load_scene(doc)
+    cases = load_cases(SCENES_DIR / "cases.json", sc)
+    out = []
+    for name in ("A", "B", "C"):
+        d = dict(cases[name].demands_mbps)
+        opt = place(sc, d, method="pso").position
+        pos = {"vtopa-paper": list(opt),
+               "vtopa-airtime": list(place(sc, d, method="pso", model="airtime",
+                                           objective="served-throughput").position),
+               "rltopa": list(place(sc, d, method="rltopa").position)}
+        for k, off in OFFSETS.items():
+            xyz = [a + b for a, b in zip(opt, off)]
+            if _inside(sc, xyz):
+                pos[k] = xyz
+        out.append({"set": "porto", "scene": f"porto-{name}", "doc": doc, "load": "case",
+                    "demands": d, "positions": pos})
+    return out
+
+
+def random_cases(n: int) -> list[dict]:
+    """n random scenes x 2 loads x 3 positions."""
+    rng = np.random.default_rng(7)
+    out = []
+    for i in range(n):
+        doc, mix = random_scene(rng, i)
+        sc = load_scene(doc)
+        model = AirtimeModel.for_scene(sc)
+        pos = {"vtopa-paper": list(place(sc, mix, method="pso").position),
+               "vtopa-airtime": list(place(sc, mix, method="pso", model=model,
+                                           objective="served-throughput").position),
+               "centroid": list(place(sc, mix, method="centroid").position)}
+        load = evaluate_at(sc, mix, pos["vtopa-airtime"], model=model).extra["airtime"]["load"]
+        light = {k: round(v * 0.5 / max(load, 1e-9), 3) for k, v in mix.items()}
+        for label, d in (("saturated", mix), ("unsaturated", light)):
+            out.append({"set": "random", "scene": doc["name"], "doc": doc, "load": label,
+                        "demands": d, "positions": pos})
+    return out
+
+
+def run_all(cases: list[dict], duration: float, warmup: float, jobs: int | None) -> pd.DataFrame:
+    """Run ns-3 at every position of every case; one row per UE-position."""
+    tasks, meta = [], {}
+    for ci, c in enumerate(cases):
+        for pname, xyz in c["positions"].items():
+            key = f"{ci}-{pname}"
+            tasks.append((key, _spec(c["doc"], xyz, c["demands"], duration, warmup)))
+            meta[key] = (c, pname, xyz)
+    ex = LocalExecutor(jobs)
+    print(f"{len(tasks)} ns-3 runs of {duration:g} s on {ex.jobs} cores", flush=True)
+    queues = Queues(warmup_s=warmup, duration_s=duration)
+    rows = []
+    t0 = time.perf_counter()
+    for done, (key, result, error, secs) in enumerate(ex.run(tasks, timeout=1800), 1):
+        if error is not None:
+            raise SystemExit(f"run {key} failed: {error['message']}")
+        c, pname, xyz = meta[key]
+        sc = load_scene(c["doc"])
+        air = evaluate_at(sc, c["demands"], xyz, model=AirtimeModel.for_scene(sc, queues=queues))
+        paper = evaluate_at(sc, c["demands"], xyz)
+        pred = {u["id"]: u for u in air.ues}
+        pap = {u["id"]: u for u in paper.ues}
+        for u in result["ues"]:
+            p = pred[u["id"]]
+            dmd = float(u["offered_mbps"])
+            rows.append({
+                "set": c["set"], "scene": c["scene"], "load": c["load"], "position": pname,
+                "ue": u["id"], "demand_mbps": dmd, "los": u["los"],
+                "measured_mbps": float(u["throughput_mbps"]), "predicted_mbps": p["rate_mbps"],
+                "paper_mbps": pap[u["id"]]["rate_mbps"],
+                "measured_served": float(u["throughput_mbps"]) >= SERVED_SHARE * dmd,
+                "predicted_served": bool(p["served"]),
+                "measured_mcs": u.get("mcs"), "predicted_mcs": p.get("link_mcs"),
+                "measured_delay_ms": u.get("mean_delay_ms"),
+                "predicted_delay_ms": p.get("predicted_delay_ms"),
+                "saturated": bool(p.get("saturated")),
+            })
+        print(f"  [{done}/{len(tasks)}] {c['scene']} {c['load']} {pname}: measured "
+              f"{result['aggregate']['throughput_mbps']:.1f}, predicted {air.aggregate_mbps:.1f} "
+              f"Mbit/s ({secs:.1f} s; {time.perf_counter() - t0:.0f} s elapsed)", flush=True)
+    return pd.DataFrame(rows)
+
+
+def summarise(df: pd.DataFrame) -> pd.DataFrame:
+    """Errors per data set and load (and over everything held out)."""
+    pos = (df.groupby(["set", "scene", "load", "position"], sort=False)
+           .agg(measured=("measured_mbps", "sum"), predicted=("predicted_mbps", "sum"),
+                paper=("paper_mbps", "sum")).reset_index())
+    pos["agg_err"] = (pos.predicted - pos.measured).abs() / pos.measured
+    pos["paper_err"] = (pos.paper - pos.measured).abs() / pos.measured
+    served = df[df.measured_served]
+    served = served.assign(ue_err=(served.predicted_mbps - served.measured_mbps).abs()
+                           / served.measured_mbps)
+    both = df[df.measured_served & df.predicted_served & df.measured_mcs.notna()]
+    rows = []
+    groups = [("all", df, pos, served, both)]
+    for (s, ld), g in df.groupby(["set", "load"], sort=False):
+        groups.append((f"{s} / {ld}", g, pos[(pos.set == s) & (pos.load == ld)],
+                       served[(served.set == s) & (served.load == ld)],
+                       both[(both.set == s) & (both.load == ld)]))
+    for name, g, p, sv, b in groups:
+        rows.append({
+            "data": name, "positions": len(p), "UE-positions": len(g),
+            "aggregate MAE %": 100 * p.agg_err.mean(), "aggregate max %": 100 * p.agg_err.max(),
+            "per-UE MAE %": 100 * sv.ue_err.mean() if len(sv) else np.nan,
+            "served exact %": 100 * (g.measured_served == g.predicted_served).mean(),
+            "MCS exact %": 100 * (b.measured_mcs.astype(int) == b.predicted_mcs.astype(int)).mean()
+            if len(b) else np.nan,
+            "paper model aggregate MAE %": 100 * p.paper_err.mean(),
+        })
+    return pd.DataFrame(rows)
+
+
+def timing() -> list[str]:
+    """PSO and exhaustive with the airtime model per porto case, one core."""
+    sc = load_scene(SCENES_DIR / "porto.json")
+    cases = load_cases(SCENES_DIR / "cases.json", sc)
+    rows = ["| case | PSO (airtime, served-throughput) s | exhaustive s | same position | "
+            "R_pso / R_exh |", "|---|---|---|---|---|"]
+    for name in ("A", "B", "C"):
+        d = cases[name].demands_mbps
+        place(sc, d, method="pso", model="airtime", objective="served-throughput")  # warm
+        t = time.perf_counter()
+        p = place(sc, d, method="pso", model="airtime", objective="served-throughput")
+        tp = time.perf_counter() - t
+        t = time.perf_counter()
+        e = place(sc, d, method="exhaustive", model="airtime", objective="served-throughput")
+        te = time.perf_counter() - t
+        rows.append(f"| {name} | {tp:.2f} | {te:.2f} | {list(p.position) == list(e.position)} | "
+                    f"{p.aggregate_mbps / e.aggregate_mbps:.4f} |")
+    return rows
+
+
+def figure(df: pd.DataFrame, out: Path) -> Path:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, 2, figsize=(9.6, 4.2))
+    pos = (df.groupby(["set", "scene", "load", "position"], sort=False)
+           .agg(measured=("measured_mbps", "sum"), predicted=("predicted_mbps", "sum"),
+                paper=("paper_mbps", "sum")).reset_index())
+    hi = float(max(pos.measured.max(), pos.predicted.max()) * 1.05)
+    ax = axes[0]
+    ax.plot([0, hi], [0, hi], color="0.6", linestyle=":", linewidth=1)
+    for (s, ld), g in pos.groupby(["set", "load"]):
+        ax.scatter(g.measured, g.predicted, s=18, marker={"porto": "s"}.get(s, "o"),
+                   label=f"{s}, {ld}", alpha=0.8)
+    ax.set_xlabel("aggregate throughput, ns-3 (Mbit/s)")
+    ax.set_ylabel("aggregate throughput, airtime model (Mbit/s)")
+    ax.legend(fontsize=7, loc="upper left")
+    ax.set_title("airtime model vs ns-3, per position", fontsize=10)
+    ax = axes[1]
+    hi2 = float(max(df.measured_mbps.max(), df.predicted_mbps.max()) * 1.05)
+    ax.plot([0, hi2], [0, hi2], color="0.6", linestyle=":", linewidth=1)
+    ax.scatter(df.measured_mbps, df.predicted_mbps, s=8, alpha=0.5, marker=".")
+    ax.set_xlabel("per-UE throughput, ns-3 (Mbit/s)")
+    ax.set_ylabel("per-UE throughput, airtime model (Mbit/s)")
+    ax.set_title(f"per UE ({len(df)} UE-positions)", fontsize=10)
+    for a in axes:
+        a.grid(True, alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out, dpi=130)
+    plt.close(fig)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="./vtopa bench airtime", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--scenes", type=int, default=20, help="random scenes (default 20)")
+    ap.add_argument("--duration", type=float, default=3.0, help="simulated s per run (default 3)")
+    ap.add_argument("--warmup", type=float, default=1.0, help="warm-up s per run (default 1)")
+    ap.add_argument("-j", "--jobs", type=int, default=None, help="parallel runs (default: all cores)")
+    ap.add_argument("-o", "--out", type=Path, default=RESULTS / "airtime.md")
+    args = ap.parse_args(argv)
+    cal = load_calibration()
+    warnings = check_calibration(cal, AirtimeModel().mac, simulator_identity())
+    for w in warnings:
+        print(f"warning: {w}")
+    t0 = time.perf_counter()
+    cases = porto_cases() + random_cases(args.scenes)
+    df = run_all(cases, args.duration, args.warmup, args.jobs)
+    wall = time.perf_counter() - t0
+    stem = args.out.with_suffix("")
+    df.to_csv(stem.with_name(stem.name + "-ues.csv"), index=False)
+    png = figure(df, stem.with_name(stem.name + "-scatter.png"))
+    from harness.aggregate import to_markdown
+    table = summarise(df)
+    lines = ["# Airtime model vs ns-3 (held-out scenes)", "",
+             f"{df.groupby(['scene', 'load', 'position']).ngroups} positions, {len(df)} UE-positions; "
+             f"one ns-3 run of {args.duration:g} s ({args.warmup:g} s warm-up) each; "
+             f"calibration `{cal.source}` ({cal.simulator.get('simulator_id')}).",
+             "Errors: aggregate |sum pred - sum meas| / sum meas per position; per-UE "
+             "|pred - meas| / meas over the UEs ns-3 serves (>= 10 % of demand); served and "
+             "MCS exact per UE-position (MCS where both serve the UE).", "",
+             to_markdown(table, ".1f"), "",
+             "Optimiser time with the airtime model (one core):", "", *timing(), "",
+             f"Targets (issue 10): aggregate MAE <= 3 %, max <= 10 %; per-UE MAE <= 8 %; served "
+             f"and MCS exact >= 99 %.", "",
+             f"Figure: `{png.relative_to(ROOT)}`; data: `{stem.name}-ues.csv`.",
+             f"Wall time {wall / 60:.1f} min; warnings: {'; '.join(warnings) or 'none'}."]
+    write_report(args.out.stem, lines, "./vtopa bench airtime " + " ".join(argv or sys.argv[1:]))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

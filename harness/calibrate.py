@@ -1,0 +1,256 @@
+"""``./vtopa calibrate``: measure the airtime model's constants on ns-3 itself.
+
+The airtime model (:mod:`optimizer.airtime`) computes every frame duration
+from the standard; three things it takes from the simulator:
+
+* the **contention overhead** per access (AIFS, backoff, collisions) for N
+  contending stations: N identical saturated stations per MCS, in a scene
+  with no buildings, each at the distance where its SNR lies in the middle
+  of that MCS's band; x_N = bits per full A-MPDU / measured per-station
+  throughput - the A-MPDU's airtime, the median over the MCS;
+* when the saturated stations' **queues start** to fill (association,
+  ARP): from the mean delay of those runs and the queue build-up formula;
+* the **served threshold**: one UE whose received power steps across
+  -82 dBm by the transmit power; the threshold is the midpoint between the
+  weakest served and the strongest unserved power.
+
+Nothing here uses an evaluation scene: the table is made once per simulator
+build and radio, stored as data with the simulator's identity, and the
+model warns or refuses when used with another (``check_calibration``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from optimizer import itu
+from optimizer import mcs as mcs_table
+from optimizer.airtime import (CALIBRATION_FORMAT, DEFAULT_CALIBRATION, Calibration, Queues,
+                               calibration_from_dict, ns3_noise_dbm, radio_signature,
+                               window_mean_delay_s)
+from optimizer.mac80211ac import AccessTable, MacConfig
+
+from .executors import LocalExecutor
+from .ns3_install import POINTER_FILE, installed_prefix
+from .plan import simulator_id
+from .store import write_json_atomic
+
+#: Station counts and MCS of the saturation runs.
+STATIONS = (1, 2, 4, 8)
+MCS = tuple(range(10))
+#: UAV height and UE antenna height of the calibration geometry (m).
+UAV_Z, UE_Z = 30.0, 1.5
+#: Received powers (dBm) tried for the served threshold, around ns-3's -82 dBm.
+RX_PROBES_DBM = (-80.0, -81.0, -81.5, -81.8, -82.2, -82.5, -83.0, -84.0)
+VENUE_M = 2000.0
+
+
+def simulator_identity() -> dict[str, Any]:
+    """The ns-3 version and the simulator id that results (and calibrations) belong to."""
+    prefix = installed_prefix()
+    info = json.loads(POINTER_FILE.read_text()) if POINTER_FILE.is_file() else {}
+    return {"ns3_version": info.get("version"),
+            "simulator_id": simulator_id(str(prefix) if prefix else None)}
+
+
+def _distance_for_snr(snr_db: float, tx_dbm: float, noise_dbm: float, f_hz: float) -> float:
+    return float(itu.los_dmax_m(np.array(tx_dbm - noise_dbm - snr_db), np.array(UE_Z),
+                                np.array(UAV_Z), f_hz))
+
+
+def _target_snr(m: int) -> float:
+    thr = mcs_table.SNR_REQ_DB
+    return thr[m] + 3.0 if m == len(thr) - 1 else (thr[m] + thr[m + 1]) / 2.0
+
+
+def _scene(distances: list[float], name: str) -> dict[str, Any]:
+    c = VENUE_M / 2.0
+    n = len(distances)
+    ues = []
+    for i, d in enumerate(distances):
+        horiz = math.sqrt(max(d * d - (UAV_Z - UE_Z) ** 2, 1.0))
+        a = 2.0 * math.pi * i / n
+        ues.append({"id": f"S{i + 1}", "position": [round(c + horiz * math.cos(a), 6),
+                                                    round(c + horiz * math.sin(a), 6), UE_Z]})
+    return {"format": "vtopa-scene/1", "name": name,
+            "venue": {"x": [0, VENUE_M], "y": [0, VENUE_M], "z": [0, 100]},
+            "buildings": [], "ues": ues}
+
+
+def _spec(scene: dict, demands: dict[str, float], duration: float, warmup: float,
+          radio: dict[str, Any], run: int = 1) -> dict[str, Any]:
+    spec = {"format": "vtopa-run/1", "scene": scene, "uav": [VENUE_M / 2, VENUE_M / 2, UAV_Z],
+            "demands_mbps": demands, "run": run, "duration_s": duration, "warmup_s": warmup}
+    if radio:
+        spec["radio"] = radio
+    return spec
+
+
+def plan_runs(mac: MacConfig, duration: float, warmup: float, stations=STATIONS, mcs=MCS
+              ) -> list[tuple[str, dict[str, Any], dict[str, Any]]]:
+    """(key, spec, labels) of every calibration run."""
+    noise = ns3_noise_dbm(mac.channel_width_mhz * 1e6)
+    radio = {} if mac.channel_width_mhz == 160 and mac.guard_interval_ns == 800 else {
+        "channel_width_mhz": mac.channel_width_mhz, "guard_interval_ns": mac.guard_interval_ns}
+    rates = mac.rates_mbps()
+    f = 5.25e9
+    out = []
+    for m in mcs:
+        d = _distance_for_snr(_target_snr(m), 20.0, noise, f)
+        for n in stations:
+            scene = _scene([d] * n, f"calibration-mcs{m}-n{n}")
+            demands = {u["id"]: round(1.2 * float(rates[m]), 3) for u in scene["ues"]}
+            out.append((f"sat-m{m}-n{n}", _spec(scene, demands, duration, warmup, radio),
+                        {"kind": "saturation", "mcs": m, "stations": n, "distance_m": d}))
+    d = _distance_for_snr(10.0, 20.0, noise, f)
+    loss = 20.0 - noise - 10.0
+    for rx in RX_PROBES_DBM:
+        scene = _scene([d], f"calibration-rx{rx:g}")
+        r = dict(radio, tx_power_dbm=round(rx + loss, 4))
+        out.append((f"rx{rx:g}", _spec(scene, {"S1": 5.0}, min(duration, 1.5), 0.5, r),
+                    {"kind": "threshold", "rx_dbm": rx}))
+    return out
+
+
+def _queue_start(offered_mbps: float, carried_mbps: float, mean_delay_s: float,
+                 mac: MacConfig, queues: Queues) -> float | None:
+    """The queue start that makes the build-up formula give the measured mean delay
+    (bisection), or None when the delay hardly depends on it (queues full early)."""
+    bits = mac.packet_bytes * 8.0
+    a, mu = np.array([offered_mbps * 1e6 / bits]), np.array([carried_mbps * 1e6 / bits])
+    f = lambda t0: float(window_mean_delay_s(a, mu, queues, t0)[0])  # noqa: E731
+    lo, hi = 0.0, queues.warmup_s
+    if f(lo) - f(hi) < 0.1 * max(mean_delay_s, 1e-9):
+        return None
+    for _ in range(60):
+        mid = (lo + hi) / 2.0
+        lo, hi = (mid, hi) if f(mid) > mean_delay_s else (lo, mid)
+    return (lo + hi) / 2.0
+
+
+def fit(results: list[tuple[dict[str, Any], dict[str, Any]]], mac: MacConfig,
+        queues: Queues) -> dict[str, Any]:
+    """The calibration constants from (labels, result) pairs; see the module docstring."""
+    tab = AccessTable.build(mac)
+    per_n: dict[int, list[float]] = {}
+    starts: list[float] = []
+    served_rx, unserved_rx = [], []
+    rows = []
+    for labels, res in results:
+        if labels["kind"] == "threshold":
+            got = res["ues"][0]["throughput_mbps"] > 0.5 * 5.0
+            (served_rx if got else unserved_rx).append(labels["rx_dbm"])
+            rows.append({**labels, "served": got,
+                         "rx_power_dbm": res["ues"][0].get("rx_power_dbm")})
+            continue
+        m, n = labels["mcs"], labels["stations"]
+        thr = np.array([u["throughput_mbps"] for u in res["ues"]], float)
+        used = [u.get("mcs") for u in res["ues"]]
+        per_station = float(thr.mean())
+        # a round of n accesses, each (full A-MPDU + x), carries n * bits_full
+        x = float(tab.bits_full[m] / max(per_station, 1e-9) - tab.full_us[m])
+        per_n.setdefault(n, []).append(x)
+        delays = [u.get("mean_delay_ms") for u in res["ues"]]
+        offered = float(res["ues"][0]["offered_mbps"])
+        if all(dl is not None for dl in delays) and per_station > 0:
+            t0 = _queue_start(offered, per_station, float(np.mean(delays)) / 1e3, mac, queues)
+            if t0 is not None:
+                starts.append(t0)
+        rows.append({**labels, "throughput_mbps": round(float(thr.sum()), 4),
+                     "per_station_mbps": [round(float(v), 4) for v in thr],
+                     "mcs_used": used, "overhead_us": round(x, 3),
+                     "mean_delay_ms": delays})
+    if not served_rx or not unserved_rx:
+        raise RuntimeError("calibration: the served-threshold probes were all served or all "
+                           f"unserved (served at {served_rx}, not at {unserved_rx})")
+    threshold = (min(served_rx) + max(unserved_rx)) / 2.0
+    overhead = {n: float(np.median(v)) for n, v in sorted(per_n.items())}
+    return {"overhead_us": overhead,
+            "queue_start_s": float(np.median(starts)) if starts else 0.15,
+            "min_rx_dbm": threshold, "runs": rows,
+            "fit": {"overhead_us_per_mcs": {str(n): [round(v, 3) for v in xs]
+                                            for n, xs in sorted(per_n.items())},
+                    "queue_start_estimates_s": [round(s, 4) for s in starts],
+                    "served_rx_dbm": sorted(served_rx), "unserved_rx_dbm": sorted(unserved_rx)}}
+
+
+def calibrate(out: Path, mac: MacConfig | None = None, duration: float = 2.0,
+              warmup: float = 1.0, jobs: int | None = None,
+              log: Callable[[str], None] = print) -> Calibration:
+    """Run the calibration on ns-3 and write the table to ``out``."""
+    mac = mac or MacConfig()
+    planned = plan_runs(mac, duration, warmup)
+    labels = {k: lab for k, _, lab in planned}
+    ex = LocalExecutor(jobs)
+    log(f"calibrate: {len(planned)} ns-3 runs of {duration:g} s on {ex.jobs} cores")
+    results = []
+    done = 0
+    for key, result, error, seconds in ex.run([(k, s) for k, s, _ in planned], timeout=900):
+        done += 1
+        if error is not None:
+            raise RuntimeError(f"calibration run {key} failed: {error['message']}")
+        results.append((labels[key], result))
+        log(f"  [{done}/{len(planned)}] {key}: "
+            f"{result['aggregate']['throughput_mbps']:.1f} Mbit/s in {seconds:.1f} s")
+    results.sort(key=lambda r: json.dumps(r[0], sort_keys=True))
+    queues = Queues(warmup_s=warmup, duration_s=duration)
+    constants = fit(results, mac, queues)
+    doc = {"format": CALIBRATION_FORMAT,
+           "source": "./vtopa calibrate",
+           "made": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
+           "simulator": simulator_identity(),
+           "radio": radio_signature(mac),
+           "mac": mac.describe(),
+           "settings": {"duration_s": duration, "warmup_s": warmup, "stations": list(STATIONS),
+                        "mcs": list(MCS), "uav_z_m": UAV_Z, "ue_z_m": UE_Z},
+           "overhead_us": {str(n): round(v, 3) for n, v in constants["overhead_us"].items()},
+           "queue_start_s": round(constants["queue_start_s"], 4),
+           "min_rx_dbm": round(constants["min_rx_dbm"], 3),
+           "fit": constants["fit"], "runs": constants["runs"]}
+    write_json_atomic(out, doc)
+    cal = calibration_from_dict(doc, str(out))
+    log(f"calibration written to {out}: overhead per access "
+        + ", ".join(f"N={n}: {v:.1f} us" for n, v in sorted(cal.overhead_us.items()))
+        + f"; queues start at {cal.queue_start_s:.3f} s; served above {cal.min_rx_dbm:.2f} dBm")
+    return cal
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(
+        prog="./vtopa calibrate",
+        description="Measure the airtime model's constants (contention overhead per number of "
+                    "stations, queue start, served threshold) on ns-3 with synthetic "
+                    "saturation runs, and write them as a calibration table.")
+    ap.add_argument("-o", "--out", type=Path, default=DEFAULT_CALIBRATION,
+                    help=f"where to write the table (default {DEFAULT_CALIBRATION})")
+    ap.add_argument("--width", type=int, choices=(20, 40, 80, 160), default=160,
+                    help="channel width in MHz (default 160)")
+    ap.add_argument("--gi", type=int, choices=(400, 800), default=800,
+                    help="guard interval in ns (default 800)")
+    ap.add_argument("--duration", type=float, default=2.0,
+                    help="simulated seconds per run, warm-up included (default 2)")
+    ap.add_argument("--warmup", type=float, default=1.0, help="warm-up seconds (default 1)")
+    ap.add_argument("-j", "--jobs", type=int, default=None, help="parallel runs (default: all cores)")
+    args = ap.parse_args(argv)
+    if not 0 <= args.warmup < args.duration <= 60:
+        print("error: --warmup and --duration: need 0 <= warmup < duration <= 60", file=sys.stderr)
+        return 2
+    try:
+        calibrate(args.out, MacConfig(channel_width_mhz=args.width, guard_interval_ns=args.gi),
+                  args.duration, args.warmup, args.jobs)
+    except RuntimeError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,402 @@
+"""The airtime model: what ns-3 delivers when the UEs share one 802.11ac channel.
+
+The paper's fitness gives every link its own Shannon capacity.  In ns-3 the
+UEs contend for one channel under DCF, each at the MCS its SNR allows, so
+the model that predicts the simulator is an airtime model:
+
+1. **Links** as ns-3 computes them: ITU-R P.1411 loss (:class:`ItuModel`),
+   the UE transmitting, noise -174 dBm/Hz + 10 log10(W) + 7 dB
+   (ns-3's default RxNoiseFigure): -84.96 dBm at 160 MHz.
+2. **Served**: ns-3 detects a preamble only above -82 dBm
+   (``ThresholdPreambleDetectionModel``), so a UE below it never associates
+   and sends nothing; the calibration measures this threshold.
+3. **MCS**: the fastest whose IdealWifiManager threshold the SNR meets
+   (:data:`optimizer.mcs.SNR_REQ_DB`); below MCS 0's threshold, MCS 0.
+4. **One access** of a station: AIFS and backoff (the contention overhead
+   ``x_N`` for N contending stations, calibrated on ns-3), then an A-MPDU
+   (:mod:`optimizer.mac80211ac`), SIFS and the BlockAck.
+5. **DCF sharing** (water-filling): every backlogged station wins the same
+   number of accesses per second, lambda.  A saturated station sends a
+   full A-MPDU per access and gets lambda * bits_full; an unsaturated one
+   gets its demand, in A-MPDUs as large as the packets that arrived since
+   its last access.  lambda fills the channel's airtime.  Stations with
+   more bits per access (a higher MCS) get more throughput only up to the
+   A-MPDU limit: beyond it, every saturated station gets the same bytes per
+   access, and a slow station slows all the others (the 802.11
+   performance anomaly).
+6. **Delay**: an unsaturated station waits for its turn (an M/G/1 queue of
+   single-packet accesses while the channel is lightly used, half a DCF
+   cycle once it is busy).  A saturated station's queues (traffic-control
+   FqCoDel 10 240 packets, Wi-Fi MAC queue 500 packets / 500 ms) grow by
+   (offered - carried) for the whole run, so its delay over the
+   measurement window is the mean of that build-up: it depends on the
+   queue sizes and the run length, not on the position.
+
+The constants that are not in the standard (the contention overhead per
+number of stations, when the queues start, the served threshold) come from
+ns-3 itself: ``./vtopa calibrate`` runs single- and multi-station saturation
+runs and writes :data:`DEFAULT_CALIBRATION`; no constant is fitted to an
+evaluation campaign.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import mcs as mcs_table
+from .links import ItuModel, Radio
+from .mac80211ac import AccessTable, MacConfig
+
+CALIBRATION_FORMAT = "vtopa-airtime-calibration/1"
+#: The calibration shipped with the project (made by ``./vtopa calibrate``).
+DEFAULT_CALIBRATION = Path(__file__).resolve().parent / "data" / "airtime-calibration.json"
+#: ns-3's thermal noise at 160 MHz with its default 7 dB noise figure (dBm).
+NS3_NOISE_FIGURE_DB = 7.0
+#: A UE is "served" when it gets at least this share of its demand (as the harness counts).
+SERVED_SHARE = 0.1
+
+
+class CalibrationError(ValueError):
+    """The calibration table is missing, malformed, or made for another radio."""
+
+
+def ns3_noise_dbm(bandwidth_hz: float, noise_figure_db: float = NS3_NOISE_FIGURE_DB) -> float:
+    """ns-3's thermal noise: -174 dBm/Hz + 10 log10(W) + the receiver's noise figure."""
+    return -174.0 + 10.0 * math.log10(bandwidth_hz) + noise_figure_db
+
+
+@dataclass(frozen=True)
+class Queues:
+    """The queue sizes of the run and its measurement window (the run spec's defaults)."""
+
+    tc_queue_max_packets: int = 10240
+    mac_queue_max_packets: int = 500
+    mac_queue_max_delay_ms: float = 500.0
+    warmup_s: float = 1.0
+    duration_s: float = 5.0
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """Constants measured on ns-3 by ``./vtopa calibrate``, and what they were made for."""
+
+    overhead_us: dict[int, float]
+    queue_start_s: float
+    min_rx_dbm: float
+    radio: dict[str, Any]
+    simulator: dict[str, Any]
+    source: str = ""
+    runs: list[dict[str, Any]] = field(default_factory=list)
+    fit: dict[str, Any] = field(default_factory=dict)
+
+    def overhead(self, n: np.ndarray) -> np.ndarray:
+        """Contention overhead per access (us) for n contending stations: the measured
+        values, linear between them, and the last slope beyond the largest n measured."""
+        ns = np.array(sorted(self.overhead_us), float)
+        xs = np.array([self.overhead_us[int(k)] for k in ns])
+        n = np.maximum(np.asarray(n, float), ns[0])
+        out = np.interp(n, ns, xs)
+        if len(ns) >= 2:
+            slope = (xs[-1] - xs[-2]) / (ns[-1] - ns[-2])
+            out = np.where(n > ns[-1], xs[-1] + slope * (n - ns[-1]), out)
+        return out
+
+    def describe(self) -> dict[str, Any]:
+        return {"source": self.source, "simulator": self.simulator, "radio": self.radio,
+                "overhead_us": {str(k): round(v, 3) for k, v in sorted(self.overhead_us.items())},
+                "queue_start_s": self.queue_start_s, "min_rx_dbm": self.min_rx_dbm}
+
+    def to_dict(self) -> dict[str, Any]:
+        d = {"format": CALIBRATION_FORMAT}
+        d.update(self.describe())
+        d["fit"] = self.fit
+        d["runs"] = self.runs
+        return d
+
+
+#: The radio fields a calibration must share with the model that uses it.
+RADIO_KEYS = ("standard", "channel_width_mhz", "guard_interval_ns", "packet_size_bytes",
+              "station_manager")
+
+
+def calibration_from_dict(doc: Any, source: str = "<calibration>") -> Calibration:
+    """Validate a ``vtopa-airtime-calibration/1`` document."""
+    def bad(field_name: str, problem: str) -> CalibrationError:
+        return CalibrationError(f"{source}: {field_name}: {problem}; re-make it with "
+                                "./vtopa calibrate")
+
+    if not isinstance(doc, dict) or doc.get("format") != CALIBRATION_FORMAT:
+        raise bad("format", f"expected {CALIBRATION_FORMAT!r}")
+    try:
+        overhead = {int(k): float(v) for k, v in doc["overhead_us"].items()}
+    except (KeyError, AttributeError, TypeError, ValueError):
+        raise bad("overhead_us", "expected {stations: microseconds}") from None
+    if not overhead or any(k < 1 or not math.isfinite(v) or v < 0 for k, v in overhead.items()):
+        raise bad("overhead_us", "expected positive station counts and finite overheads >= 0")
+    for key in ("queue_start_s", "min_rx_dbm"):
+        v = doc.get(key)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise bad(key, "expected a finite number")
+    radio = doc.get("radio")
+    if not isinstance(radio, dict) or any(k not in radio for k in RADIO_KEYS):
+        raise bad("radio", f"expected an object with {', '.join(RADIO_KEYS)}")
+    return Calibration(overhead_us=overhead, queue_start_s=float(doc["queue_start_s"]),
+                       min_rx_dbm=float(doc["min_rx_dbm"]), radio=dict(radio),
+                       simulator=dict(doc.get("simulator") or {}), source=str(source),
+                       runs=list(doc.get("runs") or []), fit=dict(doc.get("fit") or {}))
+
+
+def load_calibration(path: str | Path | None = None) -> Calibration:
+    """Read a calibration table (default: the shipped one)."""
+    p = Path(path) if path is not None else DEFAULT_CALIBRATION
+    try:
+        doc = json.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise CalibrationError(f"{p}: no airtime calibration; make it with ./vtopa calibrate "
+                               "(a few minutes of ns-3 runs)") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise CalibrationError(f"{p}: unreadable airtime calibration ({exc}); re-make it with "
+                               "./vtopa calibrate") from None
+    return calibration_from_dict(doc, str(p))
+
+
+def radio_signature(mac: MacConfig) -> dict[str, Any]:
+    """The radio a model (or a calibration run) uses, in the calibration's terms."""
+    return {"standard": "802.11ac", "channel_width_mhz": mac.channel_width_mhz,
+            "guard_interval_ns": mac.guard_interval_ns, "packet_size_bytes": mac.packet_bytes,
+            "station_manager": "ns3::IdealWifiManager"}
+
+
+def check_calibration(cal: Calibration, mac: MacConfig,
+                      simulator: dict[str, Any] | None = None) -> list[str]:
+    """Refuse a table made for another radio; warnings (returned) for another simulator.
+
+    ``simulator``: the current simulator's identity ({"ns3_version", "simulator_id"}),
+    when known.  A different ns-3 version is refused; a different build of the
+    project's ns-3 code only warns, because most changes (output fields, validation)
+    leave the MAC's timing as it was: re-calibrate when in doubt.
+    """
+    want = radio_signature(mac)
+    diff = [k for k in RADIO_KEYS if cal.radio.get(k) != want[k]]
+    if diff:
+        k = diff[0]
+        raise CalibrationError(f"{cal.source}: radio.{k}: the calibration was made for "
+                               f"{cal.radio.get(k)!r}, the model uses {want[k]!r}; run "
+                               "./vtopa calibrate for this radio (--width, --gi) and pass "
+                               "its file with --calibration")
+    warnings = []
+    if simulator:
+        made = cal.simulator
+        if made.get("ns3_version") and simulator.get("ns3_version") and \
+                made["ns3_version"] != simulator["ns3_version"]:
+            raise CalibrationError(f"{cal.source}: simulator.ns3_version: made with ns-3 "
+                                   f"{made['ns3_version']}, this simulator is ns-3 "
+                                   f"{simulator['ns3_version']}; run ./vtopa calibrate")
+        if made.get("simulator_id") and simulator.get("simulator_id") and \
+                made["simulator_id"] != simulator["simulator_id"]:
+            warnings.append(f"{cal.source} was made with simulator build "
+                            f"{made['simulator_id']}, this one is {simulator['simulator_id']}: "
+                            "re-run ./vtopa calibrate if the MAC or PHY changed")
+    return warnings
+
+
+@dataclass
+class AirtimePrediction:
+    """What the airtime model predicts at m positions for n UEs.
+
+    served, saturated : (m, n) bool; link_mcs : (m, n) int (-1 when not served);
+    throughput_mbps, delay_ms : (m, n) (delay NaN when not served);
+    access_rate_hz (m,): DCF accesses per second of each backlogged station;
+    load (m,): the airtime the demands need with full A-MPDUs (> 1: saturated);
+    contenders (m,) int: the stations contending (served, with a demand).
+    """
+
+    served: np.ndarray
+    saturated: np.ndarray
+    link_mcs: np.ndarray
+    throughput_mbps: np.ndarray
+    delay_ms: np.ndarray
+    access_rate_hz: np.ndarray
+    load: np.ndarray
+    contenders: np.ndarray
+
+
+def link_mcs(snr_db: np.ndarray) -> np.ndarray:
+    """(..) int: the MCS IdealWifiManager picks for each SNR (MCS 0 below its threshold)."""
+    thr = np.array(mcs_table.SNR_REQ_DB)
+    return np.maximum(np.searchsorted(thr, np.asarray(snr_db, float) + 1e-9, side="right") - 1, 0)
+
+
+def share_airtime(demand_mbps: np.ndarray, participate: np.ndarray, full_us: np.ndarray,
+                  fixed_us: np.ndarray, bits_full: np.ndarray, us_per_bit: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """DCF water-filling at m positions for n stations (all arguments (m, n)).
+
+    full_us : airtime of a full access (contention included); fixed_us : the part of
+    an access that does not grow with its MPDUs (contention included); bits_full :
+    payload bits of a full access; us_per_bit : airtime per payload bit.
+
+    Returns throughput (m, n) Mbit/s, saturated (m, n) bool and lambda (m,) accesses
+    per microsecond (the fill level: NaN where no station is saturated).
+    Stations are made unsaturated in the order of demand / bits_full (the lambda at
+    which each saturates); lambda grows with every one moved, so one pass suffices.
+    """
+    d = np.where(participate, demand_mbps, 0.0)
+    ratio = np.where(participate, d / np.where(bits_full > 0, bits_full, 1.0), np.inf)
+    order = np.argsort(ratio, axis=1, kind="stable")
+    take = lambda a: np.take_along_axis(a, order, axis=1)  # noqa: E731
+    part_s = take(participate)
+    full_s = np.where(part_s, take(full_us), 0.0)
+    fixed_s = np.where(part_s, take(fixed_us), 0.0)
+    load_s = np.where(part_s, take(d) * take(us_per_bit), 0.0)
+    ratio_s = take(ratio)
+    m, n = d.shape
+    zeros = np.zeros((m, 1))
+    c_full = np.hstack([zeros, np.cumsum(full_s, axis=1)])
+    c_fixed = np.hstack([zeros, np.cumsum(fixed_s, axis=1)])
+    c_load = np.hstack([zeros, np.cumsum(load_s, axis=1)])
+    denom = c_full[:, -1:] - c_full + c_fixed                       # (m, n + 1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lam = np.maximum(1.0 - c_load, 0.0) / denom
+    n_part = part_s.sum(axis=1)
+    # the first k whose k-th station (sorted) stays saturated at lambda_k
+    ks = np.arange(n + 1)[None, :]
+    stop = np.hstack([ratio_s >= lam[:, :n], np.ones((m, 1), bool)]) | (ks >= n_part[:, None])
+    k_star = np.argmax(stop, axis=1)
+    lam_star = lam[np.arange(m), k_star]
+    sat_sorted = part_s & (np.arange(n)[None, :] >= k_star[:, None])
+    any_sat = sat_sorted.any(axis=1)
+    lam_star = np.where(any_sat, lam_star, np.nan)
+    inv = np.argsort(order, axis=1)
+    saturated = np.take_along_axis(sat_sorted, inv, axis=1)
+    thr = np.where(saturated, lam_star[:, None] * bits_full, d)
+    return np.where(participate, thr, 0.0), saturated, lam_star
+
+
+def window_mean_delay_s(a_pps: np.ndarray, mu_pps: np.ndarray, q: Queues, start_s: float
+                        ) -> np.ndarray:
+    """Mean delay of the packets received in the window, for saturated stations.
+
+    The backlog grows at a - mu from ``start_s`` (when the UEs' queues start to
+    fill) until the queues are full; a packet received at t waited
+    min((1 - mu/a) (t - start), cap) with FIFO service at mu, cap = the tc queue
+    at mu plus the MAC queue at mu (at most its MaxDelay).  Averaged over
+    t in [warm-up, end].
+    """
+    a = np.asarray(a_pps, float)
+    mu = np.maximum(np.asarray(mu_pps, float), 1e-9)
+    slope = np.clip(1.0 - mu / np.maximum(a, 1e-9), 0.0, 1.0)
+    cap = q.tc_queue_max_packets / mu + np.minimum(q.mac_queue_max_packets / mu,
+                                                   q.mac_queue_max_delay_ms / 1e3)
+    t1, t2 = max(q.warmup_s, start_s), q.duration_s
+    if t2 <= t1:
+        return np.zeros_like(a)
+    # integral of min(slope (t - s), cap) over [t1, t2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_cap = np.where(slope > 0, start_s + cap / slope, np.inf)
+    tc = np.clip(t_cap, t1, t2)
+    lin = slope * ((tc - start_s) ** 2 - (t1 - start_s) ** 2) / 2.0
+    flat = cap * (t2 - tc)
+    return (lin + flat) / (t2 - q.warmup_s)
+
+
+@dataclass(frozen=True)
+class AirtimeModel(ItuModel):
+    """ITU-R P.1411 links + ns-3's MAC: throughput and delay as ns-3 measures them."""
+
+    name: str = "airtime"
+    calibration: Calibration | None = None
+    mac: MacConfig = field(default_factory=MacConfig)
+    queues: Queues = field(default_factory=Queues)
+
+    @classmethod
+    def for_scene(cls, scene, radio: Radio | None = None, calibration: Calibration | None = None,
+                  mac: MacConfig | None = None, queues: Queues | None = None) -> "AirtimeModel":
+        mac = mac or MacConfig()
+        if radio is None:
+            radio = Radio(bandwidth_hz=mac.channel_width_mhz * 1e6,
+                          noise_dbm=ns3_noise_dbm(mac.channel_width_mhz * 1e6))
+        cal = calibration or load_calibration()
+        check_calibration(cal, mac)
+        base = ItuModel.for_scene(scene, radio)
+        return cls(radio=radio, params=base.params, calibration=cal, mac=mac,
+                   queues=queues or Queues())
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_table", AccessTable.build(self.mac))
+
+    @property
+    def table(self) -> AccessTable:
+        """Per-MCS access airtimes of this radio (built once)."""
+        return self._table
+
+    def predict(self, snr_db: np.ndarray, demands_mbps: np.ndarray) -> AirtimePrediction:
+        """Served set, MCS, throughput and delay at m positions; snr_db (m, n), demands (n,)."""
+        cal = self.calibration
+        snr = np.asarray(snr_db, float)
+        d = np.broadcast_to(np.asarray(demands_mbps, float)[None, :], snr.shape)
+        rx = snr + self.radio.noise_dbm
+        served = (rx >= cal.min_rx_dbm - 1e-9) & (d > 0)
+        mcs = np.where(served, link_mcs(snr), -1)
+        mc = np.maximum(mcs, 0)
+        tab = self.table
+        n_cont = served.sum(axis=1)
+        x = cal.overhead(np.maximum(n_cont, 1))[:, None]
+        full = tab.full_us[mc] + x
+        fixed = tab.fixed_us[mc] + x
+        bits = tab.bits_full[mc]
+        upb = tab.us_per_bit[mc]
+        thr, sat, lam = share_airtime(d, served, full, fixed, bits, upb)
+        load = np.where(served, d * full / bits, 0.0).sum(axis=1)
+        delay_ms = self._delay_ms(d, served, sat, thr, lam, mc, x, fixed, upb, tab)
+        access_hz = np.where(np.isfinite(lam), lam * 1e6, np.nan)
+        return AirtimePrediction(served=served, saturated=sat, link_mcs=mcs,
+                                 throughput_mbps=thr, delay_ms=delay_ms,
+                                 access_rate_hz=access_hz, load=load, contenders=n_cont)
+
+    def _delay_ms(self, d, served, sat, thr, lam, mc, x, fixed, upb, tab) -> np.ndarray:
+        bits_pkt = self.mac.packet_bytes * 8.0
+        a_pus = d / bits_pkt                                   # packets per microsecond
+        single = tab.single_us[mc] + x                         # one packet per access (us)
+        rho1 = np.where(served & ~sat, a_pus * single, 0.0).sum(axis=1, keepdims=True)
+        w_pk = (np.where(served & ~sat, a_pus * single ** 2, 0.0).sum(axis=1, keepdims=True)
+                / (2.0 * np.maximum(1.0 - rho1, 1e-9)))
+        light = single + w_pk
+        # busy channel: the fill level lambda of the water-filling, or (no station
+        # saturated) the access rate at which the unsaturated ones fill the channel
+        lam_busy = np.where(np.isfinite(lam), lam,
+                            np.maximum(1.0 - np.where(served, d * upb, 0.0).sum(axis=1), 1e-9)
+                            / np.maximum(np.where(served, fixed, 0.0).sum(axis=1), 1e-9))
+        lb = lam_busy[:, None]
+        busy = 0.5 / lb + fixed + d * upb / lb
+        use_light = (rho1 < 0.9) & ~np.isfinite(lam)[:, None]
+        unsat = np.where(use_light, light, busy) / 1e3
+        mu_pps = thr * 1e6 / bits_pkt
+        a_pps = d * 1e6 / bits_pkt
+        sat_ms = window_mean_delay_s(a_pps, mu_pps, self.queues,
+                                     self.calibration.queue_start_s) * 1e3
+        out = np.where(sat, np.maximum(sat_ms, unsat), unsat)
+        return np.where(served, out, np.nan)
+
+    def describe(self) -> dict:
+        d = super().describe()
+        d["mac"] = self.mac.describe()
+        d["queues"] = self.queues.__dict__.copy()
+        d["calibration"] = self.calibration.describe() if self.calibration else None
+        return d
+
+
+def jain_index(x: np.ndarray, axis: int = -1) -> np.ndarray:
+    """Jain's index (sum x)^2 / (n sum x^2) along ``axis``; 0 where every x is 0."""
+    x = np.asarray(x, float)
+    n = x.shape[axis]
+    s2 = (x ** 2).sum(axis=axis)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        j = x.sum(axis=axis) ** 2 / (n * s2)
+    return np.where(s2 > 0, j, 0.0)
