@@ -397,13 +397,17 @@ def load_campaign(path: str | Path) -> Campaign:
     """Read and validate a campaign file (``.yaml``, ``.yml`` or ``.json``)."""
     p = Path(path)
     try:
-        text = p.read_text()
+        text = p.read_bytes().decode("utf-8")
     except OSError as exc:
         raise CampaignError(f"{p}: cannot read the campaign file: {exc.strerror}") from exc
+    except UnicodeDecodeError as exc:
+        raise CampaignError(f"{p}: byte {exc.start}: not UTF-8 text ({exc.reason}); save the file as UTF-8") from None
     try:
         data = json.loads(text) if p.suffix == ".json" else yaml.safe_load(text)
     except (json.JSONDecodeError, yaml.YAMLError) as exc:
         raise CampaignError(f"{p}: not valid {'JSON' if p.suffix == '.json' else 'YAML'}: {exc}") from exc
+    except RecursionError:
+        raise CampaignError(f"{p}: nested too deeply to read; a campaign nests a few levels") from None
     return parse_campaign(data, str(p), p.resolve().parent)
 
 

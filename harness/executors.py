@@ -8,12 +8,12 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import os
-import tempfile
 import time
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator
 
-from .simulate import SimulationError, run_simulation
+from .children import clean_stale_work_dirs, work_dir
+from .simulate import STAGED_SPEC, SimulationError, run_simulation
 from .store import write_json_atomic
 
 #: (key, result or None, error or None, seconds)
@@ -23,11 +23,12 @@ Outcome = tuple[str, "dict[str, Any] | None", "dict[str, Any] | None", float]
 def execute_spec(key: str, spec: dict[str, Any], timeout: float | None) -> Outcome:
     """Simulate one spec in a private temporary directory (worker side)."""
     start = time.perf_counter()
-    with tempfile.TemporaryDirectory(prefix=f"vtopa-{key}-") as tmp:
-        spec_path = Path(tmp) / "spec.json"
+    with work_dir(key) as tmp:  # named for this process: the next start removes it if we are killed
+        spec_path = tmp / STAGED_SPEC
         write_json_atomic(spec_path, spec)
         try:
-            result = run_simulation(spec_path, Path(tmp) / "result.json", timeout=timeout)
+            result = run_simulation(spec_path, tmp / "out" / "result.json", timeout=timeout,
+                                    label=f"run {key}", workdir=tmp)
         except SimulationError as exc:
             error = {"message": str(exc), "returncode": exc.returncode, "stderr": exc.stderr,
                      "bad_spec": exc.bad_spec, "host": os.uname().nodename}
@@ -42,6 +43,7 @@ class LocalExecutor:
 
     def __init__(self, jobs: int | None = None):
         self.jobs = jobs or os.cpu_count() or 1
+        clean_stale_work_dirs()  # left by a runner killed before it could remove them
 
     def run(self, tasks: Iterable[tuple[str, dict[str, Any]]], timeout: float | None) -> Iterator[Outcome]:
         pool = cf.ThreadPoolExecutor(max_workers=self.jobs, thread_name_prefix="vtopa-run")
@@ -59,6 +61,10 @@ class LocalExecutor:
         pass
 
 
+#: Where a LocalCluster's HTTP endpoints listen: the loopback, a free port.
+LOOPBACK_HTTP = "127.0.0.1:0"
+
+
 class DaskExecutor:
     """Runs on a Dask distributed cluster: ``scheduler`` is ``tcp://HOST:PORT``,
     or ``local`` / ``local:N`` for a LocalCluster of N worker processes."""
@@ -72,8 +78,14 @@ class DaskExecutor:
         self.cluster = None
         if scheduler.startswith("local"):
             workers = int(scheduler.split(":", 1)[1]) if ":" in scheduler else (jobs or os.cpu_count() or 1)
+            # Scheduler, workers and their comms on the loopback only, no dashboard:
+            # a LocalCluster has no authentication (docs/limits.md, "Exposure").
+            # (dashboard_address=None alone still serves HTTP on 0.0.0.0:8787.)
             self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                        dashboard_address=None)
+                                        host="127.0.0.1", dashboard_address=LOOPBACK_HTTP,
+                                        worker_dashboard_address=LOOPBACK_HTTP,
+                                        scheduler_kwargs={"dashboard": False,
+                                                          "dashboard_address": LOOPBACK_HTTP})
             self.client = Client(self.cluster)
         else:
             self.client = Client(scheduler, timeout="30s")

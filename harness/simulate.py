@@ -6,12 +6,15 @@ plain process, relays its errors, and prints a short per-UE table.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import re
 import subprocess
 import tempfile
 from pathlib import Path
 
+from .children import die_with_parent, work_dir
 from .project_build import scenario_binary
 
 RESULT_FORMAT = "vtopa-result/1"
@@ -43,38 +46,100 @@ def find_scenario() -> Path:
     return binary
 
 
-def run_simulation(spec: str | Path, result: str | Path, timeout: float | None = None) -> dict:
+def _stage_spec(spec: Path, staged: Path) -> None:
+    """Copy the spec to ``staged``; a scene given by a relative path is made
+    absolute (relative to the original spec), since the copy lives elsewhere."""
+    raw = spec.read_bytes()
+    try:
+        doc = json.loads(raw.decode("utf-8"))
+    except (ValueError, RecursionError):
+        doc = None                          # the scenario program reports it
+    if isinstance(doc, dict) and isinstance(doc.get("scene"), str) \
+            and not Path(doc["scene"]).is_absolute():
+        doc["scene"] = str((spec.resolve().parent / doc["scene"]).resolve())
+        staged.write_text(json.dumps(doc))
+    else:
+        staged.write_bytes(raw)
+
+
+def _relabel(text: str, label: str) -> str:
+    """The scenario program names the staged copy; name the user's spec instead."""
+    pattern = r"(^|error: )" + re.escape(STAGED_SPEC) + r"(?=:)"
+    return re.sub(pattern, lambda m: m.group(1) + label, text, flags=re.M)
+
+
+def _install(data: dict, result: Path) -> None:
+    """Write the finished result into place atomically, with the umask's mode."""
+    from .store import FILE_MODE
+
+    result.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=result.name + ".", suffix=".part", dir=result.parent)
+    try:
+        os.fchmod(fd, FILE_MODE)
+        with os.fdopen(fd, "w") as out:
+            json.dump(data, out, indent=2)
+            out.write("\n")
+        os.replace(tmp, result)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+#: Names of the staged spec and result inside the work directory: relative and
+#: without spaces, because ns-3's CommandLine cuts a value at a space.
+STAGED_SPEC = "spec.json"
+STAGED_RESULT = "result.json"
+
+
+def run_simulation(spec: str | Path, result: str | Path, timeout: float | None = None,
+                   label: str | None = None, workdir: Path | None = None) -> dict:
     """Simulate ``spec`` (a vtopa-run/1 file), write ``result`` and return it.
 
-    The result is written by the scenario program to a temporary file and
-    moved into place only when the run succeeded, so ``result`` is either
-    complete or absent.
+    The scenario program runs in a private work directory (or ``workdir``)
+    on a copy of the spec, with relative paths free of spaces, and dies with
+    this process.  The result is moved into place only when the run
+    succeeded, so ``result`` is either complete or absent.  ``label`` names
+    the spec in messages (default: its path).
     """
     binary = find_scenario()
     spec = Path(spec)
     result = Path(result)
-    result.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=result.name + ".", suffix=".part", dir=result.parent)
-    os.close(fd)
-    tmp = Path(tmp_name)
-    try:
-        proc = subprocess.run(
-            [str(binary), f"--spec={spec}", f"--result={tmp}"],
-            capture_output=True, text=True, timeout=timeout,
-        )
+    label = label or str(spec)
+    with contextlib.ExitStack() as stack:
+        work = workdir if workdir is not None else stack.enter_context(work_dir("run"))
+        try:
+            if spec.resolve() != (work / STAGED_SPEC).resolve():
+                _stage_spec(spec, work / STAGED_SPEC)
+        except OSError as exc:
+            raise SimulationError(f"{label}: cannot read the run spec: {exc.strerror or exc}") from exc
+        try:
+            proc = subprocess.run(
+                [str(binary), f"--spec={STAGED_SPEC}", f"--result={STAGED_RESULT}"],
+                capture_output=True, text=True, errors="replace", timeout=timeout, cwd=work,
+                preexec_fn=die_with_parent(),
+            )
+        except subprocess.TimeoutExpired as exc:
+            stderr = exc.stderr.decode(errors="replace") if isinstance(exc.stderr, bytes) else (exc.stderr or "")
+            raise SimulationError(f"{label}: the simulation exceeded its time limit of {timeout} s",
+                                  None, stderr) from exc
         if proc.returncode != 0:
-            message = proc.stderr.strip() or f"the scenario program exited with status {proc.returncode}"
-            raise SimulationError(message, proc.returncode, proc.stderr)
-        data = json.loads(tmp.read_text())
-        if data.get("format") != RESULT_FORMAT:
-            raise SimulationError(f"{binary} wrote format {data.get('format')!r}, expected {RESULT_FORMAT}")
-        tmp.replace(result)
+            stderr = _relabel(proc.stderr, label)
+            message = stderr.strip() or f"the scenario program exited with status {proc.returncode}"
+            raise SimulationError(message, proc.returncode, stderr)
+        try:
+            data = json.loads((work / STAGED_RESULT).read_text())
+        except (OSError, ValueError) as exc:
+            raise SimulationError(f"{label}: the scenario program wrote no valid result ({exc})") from exc
+        if not isinstance(data, dict) or data.get("format") != RESULT_FORMAT:
+            raise SimulationError(f"{binary} wrote format {data.get('format') if isinstance(data, dict) else None!r}, "
+                                  f"expected {RESULT_FORMAT}")
+        if data.get("spec") == STAGED_SPEC:
+            data["spec"] = str(spec)        # the user's spec, not the staged copy
+        try:
+            _install(data, result)
+        except OSError as exc:
+            raise SimulationError(f"{result}: cannot write the result: {exc.strerror or exc}") from exc
         return data
-    except subprocess.TimeoutExpired as exc:
-        raise SimulationError(f"{spec}: the simulation exceeded its time limit of {timeout} s",
-                              None, (exc.stderr or b"").decode(errors="replace") if isinstance(exc.stderr, bytes) else (exc.stderr or "")) from exc
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 def format_result(result: dict) -> str:

@@ -600,3 +600,61 @@ def test_optimize_with_100000_ues_fails_fast(tmp_path):
     assert f"{f}: ues: has 100000 UEs; at most 256" in proc.stderr
     assert "Traceback" not in proc.stderr
     assert time.perf_counter() - t < 60
+
+
+def test_non_utf8_and_deep_campaign_files_name_the_file(tmp_path):
+    from harness.campaign import load_campaign
+
+    f = tmp_path / "c.yaml"
+    f.write_bytes(b"format: vtopa-campaign/1\nname: caf\xe9\n")
+    with pytest.raises(CampaignError, match=rf"{f}: byte \d+: not UTF-8 text"):
+        load_campaign(f)
+    g = tmp_path / "c.json"
+    g.write_text('{"format": "vtopa-campaign/1", "x": ' + "[" * 100000 + "]" * 100000 + "}")
+    with pytest.raises(CampaignError, match=rf"{g}: nested too deeply"):
+        load_campaign(g)
+
+
+# -- defect 9: exposure ---------------------------------------------------------
+
+def test_local_dask_cluster_listens_on_loopback_without_dashboard():
+    from harness.executors import DaskExecutor
+
+    ex = DaskExecutor("local:1")
+    try:
+        sched = ex.cluster.scheduler
+        assert ex.cluster.scheduler_address.startswith("tcp://127.0.0.1:")
+        assert {sock.getsockname()[0] for sock in sched.http_server._sockets.values()} == {"127.0.0.1"}
+        http = ex.client.run(lambda dask_worker: [s.getsockname()[0]
+                                                  for s in dask_worker.http_server._sockets.values()])
+        for address, hosts in http.items():
+            assert address.startswith("tcp://127.0.0.1:") and set(hosts) <= {"127.0.0.1"}
+    finally:
+        ex.close()
+
+
+def test_store_files_get_the_umask_mode(tmp_path):
+    target = tmp_path / "x.json"
+    write_json_atomic(target, {"a": 1})
+    assert stat.S_IMODE(target.stat().st_mode) == 0o666 & ~_umask()
+
+
+# -- defect 7: temporary directories of dead runners ------------------------------
+
+def test_stale_work_dirs_of_dead_owners_are_removed(tmp_path):
+    import subprocess
+    import sys
+
+    from harness.children import clean_stale_work_dirs
+
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True,
+                          text=True).stdout.strip()
+    stale = tmp_path / f"vtopa-0123456789abcdef0123-{dead}-abc_1"
+    mine = tmp_path / f"vtopa-run-{os.getpid()}-xyz"
+    foreign = tmp_path / "vtopa-images-xyz"
+    alive = tmp_path / "vtopa-run-1-xyz"  # pid 1 is alive
+    for d in (stale, mine, foreign, alive):
+        d.mkdir()
+        (d / "spec.json").write_text("{}")
+    assert clean_stale_work_dirs(tmp_path) == [stale]
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(p.name for p in (mine, foreign, alive))
