@@ -142,6 +142,11 @@ def run_simulation(spec: str | Path, result: str | Path, timeout: float | None =
         return data
 
 
+def _ms(value, width: int) -> str:
+    """A delay in ms, or "-" when there is none (a UE that received nothing)."""
+    return f"{'-':>{width}}" if value is None else f"{value:{width}.3f}"
+
+
 def format_result(result: dict) -> str:
     """A short human-readable summary of a vtopa-result/1 document."""
     phy = result["phy"]
@@ -151,19 +156,26 @@ def format_result(result: dict) -> str:
         f"{phy.get('standard', '802.11')} channel {phy['channel_number']}, "
         f"{phy['channel_width_mhz']} MHz at {phy['frequency_mhz']} MHz, GI {phy['guard_interval_ns']} ns",
         f"{'UE':<8} {'link':<5} {'dist m':>7} {'loss dB':>8} {'SNR dB':>7} {'MCS':>4} "
-        f"{'offered':>8} {'thrpt':>8} {'delay ms':>9} {'lost':>7}",
+        f"{'offered':>8} {'thrpt':>8} {'mean ms':>9} {'p95 ms':>9} {'lost':>7}",
     ]
     for ue in result["ues"]:
         mcs = "-" if ue.get("mcs") is None else str(ue["mcs"])
         lines.append(
             f"{ue['id']:<8} {'LoS' if ue['los'] else 'NLoS':<5} {ue.get('distance_m', float('nan')):7.1f} "
             f"{ue['path_loss_db']:8.1f} {ue['snr_db']:7.1f} {mcs:>4} {ue['offered_mbps']:8.1f} "
-            f"{ue['throughput_mbps']:8.1f} {ue['mean_delay_ms']:9.3f} {ue['lost_packets']:7d}"
+            f"{ue['throughput_mbps']:8.1f} {_ms(ue.get('mean_delay_ms'), 9)} {_ms(ue.get('p95_delay_ms'), 9)} "
+            f"{ue['lost_packets']:7d}"
         )
     agg = result["aggregate"]
+    delay = ("no packet received" if agg.get("mean_delay_ms") is None
+             else f"mean delay {agg['mean_delay_ms']:.3f} ms")
+    if agg.get("p95_delay_ms") is not None:
+        delay += f" (p50 {agg['p50_delay_ms']:.3f}, p95 {agg['p95_delay_ms']:.3f})"
+    window = result.get("measurement", {}).get("window_s")
     lines.append(
-        f"aggregate: {agg['throughput_mbps']:.1f} of {agg.get('offered_mbps', float('nan')):.1f} Mbit/s received, "
-        f"mean delay {agg['mean_delay_ms']:.3f} ms; "
+        f"aggregate: {agg['throughput_mbps']:.1f} of {agg.get('offered_mbps', float('nan')):.1f} Mbit/s received"
+        + (f" in [{window[0]:g}, {window[1]:g}] s" if window else "")
+        + f", {delay}; "
         f"{result.get('events', 0):,} events in {result['wall_seconds']:.2f} s"
     )
     if result.get("idle_ues"):

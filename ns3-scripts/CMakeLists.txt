@@ -36,10 +36,11 @@ add_executable(vtopa-scenario
   scenario/vtopa-scenario.cc
   scenario/run-spec.cc
   scenario/itu-parameters.cc
+  scenario/traffic-ledger.cc
 )
 target_compile_definitions(vtopa-scenario PRIVATE VTOPA_NS3_VERSION="${ns3_VERSION}")
 target_link_libraries(vtopa-scenario PRIVATE
   vtopa-models
-  ns3::libwifi ns3::libinternet ns3::libapplications ns3::libflow-monitor
+  ns3::libwifi ns3::libinternet ns3::libapplications ns3::libtraffic-control
   nlohmann_json::nlohmann_json
 )

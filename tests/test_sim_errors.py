@@ -57,6 +57,20 @@ CASES = {
     "duplicate-ue-id": (lambda d: d["scene"]["ues"][1].update(id="UE1"), ["ues[1]", "duplicated id"]),
     "unknown-radio-key": (lambda d: d.update(radio={"tx_power": 10}), ["radio.tx_power", "known ones"]),
     "warmup-not-before-end": (lambda d: d.update(warmup_s=5.0), ["duration_s", "warmup_s"]),
+    "tc-queue-zero": (lambda d: d.update(radio={"tc_queue_max_packets": 0}),
+                      ["radio.tc_queue_max_packets", "integer in [1, 1000000]", "10240"]),
+    "tc-queue-huge": (lambda d: d.update(radio={"tc_queue_max_packets": 1e30}),
+                      ["radio.tc_queue_max_packets", "out of range"]),
+    "mac-queue-fraction": (lambda d: d.update(radio={"mac_queue_max_packets": 2.5}),
+                           ["radio.mac_queue_max_packets", "expected an integer"]),
+    "mac-queue-wraps": (lambda d: d.update(radio={"mac_queue_max_packets": 4294967297}),
+                        ["radio.mac_queue_max_packets", "integer in [1, 1000000]"]),
+    "mac-queue-string": (lambda d: d.update(radio={"mac_queue_max_packets": "500p"}),
+                         ["radio.mac_queue_max_packets", "expected a number"]),
+    "mac-delay-zero": (lambda d: d.update(radio={"mac_queue_max_delay_ms": 0}),
+                       ["radio.mac_queue_max_delay_ms", "> 0", "500"]),
+    "mac-delay-negative": (lambda d: d.update(radio={"mac_queue_max_delay_ms": -5}),
+                           ["radio.mac_queue_max_delay_ms", "> 0"]),
 }
 
 

@@ -80,7 +80,8 @@ def test_a_close_los_ue_receives_its_whole_demand(tmp_path):
     assert ue["los"]
     assert ue["throughput_mbps"] == pytest.approx(58.5, rel=0.02)
     assert result["aggregate"]["throughput_mbps"] == pytest.approx(ue["throughput_mbps"])
-    assert ue["tx_packets"] > 0 and ue["mean_delay_ms"] > 0
+    assert ue["rx_packets"] == pytest.approx(ue["tx_packets"], abs=3) and ue["lost_packets"] == 0
+    assert 0 < ue["p50_delay_ms"] <= ue["p95_delay_ms"] < 5.0 and ue["mean_delay_ms"] > 0
 
 
 def test_throughput_falls_as_the_uav_moves_away(tmp_path):

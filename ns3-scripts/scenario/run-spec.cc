@@ -6,8 +6,10 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <algorithm>
 #include <set>
 #include <sstream>
@@ -24,6 +26,8 @@ namespace
 
 const char* kRunFormat = "vtopa-run/1";
 const char* kSceneFormat = "vtopa-scene/1";
+const int64_t kMaxQueuePackets = 1000000; //!< far above any useful queue; keeps memory bounded
+const double kMaxQueueDelayMs = 3.6e6;    //!< one hour, the longest run
 
 /// A number as a person writes it (no trailing zeros).
 std::string
@@ -118,7 +122,37 @@ class Reader
         {
             Fail(field, "expected an integer, got " + Snippet(v));
         }
+        // Read integers as integers and range-check doubles before the cast:
+        // a huge value must fail, not wrap around.
+        if (v.is_number_unsigned() && v.get<uint64_t>() > uint64_t(std::numeric_limits<int64_t>::max()))
+        {
+            Fail(field, "the integer " + Snippet(v) + " is out of range");
+        }
+        if (v.is_number_integer())
+        {
+            return v.get<int64_t>();
+        }
+        if (std::fabs(x) > 9007199254740992.0) // 2^53: beyond it doubles skip integers
+        {
+            Fail(field, "the integer " + Snippet(v) + " is out of range");
+        }
         return static_cast<int64_t>(x);
+    }
+
+    /// An integer in [lo, hi]; the message says which range and why.
+    int64_t IntegerIn(const json& v,
+                      const std::string& field,
+                      int64_t lo,
+                      int64_t hi,
+                      const std::string& what) const
+    {
+        int64_t n = Integer(v, field);
+        if (n < lo || n > hi)
+        {
+            Fail(field, "is " + Snippet(v) + "; " + what + " must be an integer in [" +
+                            std::to_string(lo) + ", " + std::to_string(hi) + "]");
+        }
+        return n;
     }
 
     Vector Point3(const json& v, const std::string& field) const
@@ -394,7 +428,8 @@ ReadRadio(const Reader& r, const json& radio, RunSpec& spec)
         "channel_number", "channel_width_mhz", "guard_interval_ns", "tx_power_dbm", "tx_gain_dbi",
         "rx_gain_dbi", "rx_noise_figure_db", "packet_size_bytes", "station_manager", "frequency_hz",
         "rooftop_level_m", "street_width_m", "building_separation_m", "street_orientation_deg",
-        "buildings_extend_m", "environment", "city_size"};
+        "buildings_extend_m", "environment", "city_size", "tc_queue_max_packets",
+        "mac_queue_max_packets", "mac_queue_max_delay_ms"};
     for (auto it = radio.begin(); it != radio.end(); ++it)
     {
         const std::string key = it.key();
@@ -459,6 +494,28 @@ ReadRadio(const Reader& r, const json& radio, RunSpec& spec)
         else if (key == "station_manager")
         {
             o.stationManager = r.String(v, f);
+        }
+        else if (key == "tc_queue_max_packets")
+        {
+            o.tcQueueMaxPackets = static_cast<uint32_t>(
+                r.IntegerIn(v, f, 1, kMaxQueuePackets,
+                            "the queue disc's size in packets (ns-3's default 10240)"));
+        }
+        else if (key == "mac_queue_max_packets")
+        {
+            o.macQueueMaxPackets = static_cast<uint32_t>(
+                r.IntegerIn(v, f, 1, kMaxQueuePackets,
+                            "the Wi-Fi MAC queue's size in packets (ns-3's default 500)"));
+        }
+        else if (key == "mac_queue_max_delay_ms")
+        {
+            double ms = r.Number(v, f);
+            if (ms <= 0 || ms > kMaxQueueDelayMs)
+            {
+                r.Fail(f, "is " + Num(ms) + "; the Wi-Fi MAC queue's MaxDelay must be > 0 and at "
+                          "most " + Num(kMaxQueueDelayMs) + " ms (ns-3's default 500)");
+            }
+            o.macQueueMaxDelayMs = ms;
         }
         else if (key == "environment")
         {

@@ -58,6 +58,12 @@ struct RadioSpec
     std::optional<double> buildingsExtendM;
     std::string environment = "Urban";
     std::string citySize = "Large";
+    // Queues, ns-3.37's defaults: FqCoDelQueueDisc::MaxSize (one FqCoDel per
+    // device queue under an mq root, as Ipv4AddressHelper installs),
+    // WifiMacQueue::MaxSize and WifiMacQueue::MaxDelay.
+    uint32_t tcQueueMaxPackets = 10240;
+    uint32_t macQueueMaxPackets = 500;
+    double macQueueMaxDelayMs = 500.0;
 };
 
 /// Everything one simulation run needs.

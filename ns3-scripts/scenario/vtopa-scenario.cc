@@ -3,8 +3,8 @@
  *
  * One VTOPA simulation run: a UAV as an 802.11ac access point receiving UDP
  * CBR uplink from every UE with a demand, each link LoS or NLoS by the
- * scene's buildings (ObstacleAwarePropagationLossModel), measured with
- * FlowMonitor after the warm-up.
+ * scene's buildings (ObstacleAwarePropagationLossModel), measured at the
+ * UAV's sinks over the window [warm-up, duration] (TrafficLedger).
  *
  *   vtopa-scenario --spec=SPEC.json --result=RESULT.json
  *
@@ -14,13 +14,14 @@
 #include "../model/obstacle-aware-propagation-loss-model.h"
 #include "itu-parameters.h"
 #include "run-spec.h"
+#include "traffic-ledger.h"
 
 #include "ns3/applications-module.h"
 #include "ns3/core-module.h"
-#include "ns3/flow-monitor-module.h"
 #include "ns3/internet-module.h"
 #include "ns3/mobility-module.h"
 #include "ns3/network-module.h"
+#include "ns3/traffic-control-module.h"
 #include "ns3/wifi-module.h"
 
 #include <nlohmann/json.hpp>
@@ -102,6 +103,146 @@ WriteAtomically(const std::string& path, const json& doc)
         std::remove(tmp.c_str());
         throw std::runtime_error(path + ": cannot move the result into place");
     }
+}
+
+/**
+ * Installs the traffic control ns-3.37's Ipv4AddressHelper would
+ * (TrafficControlHelper::Default: an mq root with one FqCoDelQueueDisc per
+ * device queue, or a single FqCoDel), with the spec's FqCoDel size. Done
+ * before the addresses are assigned, so that the helper keeps it.
+ */
+void
+InstallQueueDiscs(const NetDeviceContainer& devices, uint32_t maxPackets)
+{
+    QueueSizeValue size(QueueSize(QueueSizeUnit::PACKETS, maxPackets));
+    for (auto it = devices.Begin(); it != devices.End(); ++it)
+    {
+        Ptr<NetDeviceQueueInterface> ndqi = (*it)->GetObject<NetDeviceQueueInterface>();
+        std::size_t nTxQueues = ndqi ? ndqi->GetNTxQueues() : 1;
+        TrafficControlHelper tch;
+        if (nTxQueues == 1)
+        {
+            tch.SetRootQueueDisc("ns3::FqCoDelQueueDisc", "MaxSize", size);
+        }
+        else
+        {
+            uint16_t handle = tch.SetRootQueueDisc("ns3::MqQueueDisc");
+            TrafficControlHelper::ClassIdList cls =
+                tch.AddQueueDiscClasses(handle, nTxQueues, "ns3::QueueDiscClass");
+            tch.AddChildQueueDiscs(handle, cls, "ns3::FqCoDelQueueDisc", "MaxSize", size);
+        }
+        tch.Install(*it);
+    }
+}
+
+/// Sizes the four EDCA queues (WifiMacQueue) of every device.
+void
+ConfigureMacQueues(const NetDeviceContainer& devices, uint32_t maxPackets, double maxDelayMs)
+{
+    for (auto it = devices.Begin(); it != devices.End(); ++it)
+    {
+        Ptr<WifiMac> mac = DynamicCast<WifiNetDevice>(*it)->GetMac();
+        for (AcIndex ac : {AC_BE, AC_BK, AC_VI, AC_VO})
+        {
+            Ptr<WifiMacQueue> queue = mac->GetTxopQueue(ac);
+            queue->SetMaxSize(QueueSize(QueueSizeUnit::PACKETS, maxPackets));
+            queue->SetMaxDelay(MicroSeconds(std::llround(maxDelayMs * 1e3)));
+        }
+    }
+}
+
+/// The queues as they are configured on \p device, read back from ns-3.
+json
+QueuesJson(Ptr<NetDevice> device)
+{
+    Ptr<QueueDisc> root =
+        device->GetNode()->GetObject<TrafficControlLayer>()->GetRootQueueDiscOnDevice(device);
+    Ptr<QueueDisc> leaf =
+        root->GetNQueueDiscClasses() > 0 ? root->GetQueueDiscClass(0)->GetQueueDisc() : root;
+    Ptr<WifiMacQueue> macQueue = DynamicCast<WifiNetDevice>(device)->GetMac()->GetTxopQueue(AC_BE);
+    return {
+        {"tc_root_queue_disc", root->GetInstanceTypeId().GetName()},
+        {"tc_queue_disc", leaf->GetInstanceTypeId().GetName()},
+        {"tc_queue_discs", std::max<std::size_t>(root->GetNQueueDiscClasses(), 1)},
+        {"tc_queue_max_packets", leaf->GetMaxSize().GetValue()},
+        {"mac_queue", "ns3::WifiMacQueue"},
+        {"mac_queue_max_packets", macQueue->GetMaxSize().GetValue()},
+        {"mac_queue_max_delay_ms", Round(macQueue->GetMaxDelay().GetSeconds() * 1e3)},
+    };
+}
+
+/// Follows UE \p ue's datagrams from its node's IP layer to \p sink or a drop.
+void
+ConnectLedger(vtopa::TrafficLedger* ledger, std::size_t ue, Ptr<NetDevice> device, Ptr<Application> sink)
+{
+    Ptr<Node> node = device->GetNode();
+    Ptr<Ipv4L3Protocol> ip = node->GetObject<Ipv4L3Protocol>();
+    ip->TraceConnectWithoutContext(
+        "SendOutgoing", MakeCallback(&vtopa::TrafficLedger::NotifySent, ledger).Bind(ue));
+    sink->TraceConnectWithoutContext(
+        "Rx", MakeCallback(&vtopa::TrafficLedger::NotifyReceived, ledger).Bind(ue));
+
+    // Child queue discs report their drops through the root's "Drop".
+    Ptr<QueueDisc> root = node->GetObject<TrafficControlLayer>()->GetRootQueueDiscOnDevice(device);
+    root->TraceConnectWithoutContext(
+        "Drop", MakeCallback(&vtopa::TrafficLedger::NotifyQueueDiscDrop, ledger));
+
+    Ptr<WifiMac> mac = DynamicCast<WifiNetDevice>(device)->GetMac();
+    mac->TraceConnectWithoutContext("DroppedMpdu",
+                                    MakeCallback(&vtopa::TrafficLedger::NotifyMpduDrop, ledger));
+    mac->TraceConnectWithoutContext("MacTxDrop",
+                                    MakeCallback(&vtopa::TrafficLedger::NotifyMacTxDrop, ledger));
+
+    // A UE that never associates never resolves the UAV's address: ARP
+    // drops what waits for it.
+    node->GetObject<ArpL3Protocol>()->TraceConnectWithoutContext(
+        "Drop", MakeCallback(&vtopa::TrafficLedger::NotifyArpDrop, ledger));
+    int32_t ifIndex = ip->GetInterfaceForDevice(device);
+    ip->GetInterface(ifIndex)->GetArpCache()->TraceConnectWithoutContext(
+        "Drop", MakeCallback(&vtopa::TrafficLedger::NotifyArpDrop, ledger));
+}
+
+json
+OrNull(const std::optional<double>& x)
+{
+    return x ? json(Round(*x)) : json(nullptr);
+}
+
+/// The measurement of a set of UEs (one, or all of them): counts, throughput, delay.
+json
+MeasurementJson(const std::vector<const vtopa::UeCounters*>& ues, double offeredMbps, double windowS)
+{
+    uint64_t tx = 0;
+    uint64_t rx = 0;
+    uint64_t rxBytes = 0;
+    uint64_t queueDrops = 0;
+    uint64_t macDrops = 0;
+    uint64_t arpDrops = 0;
+    std::vector<double> delays;
+    for (const vtopa::UeCounters* c : ues)
+    {
+        tx += c->txPackets;
+        rx += c->rxPackets;
+        rxBytes += c->rxBytes;
+        queueDrops += c->queueDrops;
+        macDrops += c->macDrops;
+        arpDrops += c->arpDrops;
+        delays.insert(delays.end(), c->delaysS.begin(), c->delaysS.end());
+    }
+    vtopa::DelayStats delay = vtopa::TrafficLedger::Summarise(delays);
+    return {
+        {"offered_mbps", Round(offeredMbps)},
+        {"throughput_mbps", Round(rxBytes * 8.0 / windowS / 1e6)},
+        {"mean_delay_ms", OrNull(delay.meanMs)},
+        {"p50_delay_ms", OrNull(delay.p50Ms)},
+        {"p95_delay_ms", OrNull(delay.p95Ms)},
+        {"tx_packets", tx},
+        {"rx_packets", rx},
+        {"queue_drops", queueDrops},
+        {"mac_drops", macDrops},
+        {"arp_drops", arpDrops},
+        {"lost_packets", queueDrops + macDrops + arpDrops},
+    };
 }
 
 json
@@ -195,9 +336,14 @@ Run(const vtopa::RunSpec& spec)
     stream += wifi.AssignStreams(uavDevice, stream);
     stream += wifi.AssignStreams(staDevices, stream);
 
+    ConfigureMacQueues(uavDevice, radio.macQueueMaxPackets, radio.macQueueMaxDelayMs);
+    ConfigureMacQueues(staDevices, radio.macQueueMaxPackets, radio.macQueueMaxDelayMs);
+
     InternetStackHelper internet;
     internet.Install(uav);
     internet.Install(stas);
+    InstallQueueDiscs(uavDevice, radio.tcQueueMaxPackets);
+    InstallQueueDiscs(staDevices, radio.tcQueueMaxPackets);
     Ipv4AddressHelper addresses("10.1.0.0", "255.255.0.0");
     Ipv4InterfaceContainer uavIf = addresses.Assign(uavDevice);
     Ipv4InterfaceContainer staIf = addresses.Assign(staDevices);
@@ -207,13 +353,15 @@ Run(const vtopa::RunSpec& spec)
     Ptr<UniformRandomVariable> jitter = CreateObject<UniformRandomVariable>();
     jitter->SetStream(stream++);
     const double stopApps = spec.durationS;
-    std::map<Ipv4Address, size_t> byAddress;
+    vtopa::TrafficLedger ledger(active.size(), Seconds(spec.warmupS), Seconds(spec.durationS));
     for (size_t i = 0; i < active.size(); ++i)
     {
+        // One sink (port) per UE, so that what it receives is that UE's.
         uint16_t port = static_cast<uint16_t>(9000 + i);
         PacketSinkHelper sink("ns3::UdpSocketFactory", InetSocketAddress(Ipv4Address::GetAny(), port));
         ApplicationContainer sinkApp = sink.Install(uav.Get(0));
         sinkApp.Start(Seconds(0.0));
+        ConnectLedger(&ledger, i, staDevices.Get(i), sinkApp.Get(0));
 
         double interval = radio.packetSizeBytes * 8.0 / (active[i]->demandMbps * 1e6);
         UdpClientHelper client(uavAddress, port);
@@ -223,7 +371,6 @@ Run(const vtopa::RunSpec& spec)
         ApplicationContainer app = client.Install(stas.Get(i));
         app.Start(Seconds(jitter->GetValue(0.1, 0.2)));
         app.Stop(Seconds(stopApps));
-        byAddress[staIf.GetAddress(i)] = i;
     }
 
     std::vector<McsCounter> mcs(active.size());
@@ -235,14 +382,9 @@ Run(const vtopa::RunSpec& spec)
                                                   MakeBoundCallback(&CountTxMcs, &mcs[i]));
     }
 
-    // Packets sent in [warm-up, duration] are measured; the drain lets the
-    // last of them arrive.
-    const double drain = 0.5;
-    FlowMonitorHelper flowHelper;
-    Ptr<FlowMonitor> monitor = flowHelper.InstallAll();
-    monitor->Start(Seconds(spec.warmupS));
-    monitor->Stop(Seconds(spec.durationS + drain));
-    Simulator::Stop(Seconds(spec.durationS + drain));
+    // What the UAV receives in [warm-up, duration] is measured, whenever it
+    // was sent: no drain, the run ends with the window.
+    Simulator::Stop(Seconds(spec.durationS));
 
     auto runStart = std::chrono::steady_clock::now();
     Simulator::Run();
@@ -269,39 +411,20 @@ Run(const vtopa::RunSpec& spec)
         {"noise_dbm", Round(noiseDbm, 4)},
         {"station_manager", radio.stationManager},
     };
-
-    monitor->CheckForLostPackets();
-    auto classifier = DynamicCast<Ipv4FlowClassifier>(flowHelper.GetClassifier());
-    std::vector<FlowMonitor::FlowStats> flows(active.size());
-    for (const auto& [flowId, st] : monitor->GetFlowStats())
-    {
-        Ipv4FlowClassifier::FiveTuple t = classifier->FindFlow(flowId);
-        auto it = byAddress.find(t.sourceAddress);
-        if (it != byAddress.end() && t.destinationAddress == uavAddress)
-        {
-            flows[it->second] = st;
-        }
-    }
+    json queuesJson = QueuesJson(active.empty() ? uavDevice.Get(0) : staDevices.Get(0));
 
     const double window = spec.durationS - spec.warmupS;
-    const double payloadBits = radio.packetSizeBytes * 8.0;
     Ptr<MobilityModel> uavMob = uav.Get(0)->GetObject<MobilityModel>();
     json ues = json::array();
-    double totalThroughput = 0.0;
+    std::vector<const vtopa::UeCounters*> all;
     double totalOffered = 0.0;
-    double delaySumS = 0.0;
-    uint64_t totalRx = 0;
-    uint64_t totalTx = 0;
     for (size_t i = 0; i < active.size(); ++i)
     {
-        const FlowMonitor::FlowStats& st = flows[i];
         Ptr<MobilityModel> ueMob = stas.Get(i)->GetObject<MobilityModel>();
         // Uplink: the UE transmits (ns-3 passes the sender first; it matters for
         // ItuR1411NlosOverRooftop when the UAV is below the rooftop level).
         double pathLoss = loss->GetLoss(ueMob, uavMob);
         double rxPower = radio.txPowerDbm + radio.txGainDbi + radio.rxGainDbi - pathLoss;
-        double throughput = st.rxPackets * payloadBits / window / 1e6;
-        double meanDelayMs = st.rxPackets ? st.delaySum.GetSeconds() / st.rxPackets * 1e3 : 0.0;
         int mostUsedMcs = -1;
         uint64_t mostUsed = 0;
         for (const auto& [value, count] : mcs[i].counts)
@@ -313,27 +436,22 @@ Run(const vtopa::RunSpec& spec)
             }
         }
         const Vector& p = active[i]->position;
-        ues.push_back({
+        json ue = {
             {"id", active[i]->id},
             {"position", {p.x, p.y, p.z}},
             {"los", loss->IsLineOfSight(uavMob, ueMob)},
             {"distance_m", Round(uavMob->GetDistanceFrom(ueMob), 4)},
-            {"offered_mbps", active[i]->demandMbps},
-            {"throughput_mbps", Round(throughput)},
-            {"mean_delay_ms", Round(meanDelayMs)},
-            {"tx_packets", st.txPackets},
-            {"rx_packets", st.rxPackets},
-            {"lost_packets", st.txPackets - st.rxPackets},
+        };
+        ue.update(MeasurementJson({&ledger.Get(i)}, active[i]->demandMbps, window));
+        ue.update(json{
             {"path_loss_db", Round(pathLoss, 4)},
             {"rx_power_dbm", Round(rxPower, 4)},
             {"snr_db", Round(rxPower - noiseDbm, 4)},
             {"mcs", mostUsedMcs >= 0 ? json(mostUsedMcs) : json(nullptr)},
         });
-        totalThroughput += throughput;
+        ues.push_back(ue);
+        all.push_back(&ledger.Get(i));
         totalOffered += active[i]->demandMbps;
-        delaySumS += st.delaySum.GetSeconds();
-        totalRx += st.rxPackets;
-        totalTx += st.txPackets;
     }
 
     json buildingsJson = json::array();
@@ -366,13 +484,13 @@ Run(const vtopa::RunSpec& spec)
           {"environment", radio.environment},
           {"city_size", radio.citySize},
           {"buildings", buildingsJson}}},
-        {"aggregate",
-         {{"throughput_mbps", Round(totalThroughput)},
-          {"offered_mbps", Round(totalOffered)},
-          {"mean_delay_ms", totalRx ? Round(delaySumS / totalRx * 1e3) : 0.0},
-          {"tx_packets", totalTx},
-          {"rx_packets", totalRx},
-          {"lost_packets", totalTx - totalRx}}},
+        {"queues", queuesJson},
+        {"measurement",
+         {{"window_s", {spec.warmupS, spec.durationS}},
+          {"throughput", "payload bytes received by the UAV in the window"},
+          {"delay", "over packets received in the window"},
+          {"lost_packets", "packets discarded in the window: queue_drops + mac_drops + arp_drops"}}},
+        {"aggregate", MeasurementJson(all, totalOffered, window)},
         {"ues", ues},
         {"idle_ues", idle},
         {"events", events},
