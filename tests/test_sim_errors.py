@@ -71,6 +71,46 @@ CASES = {
                        ["radio.mac_queue_max_delay_ms", "> 0", "500"]),
     "mac-delay-negative": (lambda d: d.update(radio={"mac_queue_max_delay_ms": -5}),
                            ["radio.mac_queue_max_delay_ms", "> 0"]),
+    # Numeric ranges (issue 14).
+    "uav-outside-venue": (lambda d: d.update(uav=[40, 40, 150]), ["uav", "outside the scene's venue", "z [0, 100]"]),
+    "uav-outside-venue-xy": (lambda d: d.update(uav=[-5, 40, 30]), ["uav", "outside the scene's venue"]),
+    "demand-negative": (lambda d: d["demands_mbps"].update(UE1=-1), ["demands_mbps.UE1", "or 0"]),
+    "demand-too-large": (lambda d: d["demands_mbps"].update(UE1=20000), ["demands_mbps.UE1", "10000"]),
+    "demand-too-small": (lambda d: d["demands_mbps"].update(UE1=1e-300), ["demands_mbps.UE1", "0.001"]),
+    "duration-too-long": (lambda d: d.update(duration_s=7200), ["duration_s", "3600"]),
+    "duration-negative": (lambda d: d.update(duration_s=-1, warmup_s=0), ["duration_s", "> 0"]),
+    "warmup-negative": (lambda d: d.update(warmup_s=-0.5), ["warmup_s", ">= 0"]),
+    "channel-wraps-around": (lambda d: d.update(radio={"channel_number": 65536 + 50}),
+                             ["radio.channel_number", "[1, 255]"]),
+    "channel-huge": (lambda d: d.update(radio={"channel_number": 1e300}), ["radio.channel_number", "out of range"]),
+    "channel-not-of-the-width": (lambda d: d.update(radio={"channel_number": 42}),
+                                 ["radio.channel_number", "not a 5 GHz 160 MHz channel", "50, 114, 163"]),
+    "width-without-its-channel": (lambda d: d.update(radio={"channel_width_mhz": 80}),
+                                  ["radio.channel_width_mhz", "channel 50", "42, 58"]),
+    "channel-of-2.4-ghz": (lambda d: d.update(radio={"channel_number": 6, "channel_width_mhz": 20}),
+                           ["radio.channel_number", "36, 40"]),
+    "tx-power-out-of-range": (lambda d: d.update(radio={"tx_power_dbm": 80}), ["radio.tx_power_dbm", "[-50, 50]"]),
+    "gain-out-of-range": (lambda d: d.update(radio={"rx_gain_dbi": -400}), ["radio.rx_gain_dbi", "[-50, 50]"]),
+    "noise-figure-negative": (lambda d: d.update(radio={"rx_noise_figure_db": -3}),
+                              ["radio.rx_noise_figure_db", "[0, 50]"]),
+    "frequency-not-the-channels": (lambda d: d.update(radio={"frequency_hz": 2.4e9}),
+                                   ["radio.frequency_hz", "centre of channel 50", "5250 MHz"]),
+    "frequency-of-another-channel": (lambda d: d.update(radio={"frequency_hz": 5.57e9}),
+                                     ["radio.frequency_hz", "5250 MHz"]),
+    "station-manager-unknown": (lambda d: d.update(radio={"station_manager": "ns3::NoSuchWifiManager"}),
+                                ["radio.station_manager", "no ns-3 type", "ns3::IdealWifiManager"]),
+    "station-manager-not-a-manager": (lambda d: d.update(radio={"station_manager": "ns3::YansWifiPhy"}),
+                                      ["radio.station_manager", "not a WifiRemoteStationManager"]),
+    "station-manager-abstract": (lambda d: d.update(radio={"station_manager": "ns3::WifiRemoteStationManager"}),
+                                 ["radio.station_manager", "not a WifiRemoteStationManager"]),
+    "station-manager-without-vht": (lambda d: d.update(radio={"station_manager": "ns3::ArfWifiManager"}),
+                                    ["radio.station_manager", "802.11ac"]),
+    "rooftop-zero": (lambda d: d.update(radio={"rooftop_level_m": 0}), ["radio.rooftop_level_m", "> 0"]),
+    "street-width-zero": (lambda d: d.update(radio={"street_width_m": 0}), ["radio.street_width_m", "> 0"]),
+    "orientation-out-of-range": (lambda d: d.update(radio={"street_orientation_deg": 120}),
+                                 ["radio.street_orientation_deg", "[0, 90]"]),
+    "packet-size-wraps-around": (lambda d: d.update(radio={"packet_size_bytes": 4294967296 + 1400}),
+                                 ["radio.packet_size_bytes", "[12, 65000]"]),
 }
 
 
@@ -125,3 +165,14 @@ def test_missing_scene_file_is_named(tmp_path):
     spec_path.write_text(json.dumps(doc))
     proc = cli_simulate(spec_path, tmp_path / "out.json")
     assert proc.returncode == 2 and "nowhere.json" in proc.stderr and "cannot open" in proc.stderr
+
+
+def test_a_valid_channel_moves_the_propagation_frequency_with_it(tmp_path):
+    """The loss model runs at the channel's centre; frequency_hz may only repeat it."""
+    from simkit import simulate
+
+    radio = {"channel_number": 114, "frequency_hz": 5.57e9, "station_manager": "ns3::MinstrelHtWifiManager"}
+    result = simulate(tmp_path, dict(copy.deepcopy(GOOD), duration_s=1.05, radio=radio))
+    assert result["phy"]["channel_number"] == 114 and result["phy"]["frequency_mhz"] == 5570
+    assert result["propagation"]["frequency_hz"] == 5.57e9
+    assert result["phy"]["station_manager"] == "ns3::MinstrelHtWifiManager"

@@ -3,6 +3,10 @@
  */
 #include "run-spec.h"
 
+#include "ns3/type-id.h"
+#include "ns3/wifi-phy-operating-channel.h"
+#include "ns3/wifi-remote-station-manager.h"
+
 #include <nlohmann/json.hpp>
 
 #include <cmath>
@@ -28,6 +32,16 @@ const char* kRunFormat = "vtopa-run/1";
 const char* kSceneFormat = "vtopa-scene/1";
 const int64_t kMaxQueuePackets = 1000000; //!< far above any useful queue; keeps memory bounded
 const double kMaxQueueDelayMs = 3.6e6;    //!< one hour, the longest run
+const double kMaxDurationS = 3600.0;      //!< a run of at most one hour of simulated time
+const double kMaxDemandMbps = 10000.0;    //!< well above any 802.11ac link
+const double kMinDemandMbps = 1e-3;       //!< 1 kbit/s: below it a run sends (almost) nothing
+
+/// ns-3.37's rate controls that abort on HT/VHT rates ("does not support HT rates").
+const std::set<std::string> kNonVhtManagers = {
+    "ns3::AarfWifiManager",  "ns3::AarfcdWifiManager", "ns3::AmrrWifiManager",
+    "ns3::AparfWifiManager", "ns3::ArfWifiManager",    "ns3::CaraWifiManager",
+    "ns3::MinstrelWifiManager", "ns3::OnoeWifiManager", "ns3::ParfWifiManager",
+    "ns3::RraaWifiManager",  "ns3::RrpaaWifiManager"};
 
 /// A number as a person writes it (no trailing zeros).
 std::string
@@ -155,6 +169,22 @@ class Reader
         return n;
     }
 
+    /// A finite number in [lo, hi]; the message says which range and why.
+    double NumberIn(const json& v,
+                    const std::string& field,
+                    double lo,
+                    double hi,
+                    const std::string& what) const
+    {
+        double x = Number(v, field);
+        if (x < lo || x > hi)
+        {
+            Fail(field, "is " + Snippet(v) + "; " + what + " must be in [" + NumText(lo) + ", " +
+                            NumText(hi) + "]");
+        }
+        return x;
+    }
+
     Vector Point3(const json& v, const std::string& field) const
     {
         if (!v.is_array() || v.size() != 3)
@@ -173,6 +203,13 @@ class Reader
     static std::string Join(const std::string& where, const std::string& key)
     {
         return where.empty() ? key : where + "." + key;
+    }
+
+    static std::string NumText(double x)
+    {
+        std::ostringstream os;
+        os << x;
+        return os.str();
     }
 
     static std::string Snippet(const json& v)
@@ -250,6 +287,19 @@ CheckFormat(const Reader& r, const json& doc, const char* expected, const std::s
     }
 }
 
+bool
+InVenue(const RunSpec& spec, const Vector& p)
+{
+    return p.x >= spec.venue[0][0] && p.x <= spec.venue[0][1] && p.y >= spec.venue[1][0] &&
+           p.y <= spec.venue[1][1] && p.z >= spec.venue[2][0] && p.z <= spec.venue[2][1];
+}
+
+std::string
+Range(const double (&range)[2])
+{
+    return "[" + Num(range[0]) + ", " + Num(range[1]) + "]";
+}
+
 std::string
 Describe(const std::string& list, size_t index, const std::string& id)
 {
@@ -283,10 +333,7 @@ ReadScene(const Reader& r, const json& scene, const std::string& where, RunSpec&
             r.Fail(field, "max must be greater than min");
         }
     }
-    auto inVenue = [&spec](const Vector& p) {
-        return p.x >= spec.venue[0][0] && p.x <= spec.venue[0][1] && p.y >= spec.venue[1][0] &&
-               p.y <= spec.venue[1][1] && p.z >= spec.venue[2][0] && p.z <= spec.venue[2][1];
-    };
+    auto inVenue = [&spec](const Vector& p) { return InVenue(spec, p); };
 
     const std::string bField = Reader::Join(where, "buildings");
     const json& buildings = r.Require(scene, "buildings", where);
@@ -416,6 +463,94 @@ ReadScene(const Reader& r, const json& scene, const std::string& where, RunSpec&
     }
 }
 
+/// The centre (MHz) of 5 GHz OFDM channel \p number of \p widthMhz in ns-3's table, or 0.
+uint16_t
+ChannelCentreMhz(int64_t number, int64_t widthMhz)
+{
+    for (const auto& [n, mhz, width, type, band] : WifiPhyOperatingChannel::m_frequencyChannels)
+    {
+        if (n == number && width == widthMhz && type == WIFI_PHY_OFDM_CHANNEL &&
+            band == WIFI_PHY_BAND_5GHZ)
+        {
+            return mhz;
+        }
+    }
+    return 0;
+}
+
+/// "42, 58, ..." : the 5 GHz channel numbers ns-3 knows for a width.
+std::string
+ChannelList(int64_t widthMhz)
+{
+    std::string list;
+    for (const auto& [n, mhz, width, type, band] : WifiPhyOperatingChannel::m_frequencyChannels)
+    {
+        if (width == widthMhz && type == WIFI_PHY_OFDM_CHANNEL && band == WIFI_PHY_BAND_5GHZ)
+        {
+            list += (list.empty() ? "" : ", ") + std::to_string(n);
+        }
+    }
+    return list;
+}
+
+/// A rate control that exists and can drive 802.11ac (else ns-3 crashes or aborts).
+void
+CheckStationManager(const Reader& r, const std::string& name, const std::string& f)
+{
+    TypeId tid;
+    if (!TypeId::LookupByNameFailSafe(name, &tid))
+    {
+        r.Fail(f, "no ns-3 type '" + name + "'; give a rate control such as "
+                  "ns3::IdealWifiManager, ns3::MinstrelHtWifiManager or ns3::ConstantRateWifiManager");
+    }
+    if (tid == WifiRemoteStationManager::GetTypeId() ||
+        !tid.IsChildOf(WifiRemoteStationManager::GetTypeId()) || !tid.HasConstructor())
+    {
+        r.Fail(f, "'" + name + "' is not a WifiRemoteStationManager; give e.g. ns3::IdealWifiManager");
+    }
+    if (kNonVhtManagers.count(name))
+    {
+        r.Fail(f, "'" + name + "' does not support 802.11ac (VHT) rates in ns-3; give "
+                  "ns3::IdealWifiManager, ns3::MinstrelHtWifiManager, "
+                  "ns3::ThompsonSamplingWifiManager or ns3::ConstantRateWifiManager");
+    }
+}
+
+/// A finite number > 0 and at most \p hi.
+double
+Positive(const Reader& r, const json& v, const std::string& f, double hi, const std::string& what)
+{
+    double x = r.Number(v, f);
+    if (x <= 0 || x > hi)
+    {
+        r.Fail(f, "is " + Num(x) + "; " + what + " must be > 0 and at most " + Num(hi));
+    }
+    return x;
+}
+
+/// The channel (number, width) must be one ns-3 knows; the propagation follows its centre.
+void
+ResolveChannel(const Reader& r, const json& radio, RadioSpec& o)
+{
+    o.centreFrequencyMhz = ChannelCentreMhz(o.channelNumber, o.channelWidthMhz);
+    if (o.centreFrequencyMhz == 0)
+    {
+        std::string field = radio.contains("channel_number") ? "radio.channel_number"
+                                                             : "radio.channel_width_mhz";
+        r.Fail(field, "channel " + std::to_string(o.channelNumber) + " is not a 5 GHz " +
+                          std::to_string(o.channelWidthMhz) + " MHz channel; give radio.channel_number "
+                          "one of: " + ChannelList(o.channelWidthMhz));
+    }
+    if (o.frequencyHz && std::fabs(*o.frequencyHz - o.centreFrequencyMhz * 1e6) > 0.5)
+    {
+        r.Fail("radio.frequency_hz",
+               Num(*o.frequencyHz) + " Hz is not the centre of channel " +
+                   std::to_string(o.channelNumber) + " (" + std::to_string(o.centreFrequencyMhz) +
+                   " MHz): the propagation frequency follows the channel; drop this field or set "
+                   "radio.channel_number");
+    }
+}
+
 void
 ReadRadio(const Reader& r, const json& radio, RunSpec& spec)
 {
@@ -446,7 +581,7 @@ ReadRadio(const Reader& r, const json& radio, RunSpec& spec)
         }
         if (key == "channel_number")
         {
-            o.channelNumber = static_cast<uint16_t>(r.Integer(v, f));
+            o.channelNumber = static_cast<uint16_t>(r.IntegerIn(v, f, 1, 255, "a channel number"));
         }
         else if (key == "channel_width_mhz")
         {
@@ -468,54 +603,29 @@ ReadRadio(const Reader& r, const json& radio, RunSpec& spec)
         }
         else if (key == "tx_power_dbm")
         {
-            o.txPowerDbm = r.Number(v, f);
+            o.txPowerDbm = r.NumberIn(v, f, -50, 50, "the transmit power (dBm)");
         }
         else if (key == "tx_gain_dbi")
         {
-            o.txGainDbi = r.Number(v, f);
+            o.txGainDbi = r.NumberIn(v, f, -50, 50, "the antenna gain (dBi)");
         }
         else if (key == "rx_gain_dbi")
         {
-            o.rxGainDbi = r.Number(v, f);
+            o.rxGainDbi = r.NumberIn(v, f, -50, 50, "the antenna gain (dBi)");
         }
         else if (key == "rx_noise_figure_db")
         {
-            o.rxNoiseFigureDb = r.Number(v, f);
+            o.rxNoiseFigureDb = r.NumberIn(v, f, 0, 50, "the noise figure (dB)");
         }
         else if (key == "packet_size_bytes")
         {
-            int64_t size = r.Integer(v, f);
-            if (size < 12 || size > 65000)
-            {
-                r.Fail(f, "must be between 12 and 65000 bytes");
-            }
-            o.packetSizeBytes = static_cast<uint32_t>(size);
+            o.packetSizeBytes = static_cast<uint32_t>(
+                r.IntegerIn(v, f, 12, 65000, "the UDP payload (bytes, SeqTsHeader included)"));
         }
         else if (key == "station_manager")
         {
             o.stationManager = r.String(v, f);
-        }
-        else if (key == "tc_queue_max_packets")
-        {
-            o.tcQueueMaxPackets = static_cast<uint32_t>(
-                r.IntegerIn(v, f, 1, kMaxQueuePackets,
-                            "the queue disc's size in packets (ns-3's default 10240)"));
-        }
-        else if (key == "mac_queue_max_packets")
-        {
-            o.macQueueMaxPackets = static_cast<uint32_t>(
-                r.IntegerIn(v, f, 1, kMaxQueuePackets,
-                            "the Wi-Fi MAC queue's size in packets (ns-3's default 500)"));
-        }
-        else if (key == "mac_queue_max_delay_ms")
-        {
-            double ms = r.Number(v, f);
-            if (ms <= 0 || ms > kMaxQueueDelayMs)
-            {
-                r.Fail(f, "is " + Num(ms) + "; the Wi-Fi MAC queue's MaxDelay must be > 0 and at "
-                          "most " + Num(kMaxQueueDelayMs) + " ms (ns-3's default 500)");
-            }
-            o.macQueueMaxDelayMs = ms;
+            CheckStationManager(r, o.stationManager, f);
         }
         else if (key == "environment")
         {
@@ -533,47 +643,50 @@ ReadRadio(const Reader& r, const json& radio, RunSpec& spec)
                 r.Fail(f, "must be Small, Medium or Large");
             }
         }
-        else
+        else if (key == "tc_queue_max_packets")
         {
-            double x = r.Number(v, f);
-            if (x < 0 || (key == "frequency_hz" && x <= 0))
-            {
-                r.Fail(f, "must be positive");
-            }
-            if (key == "frequency_hz")
-            {
-                o.frequencyHz = x;
-            }
-            else if (key == "rooftop_level_m")
-            {
-                if (x > 90)
-                {
-                    r.Fail(f, "ns-3's ItuR1411NlosOverRooftop accepts rooftop levels up to 90 m");
-                }
-                o.rooftopLevelM = x;
-            }
-            else if (key == "street_width_m")
-            {
-                o.streetWidthM = x;
-            }
-            else if (key == "building_separation_m")
-            {
-                o.buildingSeparationM = x;
-            }
-            else if (key == "street_orientation_deg")
-            {
-                if (x > 90)
-                {
-                    r.Fail(f, "must be in [0, 90] degrees");
-                }
-                o.streetOrientationDeg = x;
-            }
-            else if (key == "buildings_extend_m")
-            {
-                o.buildingsExtendM = x;
-            }
+            o.tcQueueMaxPackets = static_cast<uint32_t>(
+                r.IntegerIn(v, f, 1, kMaxQueuePackets,
+                            "the queue disc's size in packets (ns-3's default 10240)"));
+        }
+        else if (key == "mac_queue_max_packets")
+        {
+            o.macQueueMaxPackets = static_cast<uint32_t>(
+                r.IntegerIn(v, f, 1, kMaxQueuePackets,
+                            "the Wi-Fi MAC queue's size in packets (ns-3's default 500)"));
+        }
+        else if (key == "mac_queue_max_delay_ms")
+        {
+            o.macQueueMaxDelayMs = Positive(r, v, f, kMaxQueueDelayMs,
+                                            "the Wi-Fi MAC queue's MaxDelay in ms (ns-3's default 500)");
+        }
+        else if (key == "frequency_hz")
+        {
+            o.frequencyHz = Positive(r, v, f, 1e11, "the frequency (Hz)"); // checked against the channel below
+        }
+        else if (key == "rooftop_level_m")
+        {
+            // ns-3's ItuR1411NlosOverRooftop accepts rooftop levels up to 90 m.
+            o.rooftopLevelM = Positive(r, v, f, 90, "the rooftop level (m) of ns-3's ITU-R P.1411 model");
+        }
+        else if (key == "street_width_m")
+        {
+            o.streetWidthM = Positive(r, v, f, 10000, "the street width (m)");
+        }
+        else if (key == "building_separation_m")
+        {
+            o.buildingSeparationM = Positive(r, v, f, 10000, "the building separation (m)");
+        }
+        else if (key == "street_orientation_deg")
+        {
+            o.streetOrientationDeg = r.NumberIn(v, f, 0, 90, "the street orientation (degrees)");
+        }
+        else if (key == "buildings_extend_m")
+        {
+            o.buildingsExtendM = Positive(r, v, f, 10000, "the buildings' extent (m)");
         }
     }
+    ResolveChannel(r, radio, o);
 }
 
 } // namespace
@@ -630,6 +743,11 @@ LoadRunSpec(const std::string& path)
     {
         r.Fail("uav[2]", "the UAV's height must be > 0");
     }
+    if (!InVenue(spec, spec.uav))
+    {
+        r.Fail("uav", "the UAV lies outside the scene's venue (x " + Range(spec.venue[0]) + ", y " +
+                          Range(spec.venue[1]) + ", z " + Range(spec.venue[2]) + "); move it inside");
+    }
     for (const auto& b : spec.buildings)
     {
         if (b.IsInside(spec.uav))
@@ -658,9 +776,10 @@ LoadRunSpec(const std::string& path)
             r.Fail(f, "unknown UE '" + it.key() + "'; the scene's UEs are: " + list);
         }
         double d = r.Number(it.value(), f);
-        if (d < 0)
+        if (d != 0 && (d < kMinDemandMbps || d > kMaxDemandMbps))
         {
-            r.Fail(f, "a demand must be >= 0 Mbit/s");
+            r.Fail(f, "is " + Num(d) + "; a demand must be in [" + Num(kMinDemandMbps) + ", " +
+                          Num(kMaxDemandMbps) + "] Mbit/s, or 0 for a UE that sends nothing");
         }
         ue->demandMbps = d;
     }
@@ -686,6 +805,11 @@ LoadRunSpec(const std::string& path)
     if (doc.contains("duration_s"))
     {
         spec.durationS = r.Number(doc["duration_s"], "duration_s");
+        if (spec.durationS <= 0 || spec.durationS > kMaxDurationS)
+        {
+            r.Fail("duration_s", "is " + Num(spec.durationS) + "; it must be > 0 and at most " +
+                                     Num(kMaxDurationS) + " s");
+        }
     }
     if (doc.contains("warmup_s"))
     {

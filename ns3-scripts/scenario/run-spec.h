@@ -49,7 +49,8 @@ struct RadioSpec
     double rxNoiseFigureDb = 7.0;
     uint32_t packetSizeBytes = 1400;
     std::string stationManager = "ns3::IdealWifiManager";
-    std::optional<double> frequencyHz; //!< propagation frequency; default: the channel's centre
+    uint16_t centreFrequencyMhz = 5250; //!< of the channel (number, width), from ns-3's table
+    std::optional<double> frequencyHz; //!< propagation frequency: only the channel's centre is accepted
     // ITU-R P.1411 over-rooftop parameters; unset ones are derived from the scene.
     std::optional<double> rooftopLevelM;
     std::optional<double> streetWidthM;

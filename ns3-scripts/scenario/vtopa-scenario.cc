@@ -276,6 +276,8 @@ Run(const vtopa::RunSpec& spec)
     itu.buildingsExtendM = radio.buildingsExtendM.value_or(itu.buildingsExtendM);
 
     Ptr<ObstacleAwarePropagationLossModel> loss = CreateObject<ObstacleAwarePropagationLossModel>();
+    // The links' loss at the frequency the PHY really uses.
+    loss->SetAttribute("Frequency", DoubleValue(radio.centreFrequencyMhz * 1e6));
     loss->SetAttribute("RooftopLevel", DoubleValue(itu.rooftopLevelM));
     loss->SetAttribute("StreetsWidth", DoubleValue(itu.streetWidthM));
     loss->SetAttribute("BuildingSeparation", DoubleValue(itu.buildingSeparationM));
