@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import datetime as dt
 import json
+import os
 import subprocess
 import sys
 import time
@@ -208,11 +209,31 @@ def _previous_manifest(path: Path) -> dict[str, Any]:
     return {}
 
 
+def _invocation_id(started: float) -> str:
+    return f"{os.getpid()}@{started:.6f}"
+
+
+def record_start(out_dir: Path, started: float, command: list[str]) -> None:
+    """Enter this invocation in the manifest's history as running: a runner
+    killed with SIGKILL cannot write its entry at the end.  Entries still
+    running from earlier invocations were killed (this process holds the lock)."""
+    path = out_dir / MANIFEST
+    manifest = _previous_manifest(path) or {"format": "vtopa-manifest/1"}
+    history = [dict(i, status="killed") if i.get("status") == "running" else i
+               for i in manifest.get("invocations", [])]
+    history.append({"id": _invocation_id(started), "status": "running",
+                    "started": dt.datetime.fromtimestamp(started).isoformat(timespec="seconds"),
+                    "command": command})
+    write_json_atomic(path, {**manifest, "invocations": history})
+
+
 def write_manifest(campaign: Campaign, plan: Plan | None, out_dir: Path, report: Report,
                    executor_info: dict[str, Any], started: float, command: list[str]) -> None:
     path = out_dir / MANIFEST
     previous = _previous_manifest(path)
     invocation = {
+        "id": _invocation_id(started),
+        "status": "interrupted" if report.interrupted else "finished",
         "started": dt.datetime.fromtimestamp(started).isoformat(timespec="seconds"),
         "seconds": round(time.time() - started, 2),
         "command": command,
@@ -238,7 +259,8 @@ def write_manifest(campaign: Campaign, plan: Plan | None, out_dir: Path, report:
         "runs_failed": report.runs_failed,
         "failures": [{k: v for k, v in f.items() if k != "errors"} for f in report.failures],
         "interrupted": report.interrupted,
-        "invocations": previous.get("invocations", []) + [invocation],
+        "invocations": [i for i in previous.get("invocations", []) if i.get("id") != invocation["id"]]
+                       + [invocation],
     }
     write_json_atomic(path, manifest)
 
@@ -269,6 +291,7 @@ def _run_locked(campaign: Campaign, out_dir: Path, executor: LocalExecutor | Das
     prefix = installed_prefix()
     plan = make_plan(campaign, simulator_id(str(prefix) if prefix else None), progress=log)
     write_json_atomic(out_dir / "campaign.json", json.loads(canonical(campaign.resolved())))
+    record_start(out_dir, started, command or sys.argv)
     try:
         log(f"{campaign.name}: {len(plan.runs)} runs planned "
             f"({len(plan.groups)} scene/workload groups x {len(campaign.positions)} positions x {campaign.runs} runs)")

@@ -658,3 +658,19 @@ def test_stale_work_dirs_of_dead_owners_are_removed(tmp_path):
         (d / "spec.json").write_text("{}")
     assert clean_stale_work_dirs(tmp_path) == [stale]
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(p.name for p in (mine, foreign, alive))
+
+
+def test_a_killed_invocation_stays_in_the_manifest_history(tmp_path):
+    """An invocation is entered as running at its start; one still running at the
+    next start was killed, and is kept as such."""
+    from harness.runner import record_start
+
+    out = tmp_path / "out"
+    run_fake(tmp_path, out)
+    record_start(out, time.time(), ["killed-runner"])        # as a runner killed -9 leaves it
+    history = json.loads((out / "manifest.json").read_text())["invocations"]
+    assert [i["status"] for i in history] == ["finished", "running"]
+    run_fake(tmp_path, out)
+    history = json.loads((out / "manifest.json").read_text())["invocations"]
+    assert [i["status"] for i in history] == ["finished", "killed", "finished"]
+    assert history[1]["command"] == ["killed-runner"]

@@ -121,6 +121,8 @@ def test_kill_9_of_the_runner_leaves_no_scenario_and_no_temp_dir(tmp_path):
         while time.time() < deadline and any(_alive(c) for c in children):
             time.sleep(0.1)
         assert not any(_alive(c) for c in children), "vtopa-scenario outlived its runner"
+        history = json.loads((tmp_path / "out" / "manifest.json").read_text())["invocations"]
+        assert history[-1]["status"] == "running", "the killed invocation is in the history"
     finally:
         if runner.poll() is None:
             runner.kill()
