@@ -133,3 +133,16 @@ def test_kill_9_of_the_runner_leaves_no_scenario_and_no_temp_dir(tmp_path):
     assert left, "a killed runner cannot remove its temporary directories"
     assert sorted(clean_stale_work_dirs(tmpdir)) == sorted(left)
     assert not list(tmpdir.glob("vtopa-*"))
+
+
+def test_simulate_refuses_a_scene_beyond_the_limits_before_starting(tmp_path):
+    """The issue's reproducer: a spec with 10^5 buildings (loader and simulator)."""
+    many = dict(SCENE, buildings=[building(f"B{i}", [(1 + (i % 50), 1), (1.5 + (i % 50), 1), (1.5 + (i % 50), 1.5)], 3.0)
+                                  for i in range(100000)])
+    path = tmp_path / "big.json"
+    path.write_text(json.dumps(spec(many, [30, 10, 30], {"UE1": 5.0}, duration=1.2, warmup=1.0)))
+    t = time.perf_counter()
+    proc = cli_simulate(path, tmp_path / "out.json")
+    assert proc.returncode == 2
+    assert f"{path}: scene.buildings: has 100000 buildings; at most 2000" in proc.stderr
+    assert time.perf_counter() - t < 30
