@@ -46,14 +46,64 @@ def find_scenario() -> Path:
     return binary
 
 
-def _stage_spec(spec: Path, staged: Path) -> None:
+def _size_problem(scene: object) -> str | None:
+    """The first size limit (docs/limits.md) a scene dict exceeds, as "field: problem"."""
+    from scenes.loader import LIMITS
+
+    if not isinstance(scene, dict):
+        return None
+    checks = [("buildings", scene.get("buildings"), "buildings", "buildings"),
+              ("ues", scene.get("ues"), "ues", "UEs")]
+    for i, b in enumerate(scene.get("buildings") or [] if isinstance(scene.get("buildings"), list) else []):
+        if isinstance(b, dict):
+            checks.append((f"buildings[{i}].bottom_corners", b.get("bottom_corners"),
+                           "vertices_per_footprint", "vertices"))
+    for field, value, limit, what in checks:
+        if isinstance(value, list) and len(value) > LIMITS[limit]:
+            return (f"{field}: has {len(value)} {what}; at most {int(LIMITS[limit])} are supported "
+                    "(docs/limits.md)")
+    return None
+
+
+def _check_sizes(doc: object, spec: Path, label: str) -> None:
+    """Refuse a spec beyond the size limits before a process starts: the
+    scenario program's time and memory grow with the scene."""
+    if not isinstance(doc, dict):
+        return
+    scene, where = doc.get("scene"), f"{label}: scene."
+    if isinstance(scene, str):
+        path = Path(scene) if Path(scene).is_absolute() else spec.resolve().parent / scene
+        try:
+            if path.stat().st_size > MAX_SPEC_BYTES:
+                raise SimulationError(f"{path}: larger than {MAX_SPEC_BYTES} bytes (docs/limits.md)",
+                                      EXIT_BAD_SPEC)
+            scene, where = json.loads(path.read_bytes().decode("utf-8")), f"{path}: "
+        except (OSError, ValueError, RecursionError):
+            return                          # the scenario program reports it
+    problem = _size_problem(scene)
+    if problem is not None:
+        raise SimulationError(where + problem, EXIT_BAD_SPEC)
+
+
+#: Largest spec or scene file handed to the scenario program (bytes).
+MAX_SPEC_BYTES = 64 * 1024 * 1024
+
+
+def _stage_spec(spec: Path, staged: Path | None, label: str) -> None:
     """Copy the spec to ``staged``; a scene given by a relative path is made
-    absolute (relative to the original spec), since the copy lives elsewhere."""
+    absolute (relative to the original spec), since the copy lives elsewhere.
+    A spec beyond the size limits is refused here (SimulationError, exit 2)."""
+    if spec.stat().st_size > MAX_SPEC_BYTES:
+        raise SimulationError(f"{label}: larger than {MAX_SPEC_BYTES} bytes (docs/limits.md)",
+                              EXIT_BAD_SPEC)
     raw = spec.read_bytes()
     try:
         doc = json.loads(raw.decode("utf-8"))
     except (ValueError, RecursionError):
         doc = None                          # the scenario program reports it
+    _check_sizes(doc, spec, label)
+    if staged is None:
+        return
     if isinstance(doc, dict) and isinstance(doc.get("scene"), str) \
             and not Path(doc["scene"]).is_absolute():
         doc["scene"] = str((spec.resolve().parent / doc["scene"]).resolve())
@@ -108,8 +158,8 @@ def run_simulation(spec: str | Path, result: str | Path, timeout: float | None =
     with contextlib.ExitStack() as stack:
         work = workdir if workdir is not None else stack.enter_context(work_dir("run"))
         try:
-            if spec.resolve() != (work / STAGED_SPEC).resolve():
-                _stage_spec(spec, work / STAGED_SPEC)
+            staged = work / STAGED_SPEC
+            _stage_spec(spec, None if spec.resolve() == staged.resolve() else staged, label)
         except OSError as exc:
             raise SimulationError(f"{label}: cannot read the run spec: {exc.strerror or exc}") from exc
         try:
