@@ -51,15 +51,34 @@ WEIRD_STRINGS = ["", ".", "..", "../../x", "/abs/dir/ABS", "x/../../../../elsewh
                  "é\u202e", "\x00", "C:\\x", "~", "$HOME", "x" * 10000, "vtopa-scene/9", "NaN"]
 
 
+class Big:
+    """A value built after the draw: Hypothesis prints drawn values, and printing
+    a list nested 3000 levels deep exhausts its stack.  ``kind`` is "deep" or "long"."""
+
+    def __init__(self, kind: str, n: int) -> None:
+        self.kind, self.n = kind, n
+
+    def __repr__(self) -> str:
+        return f"Big({self.kind!r}, {self.n})"
+
+    def build(self) -> Any:
+        return _deep(self.n) if self.kind == "deep" else [[0, 0, 0]] * self.n
+
+
 def weird_values() -> st.SearchStrategy[Any]:
-    deep = st.integers(1, 3000).map(lambda n: json.loads("[" * n + "]" * n) if n < 900 else _deep(n))
+    deep = st.integers(1, 3000).map(lambda n: Big("deep", n))
     return st.one_of(
         st.sampled_from(WEIRD_NUMBERS), st.sampled_from(WEIRD_STRINGS), st.none(), st.booleans(),
         st.integers(), st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=30),
         st.just([]), st.just({}), st.lists(st.integers(), max_size=5),
         st.dictionaries(st.text(max_size=8), st.integers(), max_size=3), deep,
-        st.integers(0, 3000).map(lambda n: [[0, 0, 0]] * n),
+        st.integers(0, 3000).map(lambda n: Big("long", n)),
     )
+
+
+def draw_weird(data: st.DataObject) -> Any:
+    v = data.draw(weird_values())
+    return v.build() if isinstance(v, Big) else v
 
 
 def _deep(n: int) -> list:
@@ -105,16 +124,16 @@ def mutate(doc: Any, data: st.DataObject, rounds: int = 3) -> Any:
         op = data.draw(st.sampled_from(["replace", "delete", "add", "typo", "duplicate", "wrap"]))
         if not path:
             if op == "replace":
-                doc = data.draw(weird_values())
+                doc = draw_weird(data)
             continue
         parent, last = _get(doc, path[:-1]), path[-1]
         if op == "replace":
-            parent[last] = data.draw(weird_values())
+            parent[last] = draw_weird(data)
         elif op == "delete":
             del parent[last]
         elif op == "add" and isinstance(parent, dict):
             parent[data.draw(st.sampled_from(WEIRD_STRINGS + ["extra", "buidlings", "name"]))] = \
-                data.draw(weird_values())
+                draw_weird(data)
         elif op == "typo" and isinstance(parent, dict) and isinstance(last, str):
             parent[_typo(last, data)] = parent.pop(last)
         elif op == "duplicate" and isinstance(parent, list):
