@@ -70,7 +70,7 @@ def test_smoke_campaign_writes_every_artefact(reference):
                   "prediction.csv", "prediction.md", "results.md"):
         assert (out / "tables" / table).stat().st_size > 0, table
     for workload in ("T", "U"):
-        for figure in ("throughput-ccdf", "delay-cdf"):
+        for figure in ("throughput-ccdf", "delay-cdf", "service", "per-ue"):
             for suffix in (".png", ".pdf"):
                 assert (out / "figures" / f"tiny-{workload}-{figure}{suffix}").stat().st_size > 1000
     manifest = json.loads((out / "manifest.json").read_text())
@@ -86,6 +86,18 @@ def test_smoke_campaign_writes_every_artefact(reference):
     imp = pd.read_csv(out / "tables" / "improvement.csv")
     assert set(imp["position"]) == {"left", "up"}
     assert "largest median gains" in proc.stdout and "runs: 12 in the campaign" in proc.stdout
+    runs = pd.read_csv(out / "tables" / "runs.csv")
+    service = ["served_ues", "jain_index", "min_satisfaction"]
+    assert {"load_scale", "p50_delay_ms", "p95_delay_ms", "queue_drops", *service} <= set(runs.columns)
+    assert (runs["load_scale"] == 1.0).all() and runs["served_ues"].between(0, 3).all()
+    assert runs["jain_index"].between(0, 1).all()
+    summary = pd.read_csv(out / "tables" / "summary.csv")
+    assert {"load_scale", "served_ues_min", *service} <= set(summary.columns)
+    assert {"served_ues_reference", "served_ues_other", "jain_index_reference", "jain_index_other"} <= set(imp.columns)
+    headline = pd.read_csv(out / "tables" / "headline.csv")
+    assert {"served_ues_reference", "up_to_throughput_gain_same_service_pct",
+            "vs_position_throughput_same_service", "up_to_delay_reduction_same_service_pct"} <= set(headline.columns)
+    assert "same service" in proc.stdout
 
 
 def test_rerun_reuses_everything(reference, tiny):
@@ -182,3 +194,18 @@ def test_from_images_runs_images_to_scene_to_optimiser_to_ns3(tmp_path):
 def test_from_images_of_a_folder_without_views_is_a_clear_error(tmp_path):
     proc = run_cli("--from-images", str(tmp_path), "--out", str(tmp_path / "o"))
     assert proc.returncode == 2 and "views.json" in proc.stderr
+
+
+def test_demands_flag_and_load_scales_reach_the_simulator(tiny, tmp_path):
+    out = tmp_path / "scaled"
+    path = tiny("scaled", positions=["optimal"], runs=1, load_scales=[0.5, 1.0])
+    proc = run_cli(str(path), "--demands", "5,-,10", "--out", str(out))
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    runs = pd.read_csv(out / "tables" / "runs.csv").set_index("workload")
+    assert sorted(runs.index) == ["demands-5-0-10-x0.5", "demands-5-0-10-x1"]
+    assert runs.loc["demands-5-0-10-x0.5", "load_scale"] == 0.5
+    assert runs.loc["demands-5-0-10-x0.5", "offered_mbps"] == pytest.approx(7.5)
+    assert runs.loc["demands-5-0-10-x1", "offered_mbps"] == pytest.approx(15.0)
+    assert (runs["demand_ues"] == 2).all()
+    ues = pd.read_csv(out / "tables" / "ues.csv")
+    assert set(ues["ue"]) == {"UE1", "UE3"}
