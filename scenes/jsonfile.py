@@ -70,4 +70,7 @@ def read_json(path: str | Path, what: str, fail: Callable[[str], Exception],
         raw = p.read_bytes()
     except OSError as exc:
         raise fail(f"{label}: cannot read the {what} file: {exc.strerror or exc}") from None
+    except ValueError:  # a NUL byte in the path
+        raise fail(f"{label[:200]!r}: not a usable path (it holds a NUL byte); give the path of a "
+                   f"{what} file") from None
     return decode_json(raw, label, fail)
