@@ -293,7 +293,7 @@ def parse_campaign(data: Mapping[str, Any], source: str = "<campaign>", base_dir
     # Without "scenes", the shipped default (relative to the project, not the file).
     scene_dir = base_dir if "scenes" in d else REPO_ROOT
     for i, s in enumerate(_as_list(d.get("scenes", DEFAULT_CAMPAIGN["scenes"]))):
-        if not isinstance(s, str):
+        if not isinstance(s, str) or "\x00" in s:
             raise _fail(source, f"scenes[{i}]", "expected a path to a vtopa-scene/1 file")
         p = (scene_dir / s).resolve() if not Path(s).is_absolute() else Path(s)
         if not p.is_file():
@@ -301,6 +301,10 @@ def parse_campaign(data: Mapping[str, Any], source: str = "<campaign>", base_dir
         scenes.append(p)
 
     workloads: list[Workload] = []
+    for key in ("mcs", "demands"):  # a number or true here is not a list of workloads
+        if not isinstance(d.get(key) or [], list):
+            raise _fail(source, key, f"expected a list of {'MCS mixes' if key == 'mcs' else 'demands'}, "
+                        f"got {repr(d.get(key))[:60]}")
     for i, c in enumerate(_as_list(d.get("cases", [])) if "cases" in d else []):
         if not isinstance(c, str):
             raise _fail(source, f"cases[{i}]", "expected a case name of the scene's cases file")
@@ -336,6 +340,8 @@ def parse_campaign(data: Mapping[str, Any], source: str = "<campaign>", base_dir
 
     cases_file = d.get("cases_file")
     if cases_file is not None:
+        if not isinstance(cases_file, str) or "\x00" in cases_file:
+            raise _fail(source, "cases_file", "expected the path of a vtopa-cases/1 file")
         cases_file = (base_dir / cases_file).resolve()
         if not cases_file.is_file():
             raise _fail(source, "cases_file", f"{cases_file} does not exist")
@@ -370,6 +376,9 @@ def parse_campaign(data: Mapping[str, Any], source: str = "<campaign>", base_dir
     if runs > MAX_RUNS:  # docs/limits.md
         raise _fail(source, "runs", f"must be <= {MAX_RUNS} per position, got {runs!r} (docs/limits.md)")
     first_run = _number(source, "first_run", d.get("first_run", 1), 1, integer=True)
+    if first_run + runs - 1 > 4294967295:  # run numbers are unsigned 32-bit in the simulator
+        raise _fail(source, "first_run", f"first_run + runs - 1 = {first_run + runs - 1:g} exceeds "
+                    "4294967295, the largest run number")
     seed = _number(source, "seed", d.get("seed", 1), 1, integer=True)
     duration = _number(source, "duration_s", d.get("duration_s", DEFAULT_CAMPAIGN["duration_s"]), 0.0, strict_low=True)
     warmup = _number(source, "warmup_s", d.get("warmup_s", DEFAULT_CAMPAIGN["warmup_s"]), 0.0)

@@ -674,3 +674,11 @@ def test_a_killed_invocation_stays_in_the_manifest_history(tmp_path):
     history = json.loads((out / "manifest.json").read_text())["invocations"]
     assert [i["status"] for i in history] == ["finished", "killed", "finished"]
     assert history[1]["command"] == ["killed-runner"]
+
+
+@pytest.mark.parametrize("field,value", [("mcs", 5), ("demands", True), ("scenes", ["a\x00b"]),
+                                         ("cases_file", "a\x00"), ("cases_file", 5), ("first_run", 4294967295)])
+def test_fuzz_found_campaign_values_are_messages(tmp_path, field, value):
+    """Found by tests/test_fuzz_inputs.py: TypeError / ValueError before the fix."""
+    with pytest.raises(CampaignError, match=rf"c\.yaml: {field}"):
+        parse_campaign(campaign(tmp_path, **{field: value}), "c.yaml", tmp_path)
