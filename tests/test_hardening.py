@@ -677,7 +677,7 @@ def test_a_killed_invocation_stays_in_the_manifest_history(tmp_path):
 
 
 @pytest.mark.parametrize("field,value", [("mcs", 5), ("demands", True), ("scenes", ["a\x00b"]),
-                                         ("cases_file", "a\x00"), ("cases_file", 5), ("first_run", 4294967295)])
+                                         ("cases_file", "a\x00"), ("cases_file", 5), ("first_run", 4294967296)])
 def test_fuzz_found_campaign_values_are_messages(tmp_path, field, value):
     """Found by tests/test_fuzz_inputs.py: TypeError / ValueError before the fix."""
     with pytest.raises(CampaignError, match=rf"c\.yaml: {field}"):
