@@ -59,18 +59,21 @@ def read_json(path: str | Path, what: str, fail: Callable[[str], Exception],
     """The JSON document in ``path`` (a ``what`` file, e.g. "scene"), or ``fail(message)``;
     ``label`` names the file in messages (default: the path)."""
     label = label or str(path)
+    p = Path(path)
     try:
-        p = Path(path)
-        size = p.stat().st_size
-        if p.is_dir():
-            raise fail(f"{label}: is a directory; give the path of a {what} file")
-        if size > max_bytes:
-            raise fail(f"{label}: {size} bytes is larger than the {max_bytes} bytes a {what} "
-                       "file may have (docs/limits.md)")
-        raw = p.read_bytes()
+        is_dir, size = p.is_dir(), p.stat().st_size
     except OSError as exc:
         raise fail(f"{label}: cannot read the {what} file: {exc.strerror or exc}") from None
     except ValueError:  # a NUL byte in the path
         raise fail(f"{label[:200]!r}: not a usable path (it holds a NUL byte); give the path of a "
                    f"{what} file") from None
+    if is_dir:
+        raise fail(f"{label}: is a directory; give the path of a {what} file")
+    if size > max_bytes:
+        raise fail(f"{label}: {size} bytes is larger than the {max_bytes} bytes a {what} "
+                   "file may have (docs/limits.md)")
+    try:
+        raw = p.read_bytes()
+    except OSError as exc:
+        raise fail(f"{label}: cannot read the {what} file: {exc.strerror or exc}") from None
     return decode_json(raw, label, fail)

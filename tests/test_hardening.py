@@ -682,3 +682,10 @@ def test_fuzz_found_campaign_values_are_messages(tmp_path, field, value):
     """Found by tests/test_fuzz_inputs.py: TypeError / ValueError before the fix."""
     with pytest.raises(CampaignError, match=rf"c\.yaml: {field}"):
         parse_campaign(campaign(tmp_path, **{field: value}), "c.yaml", tmp_path)
+
+
+def test_nul_byte_in_a_scene_path_is_a_message():
+    with pytest.raises(SceneError, match="holds a NUL byte"):
+        load_scene("a\x00b.json")
+    with pytest.raises(SceneError, match="holds a NUL byte"):
+        load_cases("a\x00b.json")
