@@ -19,6 +19,7 @@ from typing import Any, Mapping
 import yaml
 
 from optimizer.methods import METHOD_OPTIONS, METHODS as METHOD_REGISTRY
+from scenes.jsonfile import MAX_NESTING, nesting_depth
 from scenes.names import NameError_, check_name
 
 FORMAT = "vtopa-campaign/1"
@@ -208,6 +209,14 @@ def _position(source: str, i: int, entry: Any, offset_m: float) -> Position:
                 "or offset (with optional from)")
 
 
+def _is_file(path: Path) -> bool:
+    """Path.is_file, False for a path the OS refuses (too long, say) instead of an OSError."""
+    try:
+        return path.is_file()
+    except (OSError, ValueError):
+        return False
+
+
 def _check_name(source: str, where: str, name: Any) -> str:
     """Names that become file names go through scenes.names (no '/', '..', absolute paths)."""
     try:
@@ -280,9 +289,12 @@ def parse_campaign(data: Mapping[str, Any], source: str = "<campaign>", base_dir
     base_dir = base_dir or REPO_ROOT
     if not isinstance(data, Mapping):
         raise _fail(source, "(top level)", "expected a mapping of campaign fields")
+    if nesting_depth(data) > MAX_NESTING:  # before any message repr()s a value
+        raise _fail(source, "(top level)", f"nested more than {MAX_NESTING} levels deep; a campaign needs a few")
     unknown = set(data) - KNOWN_FIELDS
     if unknown:
-        raise _fail(source, sorted(unknown)[0], f"unknown field; known fields: {', '.join(sorted(KNOWN_FIELDS))}")
+        raise _fail(source, sorted(str(k)[:60] for k in unknown)[0],
+                    f"unknown field; known fields: {', '.join(sorted(KNOWN_FIELDS))}")
     if data.get("format") != FORMAT:
         raise _fail(source, "format", f"unknown format {data.get('format')!r}; expected {FORMAT!r}")
     d = dict(data)
@@ -296,8 +308,8 @@ def parse_campaign(data: Mapping[str, Any], source: str = "<campaign>", base_dir
         if not isinstance(s, str) or "\x00" in s:
             raise _fail(source, f"scenes[{i}]", "expected a path to a vtopa-scene/1 file")
         p = (scene_dir / s).resolve() if not Path(s).is_absolute() else Path(s)
-        if not p.is_file():
-            raise _fail(source, f"scenes[{i}]", f"{p} does not exist")
+        if not _is_file(p):
+            raise _fail(source, f"scenes[{i}]", f"{str(p)[:200]} does not exist")
         scenes.append(p)
 
     workloads: list[Workload] = []
@@ -343,7 +355,7 @@ def parse_campaign(data: Mapping[str, Any], source: str = "<campaign>", base_dir
         if not isinstance(cases_file, str) or "\x00" in cases_file:
             raise _fail(source, "cases_file", "expected the path of a vtopa-cases/1 file")
         cases_file = (base_dir / cases_file).resolve()
-        if not cases_file.is_file():
+        if not _is_file(cases_file):
             raise _fail(source, "cases_file", f"{cases_file} does not exist")
 
     offset_m = _number(source, "offset_m", d.get("offset_m", DEFAULT_CAMPAIGN["offset_m"]), 0.0)

@@ -57,7 +57,10 @@ def _scene(label: str, doc: Mapping[str, Any], base: Path | None):
         path = Path(raw)
         if not path.is_absolute() and base is not None:
             path = base / path
-        return load_scene(path)
+        try:
+            return load_scene(path)
+        except SceneError as exc:
+            raise SpecError(f"{label}: scene: {exc}") from None
     raise _fail(label, "scene", "expected an inline vtopa-scene/1 object or the path of a scene file")
 
 

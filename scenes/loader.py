@@ -58,7 +58,7 @@ def _check_fields(ctx: _Ctx, where: str, obj: Mapping[str, Any], level: str) -> 
         if key not in known:
             near = difflib.get_close_matches(str(key), known, n=1)
             hint = f" (a typo of {near[0]!r}?)" if near else ""
-            raise ctx.fail(f"{where}{key}", f"unknown field{hint}; known fields here: "
+            raise ctx.fail(f"{where}{str(key)[:60]}", f"unknown field{hint}; known fields here: "
                                            f"{', '.join(known)}; fix the name or remove it")
     for key in required:
         if key not in obj:
@@ -140,7 +140,7 @@ def _entry_id(ctx: _Ctx, kind: str, i: int, entry: Any) -> tuple[str, str]:
     eid = entry.get("id")
     if not isinstance(eid, str) or not eid:
         raise ctx.fail(f"{kind}[{i}]", f'"id" must be a non-empty string, got {_short(eid)}')
-    return eid, f"{kind}[{i}] (id {eid!r})"
+    return eid, f"{kind}[{i}] (id {_short(eid)})"
 
 
 def _building(ctx: _Ctx, i: int, b: Any, venue: dict) -> Building:
@@ -256,10 +256,10 @@ def _check_ues_outside(ctx: _Ctx, ues: list[UE], buildings: list[Building]) -> N
         k = min(hits)
         b, inside_k, on_edge_k = hits[k]
         p = ues[k].position
-        raise ctx.fail(f"ues[{k}] (id {ues[k].id!r}): position",
+        raise ctx.fail(f"ues[{k}] (id {_short(ues[k].id)}): position",
                        f"({p[0]:g}, {p[1]:g}, {p[2]:g}) is "
                        f"{'inside' if inside_k and not on_edge_k else 'on the wall of'} "
-                       f"building {b.id!r}; move the UE outside its footprint or above "
+                       f"building {_short(b.id)}; move the UE outside its footprint or above "
                        f"its roof ({b.height:g} m)")
 
 
@@ -267,7 +267,7 @@ def _check_unique(ctx: _Ctx, kind: str, ids: list[str]) -> None:
     seen: dict[str, int] = {}
     for i, x in enumerate(ids):
         if x in seen:
-            raise ctx.fail(f"{kind}[{i}] (id {x!r})",
+            raise ctx.fail(f"{kind}[{i}] (id {_short(x)})",
                            f"duplicates the id of {kind}[{seen[x]}]; give each an unique id")
         seen[x] = i
 

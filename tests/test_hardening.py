@@ -689,3 +689,32 @@ def test_nul_byte_in_a_scene_path_is_a_message():
         load_scene("a\x00b.json")
     with pytest.raises(SceneError, match="holds a NUL byte"):
         load_cases("a\x00b.json")
+
+
+def _deep_list(n: int) -> list:
+    out: list = []
+    for _ in range(n):
+        out = [out]
+    return out
+
+
+def test_more_fuzz_findings_are_messages(tmp_path):
+    """Found by the long fuzz budget: a scene path too long for the OS, a deeply
+    nested campaign value, a spec's scene file, and a 10000-character field name."""
+    from harness.runspec import SpecError, check_spec
+
+    with pytest.raises(CampaignError, match=r"c\.yaml: scenes\[0\]: .* does not exist"):
+        parse_campaign(campaign(tmp_path, scenes=["x" * 10000]), "c.yaml", tmp_path)
+    with pytest.raises(CampaignError, match=r"c\.yaml: \(top level\): nested more than 64"):
+        parse_campaign(campaign(tmp_path, positions=[{"name": "p", "at": _deep_list(3000)}]),
+                       "c.yaml", tmp_path)
+    spec = tmp_path / "spec.json"
+    spec.write_text(json.dumps({"format": "vtopa-run/1", "scene": "../nowhere.json", "uav": [1, 2, 3],
+                                "demands_mbps": {}}))
+    with pytest.raises(SpecError, match=rf"{spec}: scene: .*nowhere.json: cannot read the scene file"):
+        check_spec(spec)
+    doc = porto()
+    doc["buildings"][0]["x" * 10000] = 1
+    with pytest.raises(SceneError) as err:
+        load_scene(doc)
+    assert len(str(err.value)) < 1000
