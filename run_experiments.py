@@ -119,6 +119,13 @@ def resolve_campaign(args: argparse.Namespace, scene_override: Path | None = Non
         data.pop("mcs", None)
     if args.positions:
         data["positions"] = [p.strip() for p in args.positions.split(",") if p.strip()]
+    if isinstance(data.get("load_scales"), dict):
+        # a per-workload sweep follows the workloads the command line keeps
+        kept = {k: v for k, v in data["load_scales"].items() if k in (data.get("cases") or [])}
+        if kept:
+            data["load_scales"] = kept
+        else:
+            data.pop("load_scales")
     try:
         return parse_campaign(data, base.source, base.base_dir)
     except CampaignError as exc:

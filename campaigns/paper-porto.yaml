@@ -1,17 +1,39 @@
-# The paper's evaluation (Section 5.2) as a file: what `./vtopa run` does with
-# no arguments.  Copy it to make your own.
+# The paper's evaluation (Section 5.2) as a file, extended: what `./vtopa run`
+# does with no arguments.  Copy it to make your own.
+#
+# Beside the paper's positions (VTOPA under the paper's model, RLTOPA, and
+# 10 m left, right, front, back and up of VTOPA's), VTOPA with the airtime
+# model and the served-throughput objective, with its own five offsets; and
+# case A again at 0.1, 0.25, 0.5 and 0.75 of its demands (the load sweep).
+# 10 runs per position (the paper: 30) keep the whole campaign near 50 min on
+# 2 cores; --runs 30 gives the paper's count.
 format: vtopa-campaign/1
 name: paper-porto
 description: >-
-  Use cases A, B and C on the shipped Porto-like block: 30 runs at VTOPA's
-  position, at RLTOPA's (the paper's RL baseline) and 10 m left, right,
-  front, back and up of VTOPA's.
+  Use cases A, B and C on the shipped Porto-like block: VTOPA's position under
+  the paper's model, VTOPA with the airtime model (served-throughput), RLTOPA's,
+  and 10 m left, right, front, back and up of each VTOPA position; case A also
+  at 0.1-0.75 of its load.
 scenes: [../scenes/porto.json]
 cases: [A, B, C]
-positions: [optimal, rltopa, left, right, front, back, up]
+load_scales: {A: [0.1, 0.25, 0.5, 0.75, 1.0]}
+positions:
+  - optimal
+  - {name: vtopa-airtime, method: pso, model: airtime, objective: served-throughput}
+  - rltopa
+  - left
+  - right
+  - front
+  - back
+  - up
+  - {name: airtime-left, from: vtopa-airtime, offset: [0, -10, 0]}
+  - {name: airtime-right, from: vtopa-airtime, offset: [0, 10, 0]}
+  - {name: airtime-front, from: vtopa-airtime, offset: [10, 0, 0]}
+  - {name: airtime-back, from: vtopa-airtime, offset: [-10, 0, 0]}
+  - {name: airtime-up, from: vtopa-airtime, offset: [0, 0, 10]}
 offset_m: 10
-optimizer: {method: pso, model: paper, seed: 0}
-runs: 30
+optimizer: {method: pso, model: paper, objective: paper, seed: 0}
+runs: 10
 duration_s: 5.0
 warmup_s: 1.0
 timeout_s: 600

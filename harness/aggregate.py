@@ -259,9 +259,13 @@ def prediction_table(groups, ues: pd.DataFrame) -> pd.DataFrame:
     """The optimiser's predicted per-UE rate (and LoS) at each position beside
     the mean throughput ns-3 measured there."""
     rows = []
+    if not ues.empty:
+        ues = ues.assign(mean_delay_ms=pd.to_numeric(ues["mean_delay_ms"], errors="coerce"),
+                         mcs=pd.to_numeric(ues["mcs"], errors="coerce"))
     measured = (ues.groupby(["scene", "workload", "radio", "position", "ue"], sort=False)
                 .agg(measured_mbps=("throughput_mbps", "mean"), measured_los=("los", "first"),
-                     measured_snr_db=("snr_db", "mean"), runs=("run", "count"))
+                     measured_snr_db=("snr_db", "mean"), measured_mcs=("mcs", "median"),
+                     measured_delay_ms=("mean_delay_ms", "median"), runs=("run", "count"))
                 if not ues.empty else None)
     for g in groups:
         for position, placement in g.predictions.items():
@@ -271,14 +275,37 @@ def prediction_table(groups, ues: pd.DataFrame) -> pd.DataFrame:
                 rows.append({
                     "scene": g.scene, "workload": g.workload, "radio": g.radio, "position": position,
                     "ue": ue["id"], "demand_mbps": ue["demand_mbps"],
+                    "model": placement.get("model", {}).get("name"),
                     "predicted_los": ue["los"], "predicted_snr_db": ue["snr_db"],
-                    "predicted_mbps": ue["rate_mbps"],
+                    "predicted_mbps": ue["rate_mbps"], "predicted_served": ue.get("served"),
+                    "predicted_mcs": ue.get("link_mcs"),
+                    "predicted_delay_ms": ue.get("predicted_delay_ms"),
                     "measured_los": None if m is None else bool(m["measured_los"]),
                     "measured_snr_db": None if m is None else float(m["measured_snr_db"]),
                     "measured_mbps": None if m is None else float(m["measured_mbps"]),
+                    "measured_mcs": None if m is None else number(m["measured_mcs"]),
+                    "measured_delay_ms": None if m is None else number(m["measured_delay_ms"]),
                     "runs": 0 if m is None else int(m["runs"]),
                 })
     return pd.DataFrame(rows)
+
+
+def prediction_summary(prediction: pd.DataFrame) -> pd.DataFrame:
+    """Per position: the predicted aggregate beside the measured one (mean over runs), its
+    error, and how many UEs' service the prediction got right."""
+    if prediction.empty or prediction["measured_mbps"].isna().all():
+        return pd.DataFrame()
+    p = prediction.dropna(subset=["measured_mbps"])
+    served_ok = (p["predicted_served"].astype(bool)
+                 == (p["measured_mbps"] >= SERVED_FRACTION * p["demand_mbps"]))
+    out = (p.assign(served_ok=served_ok)
+           .groupby(["scene", "workload", "radio", "position"], sort=False)
+           .agg(model=("model", "first"), predicted_mbps=("predicted_mbps", "sum"),
+                measured_mbps=("measured_mbps", "sum"), served_right=("served_ok", "sum"),
+                ues=("ue", "count"))
+           .reset_index())
+    out["error_pct"] = 100.0 * (out["predicted_mbps"] - out["measured_mbps"]) / out["measured_mbps"]
+    return out
 
 
 def summary_table(runs: pd.DataFrame) -> pd.DataFrame:

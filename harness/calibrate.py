@@ -4,15 +4,18 @@ The airtime model (:mod:`optimizer.airtime`) computes every frame duration
 from the standard; three things it takes from the simulator:
 
 * the **contention overhead** per access (AIFS, backoff, collisions) for N
-  contending stations: N identical saturated stations per MCS, in a scene
-  with no buildings, each at the distance where its SNR lies in the middle
-  of that MCS's band; x_N = bits per full A-MPDU / measured per-station
-  throughput - the A-MPDU's airtime, the median over the MCS;
+  contending stations: N identical saturated stations per MCS, side by side
+  in a scene with no buildings, each at the distance where its SNR lies in
+  the middle of that MCS's band; x_N = bits per full A-MPDU / measured
+  aggregate throughput - the access's airtime T, then x_N = a_N + b_N T by
+  least squares over the MCS (collisions waste about one PPDU each);
 * when the saturated stations' **queues start** to fill (association,
   ARP): from the mean delay of those runs and the queue build-up formula;
-* the **served threshold**: one UE whose received power steps across
-  -82 dBm by the transmit power; the threshold is the midpoint between the
-  weakest served and the strongest unserved power.
+* the **served threshold**: one UE whose received power steps across the
+  expected preamble-detection floor (ns-3 detects no preamble below -82 dBm
+  or below 4 dB of SNR over the PPDU's width: -80.96 dBm at 160 MHz) by the
+  transmit power; the threshold is the midpoint between the weakest served
+  and the strongest unserved power.
 
 Nothing here uses an evaluation scene: the table is made once per simulator
 build and radio, stored as data with the simulator's identity, and the
@@ -44,13 +47,23 @@ from .plan import simulator_id
 from .store import write_json_atomic
 
 #: Station counts and MCS of the saturation runs.
-STATIONS = (1, 2, 4, 8)
+STATIONS = (1, 2, 4, 8, 16)
 MCS = tuple(range(10))
 #: UAV height and UE antenna height of the calibration geometry (m).
 UAV_Z, UE_Z = 30.0, 1.5
-#: Received powers (dBm) tried for the served threshold, around ns-3's -82 dBm.
-RX_PROBES_DBM = (-80.0, -81.0, -81.5, -81.8, -82.2, -82.5, -83.0, -84.0)
+#: Received powers tried for the served threshold, relative to the expected one (dB).
+RX_PROBE_OFFSETS_DB = (1.0, 0.5, 0.2, 0.05, -0.05, -0.2, -0.5, -1.0)
 VENUE_M = 2000.0
+#: ns-3's default ThresholdPreambleDetectionModel: MinimumRssi (dBm) and Threshold
+#: (SNR, dB, over the PPDU's width): a frame below either is never received.
+PREAMBLE_MIN_RSSI_DBM = -82.0
+PREAMBLE_MIN_SNR_DB = 4.0
+
+
+def expected_threshold_dbm(noise_dbm: float) -> float:
+    """The received power below which ns-3 detects no preamble (the binding one of the
+    two rules: at 160 MHz the 4 dB SNR, -80.96 dBm; at 20 MHz the -82 dBm RSSI)."""
+    return max(PREAMBLE_MIN_RSSI_DBM, noise_dbm + PREAMBLE_MIN_SNR_DB)
 
 
 def simulator_identity() -> dict[str, Any]:
@@ -66,18 +79,22 @@ def _distance_for_snr(snr_db: float, tx_dbm: float, noise_dbm: float, f_hz: floa
                                 np.array(UAV_Z), f_hz))
 
 
-def _target_snr(m: int) -> float:
+def _target_snr(m: int, noise_dbm: float) -> float:
+    """Mid-band SNR of MCS m, above ns-3's preamble-detection floor (MCS 0's band,
+    1.5-4.5 dB, lies mostly below it at 160 MHz: only 4.0-4.5 dB is served)."""
     thr = mcs_table.SNR_REQ_DB
-    return thr[m] + 3.0 if m == len(thr) - 1 else (thr[m] + thr[m + 1]) / 2.0
+    low = max(thr[m], expected_threshold_dbm(noise_dbm) + 0.1 - noise_dbm)
+    return thr[m] + 3.0 if m == len(thr) - 1 else (low + thr[m + 1]) / 2.0
 
 
 def _scene(distances: list[float], name: str) -> dict[str, Any]:
+    """UEs at the given distances from the UAV, side by side 2 m apart on an arc, so
+    that they all hear each other (no hidden stations: DCF as the model assumes)."""
     c = VENUE_M / 2.0
-    n = len(distances)
     ues = []
     for i, d in enumerate(distances):
         horiz = math.sqrt(max(d * d - (UAV_Z - UE_Z) ** 2, 1.0))
-        a = 2.0 * math.pi * i / n
+        a = 2.0 * i / horiz
         ues.append({"id": f"S{i + 1}", "position": [round(c + horiz * math.cos(a), 6),
                                                     round(c + horiz * math.sin(a), 6), UE_Z]})
     return {"format": "vtopa-scene/1", "name": name,
@@ -104,7 +121,7 @@ def plan_runs(mac: MacConfig, duration: float, warmup: float, stations=STATIONS,
     f = 5.25e9
     out = []
     for m in mcs:
-        d = _distance_for_snr(_target_snr(m), 20.0, noise, f)
+        d = _distance_for_snr(_target_snr(m, noise), 20.0, noise, f)
         for n in stations:
             scene = _scene([d] * n, f"calibration-mcs{m}-n{n}")
             demands = {u["id"]: round(1.2 * float(rates[m]), 3) for u in scene["ues"]}
@@ -112,7 +129,8 @@ def plan_runs(mac: MacConfig, duration: float, warmup: float, stations=STATIONS,
                         {"kind": "saturation", "mcs": m, "stations": n, "distance_m": d}))
     d = _distance_for_snr(10.0, 20.0, noise, f)
     loss = 20.0 - noise - 10.0
-    for rx in RX_PROBES_DBM:
+    for off in RX_PROBE_OFFSETS_DB:
+        rx = round(expected_threshold_dbm(noise) + off, 4)
         scene = _scene([d], f"calibration-rx{rx:g}")
         r = dict(radio, tx_power_dbm=round(rx + loss, 4))
         out.append((f"rx{rx:g}", _spec(scene, {"S1": 5.0}, min(duration, 1.5), 0.5, r),
@@ -141,6 +159,7 @@ def fit(results: list[tuple[dict[str, Any], dict[str, Any]]], mac: MacConfig,
     """The calibration constants from (labels, result) pairs; see the module docstring."""
     tab = AccessTable.build(mac)
     per_n: dict[int, list[float]] = {}
+    access: dict[int, list[float]] = {}
     starts: list[float] = []
     served_rx, unserved_rx = [], []
     rows = []
@@ -155,9 +174,11 @@ def fit(results: list[tuple[dict[str, Any], dict[str, Any]]], mac: MacConfig,
         thr = np.array([u["throughput_mbps"] for u in res["ues"]], float)
         used = [u.get("mcs") for u in res["ues"]]
         per_station = float(thr.mean())
-        # a round of n accesses, each (full A-MPDU + x), carries n * bits_full
-        x = float(tab.bits_full[m] / max(per_station, 1e-9) - tab.full_us[m])
+        # a round of n accesses, each (full A-MPDU + x), carries n * bits_full:
+        # the total is bits_full / (full + x) whatever n
+        x = float(tab.bits_full[m] / max(float(thr.sum()), 1e-9) - tab.full_us[m])
         per_n.setdefault(n, []).append(x)
+        access.setdefault(n, []).append(float(tab.full_us[m]))
         delays = [u.get("mean_delay_ms") for u in res["ues"]]
         offered = float(res["ues"][0]["offered_mbps"])
         if all(dl is not None for dl in delays) and per_station > 0:
@@ -172,12 +193,18 @@ def fit(results: list[tuple[dict[str, Any], dict[str, Any]]], mac: MacConfig,
         raise RuntimeError("calibration: the served-threshold probes were all served or all "
                            f"unserved (served at {served_rx}, not at {unserved_rx})")
     threshold = (min(served_rx) + max(unserved_rx)) / 2.0
-    overhead = {n: float(np.median(v)) for n, v in sorted(per_n.items())}
-    return {"overhead_us": overhead,
+    contention = {}
+    for n, xs in sorted(per_n.items()):
+        t = np.array(access[n], float)
+        slope, base = np.polyfit(t, np.array(xs, float), 1) if len(xs) >= 2 else (0.0, xs[0])
+        contention[n] = (float(base), float(slope))
+    return {"contention": contention,
             "queue_start_s": float(np.median(starts)) if starts else 0.15,
             "min_rx_dbm": threshold, "runs": rows,
             "fit": {"overhead_us_per_mcs": {str(n): [round(v, 3) for v in xs]
                                             for n, xs in sorted(per_n.items())},
+                    "access_us_per_mcs": {str(n): [round(v, 3) for v in xs]
+                                          for n, xs in sorted(access.items())},
                     "queue_start_estimates_s": [round(s, 4) for s in starts],
                     "served_rx_dbm": sorted(served_rx), "unserved_rx_dbm": sorted(unserved_rx)}}
 
@@ -211,14 +238,16 @@ def calibrate(out: Path, mac: MacConfig | None = None, duration: float = 2.0,
            "mac": mac.describe(),
            "settings": {"duration_s": duration, "warmup_s": warmup, "stations": list(STATIONS),
                         "mcs": list(MCS), "uav_z_m": UAV_Z, "ue_z_m": UE_Z},
-           "overhead_us": {str(n): round(v, 3) for n, v in constants["overhead_us"].items()},
+           "contention": {str(n): {"base_us": round(a, 3), "per_ppdu": round(b, 5)}
+                          for n, (a, b) in constants["contention"].items()},
            "queue_start_s": round(constants["queue_start_s"], 4),
            "min_rx_dbm": round(constants["min_rx_dbm"], 3),
            "fit": constants["fit"], "runs": constants["runs"]}
     write_json_atomic(out, doc)
     cal = calibration_from_dict(doc, str(out))
-    log(f"calibration written to {out}: overhead per access "
-        + ", ".join(f"N={n}: {v:.1f} us" for n, v in sorted(cal.overhead_us.items()))
+    log(f"calibration written to {out}: contention overhead per access "
+        + ", ".join(f"N={n}: {a:.0f} us + {b:.3f} x PPDU"
+                    for n, (a, b) in sorted(cal.contention.items()))
         + f"; queues start at {cal.queue_start_s:.3f} s; served above {cal.min_rx_dbm:.2f} dBm")
     return cal
 

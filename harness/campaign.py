@@ -18,7 +18,9 @@ from typing import Any, Mapping
 
 import yaml
 
+from optimizer.links import MODELS
 from optimizer.methods import METHOD_OPTIONS, METHODS as METHOD_REGISTRY
+from optimizer.problem import OBJECTIVES
 from scenes.jsonfile import MAX_NESTING, nesting_depth
 from scenes.names import NameError_, check_name
 
@@ -35,6 +37,8 @@ OFFSETS = {
     "up": (0.0, 0.0, 1.0),
     "down": (0.0, 0.0, -1.0),
 }
+#: The keys of a campaign's ``optimizer`` section.
+OPTIMIZER_KEYS = ("method", "model", "objective", "seed", "nlos_loss_db", "calibration")
 #: The optimiser's methods a position may name (its registry).
 METHODS = tuple(METHOD_REGISTRY)
 
@@ -42,15 +46,24 @@ METHODS = tuple(METHOD_REGISTRY)
 DEFAULT_CAMPAIGN: dict[str, Any] = {
     "format": FORMAT,
     "name": "paper-porto",
-    "description": "The paper's evaluation on the shipped Porto-like block: use cases A, B and C, "
-                   "30 runs at VTOPA's position, at RLTOPA's and 10 m left, right, front, back "
-                   "and up of VTOPA's.",
+    "description": "The paper's evaluation on the shipped Porto-like block, extended: use cases "
+                   "A, B and C with VTOPA's position under the paper's model, VTOPA with the "
+                   "airtime model (served-throughput), RLTOPA's, and 10 m left, right, front, "
+                   "back and up of each VTOPA position; case A also at 0.1-0.75 of its load.",
     "scenes": ["scenes/porto.json"],
     "cases": ["A", "B", "C"],
-    "positions": ["optimal", "rltopa", "left", "right", "front", "back", "up"],
+    "load_scales": {"A": [0.1, 0.25, 0.5, 0.75, 1.0]},
+    "positions": ["optimal",
+                  {"name": "vtopa-airtime", "method": "pso", "model": "airtime",
+                   "objective": "served-throughput"},
+                  "rltopa", "left", "right", "front", "back", "up",
+                  *({"name": f"airtime-{d}", "from": "vtopa-airtime",
+                     "offset": [10.0 * c for c in v]}
+                    for d, v in (("left", (0, -1, 0)), ("right", (0, 1, 0)), ("front", (1, 0, 0)),
+                                 ("back", (-1, 0, 0)), ("up", (0, 0, 1))))],
     "offset_m": 10.0,
-    "optimizer": {"method": "pso", "model": "paper", "seed": 0},
-    "runs": 30,
+    "optimizer": {"method": "pso", "model": "paper", "objective": "paper", "seed": 0},
+    "runs": 10,
     "duration_s": 5.0,
     "warmup_s": 1.0,
     "radio": [{}],
@@ -88,6 +101,8 @@ class Position:
     offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
     at: tuple[float, float, float] | None = None
     options: tuple[tuple[str, Any], ...] = ()
+    model: str | None = None       # a method position's own link model (default: optimizer.model)
+    objective: str | None = None   # and objective (default: optimizer.objective)
 
 
 @dataclass(frozen=True)
@@ -118,7 +133,7 @@ class Campaign:
     warmup_s: float
     radio: list[dict[str, Any]]
     timeout_s: float
-    load_scales: list[float] = field(default_factory=lambda: [1.0])
+    load_scales: list[float] | dict[str, list[float]] = field(default_factory=lambda: [1.0])
     raw: dict[str, Any] = field(default_factory=dict)
 
     def resolved(self) -> dict[str, Any]:
@@ -188,16 +203,21 @@ def _position(source: str, i: int, entry: Any, offset_m: float) -> Position:
         if not isinstance(at, (list, tuple)) or len(at) != 3:
             raise _fail(source, f"{where}.at", "expected [x, y, z]")
         return Position(name, "at", at=tuple(_number(source, f"{where}.at", v) for v in at))
-    if keys in ({"method"}, {"method", "options"}):
+    if "method" in keys and keys <= {"method", "options", "model", "objective"}:
         if entry["method"] not in METHODS:
             raise _fail(source, f"{where}.method", f"unknown method {entry['method']!r}; choose one of {', '.join(METHODS)}")
+        for k, allowed in (("model", MODELS), ("objective", OBJECTIVES)):
+            if k in entry and entry[k] not in allowed:
+                raise _fail(source, f"{where}.{k}", f"unknown {k} {entry[k]!r}; choose one of "
+                            f"{', '.join(allowed)}")
         options = entry.get("options") or {}
         if not isinstance(options, Mapping) or not all(isinstance(k, str) for k in options):
             raise _fail(source, f"{where}.options", "expected a mapping of method options, e.g. "
                         "{episodes: 400} for rltopa (see python -m optimizer --help)")
         _check_method_options(source, f"{where}.options", entry["method"], options)
         return Position(name, "method", method=entry["method"],
-                        options=tuple(sorted((str(k), _freeze(v)) for k, v in options.items())))
+                        options=tuple(sorted((str(k), _freeze(v)) for k, v in options.items())),
+                        model=entry.get("model"), objective=entry.get("objective"))
     if keys <= {"from", "offset"} and "offset" in keys:
         off = entry["offset"]
         if not isinstance(off, (list, tuple)) or len(off) != 3:
@@ -266,19 +286,40 @@ def _demand_list(source: str, where: str, values: list | tuple, scenes: list[Pat
     return Workload(label, "demands", {uid: v for uid, v in zip(ids[0], out) if v > 0})
 
 
-def _load_scales(source: str, given: Any) -> list[float]:
-    """load_scales: finite, > 0, no repeats (each names its workloads)."""
+def _scale_list(source: str, where: str, given: Any) -> list[float]:
+    """A list of load factors: finite, > 0, no repeats (each names its workloads)."""
     if not isinstance(given, (list, tuple)) or not given:
-        raise _fail(source, "load_scales", f"expected a non-empty list of factors > 0, e.g. "
+        raise _fail(source, where, f"expected a non-empty list of factors > 0, e.g. "
                     f"[0.25, 0.5, 1.0], got {given!r}")
-    scales = [_number(source, f"load_scales[{i}]", v, 0.0, strict_low=True) for i, v in enumerate(given)]
+    scales = [_number(source, f"{where}[{i}]", v, 0.0, strict_low=True) for i, v in enumerate(given)]
     if len(set(scales)) != len(scales):
-        raise _fail(source, "load_scales", f"repeated factor in {scales}; give each once")
+        raise _fail(source, where, f"repeated factor in {scales}; give each once")
     return scales
 
 
-def _scaled(workloads: list[Workload], scales: list[float]) -> list[Workload]:
-    """Each workload at each load scale; [1.0] (the default) keeps the names."""
+def _load_scales(source: str, given: Any, names: list[str]) -> list[float] | dict[str, list[float]]:
+    """load_scales: one list for every workload, or {workload name: list} for some of them
+    (a sweep of one use case beside the others at their own load)."""
+    if isinstance(given, Mapping):
+        if not given:
+            raise _fail(source, "load_scales", "expected {workload: [factors]} with at least one entry")
+        unknown = [k for k in given if k not in names]
+        if unknown:
+            raise _fail(source, f"load_scales.{unknown[0]}", f"no such workload; the campaign has "
+                        f"{', '.join(names)}")
+        return {str(k): _scale_list(source, f"load_scales.{k}", v) for k, v in given.items()}
+    return _scale_list(source, "load_scales", given)
+
+
+def _scaled(workloads: list[Workload], scales: list[float] | dict[str, list[float]]) -> list[Workload]:
+    """Each workload at each load scale.  A list applies to every workload ([1.0], the
+    default, keeps the names); a mapping sweeps only the workloads it names, and their
+    factor 1 keeps the plain name (so case A stays "A" beside "A-x0.5")."""
+    if isinstance(scales, dict):
+        plain = [w for w in workloads if 1.0 in scales.get(w.name, [1.0])]
+        swept = [Workload(f"{w.name}-x{s:g}", w.kind, w.value, s) for w in workloads
+                 for s in scales.get(w.name, []) if s != 1.0]
+        return plain + swept        # the plain workloads first, as without a sweep
     if scales == [1.0]:
         return workloads
     return [Workload(f"{w.name}-x{s:g}", w.kind, w.value, s) for w in workloads for s in scales]
@@ -347,7 +388,7 @@ def parse_campaign(data: Mapping[str, Any], source: str = "<campaign>", base_dir
     names = [w.name for w in workloads]
     if len(set(names)) != len(names):
         raise _fail(source, "cases", "the same workload appears twice")
-    load_scales = _load_scales(source, d.get("load_scales", [1.0]))
+    load_scales = _load_scales(source, d.get("load_scales", [1.0]), [w.name for w in workloads])
     workloads = _scaled(workloads, load_scales)
 
     cases_file = d.get("cases_file")
@@ -376,13 +417,24 @@ def parse_campaign(data: Mapping[str, Any], source: str = "<campaign>", base_dir
     if not isinstance(given, Mapping):
         raise _fail(source, "optimizer", "expected {method, model, seed}")
     for k in given:
-        if k not in ("method", "model", "seed", "nlos_loss_db"):
-            raise _fail(source, f"optimizer.{k}", "unknown key; known: method, model, seed, nlos_loss_db")
+        if k not in OPTIMIZER_KEYS:
+            raise _fail(source, f"optimizer.{k}", f"unknown key; known: {', '.join(OPTIMIZER_KEYS)}")
     opt.update(given)
     if opt["method"] not in METHODS:
         raise _fail(source, "optimizer.method", f"choose one of {', '.join(METHODS)}")
-    if opt["model"] not in ("paper", "itu"):
-        raise _fail(source, "optimizer.model", "choose paper or itu")
+    if opt["model"] not in MODELS:
+        raise _fail(source, "optimizer.model", f"choose one of {', '.join(MODELS)}")
+    if opt["objective"] not in OBJECTIVES:
+        raise _fail(source, "optimizer.objective", f"choose one of {', '.join(OBJECTIVES)}")
+    if opt.get("calibration") is not None:
+        if not isinstance(opt["calibration"], str):
+            raise _fail(source, "optimizer.calibration", "expected a path to a calibration table")
+        cal = Path(opt["calibration"])
+        cal = cal if cal.is_absolute() else (base_dir / cal).resolve()
+        if not cal.is_file():
+            raise _fail(source, "optimizer.calibration", f"{cal} does not exist (make one with "
+                        "./vtopa calibrate)")
+        opt["calibration"] = str(cal)
 
     runs = _number(source, "runs", d.get("runs", DEFAULT_CAMPAIGN["runs"]), 1, integer=True)
     if runs > MAX_RUNS:  # docs/limits.md

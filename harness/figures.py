@@ -22,17 +22,21 @@ log = logging.getLogger(__name__)
 
 #: VTOPA's position (optimal) and RLTOPA's stand out from the offsets, as in the paper.
 STYLES = {"optimal": {"color": "black", "linewidth": 2.4, "zorder": 5},
+          "vtopa-airtime": {"color": "tab:green", "linewidth": 2.4, "linestyle": (0, (6, 2)),
+                            "zorder": 5},
           "rltopa": {"color": "darkmagenta", "linewidth": 2.0, "linestyle": "--", "zorder": 4}}
-LABELS = {"optimal": "VTOPA", "rltopa": "RLTOPA"}
+LABELS = {"optimal": "VTOPA", "vtopa-airtime": "VTOPA, airtime model", "rltopa": "RLTOPA"}
+#: Markers of the method positions in the load sweep figure.
+_METHOD_MARKERS = {"optimal": "o", "vtopa-airtime": "s", "rltopa": "^"}
 #: Other positions: a colour, a line style and a marker each, so that curves
 #: and bars stay apart in grey-scale print too.
 _COLOURS = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:cyan", "tab:brown", "tab:pink",
             "tab:olive", "tab:gray"]
 _LINESTYLES = [":", "-.", (0, (5, 1)), (0, (3, 1, 1, 1, 1, 1)), (0, (1, 1)), (0, (8, 2)), "-"]
 _MARKERS = ["o", "s", "^", "v", "D", "P", "X", "<", ">"]
-_HATCHES = {"optimal": "", "rltopa": "//"}
+_HATCHES = {"optimal": "", "vtopa-airtime": "\\\\", "rltopa": "//"}
 _OTHER_HATCHES = ["..", "xx", "\\\\", "--", "++", "oo", "||", "**", "OO"]
-_BAR_COLOURS = {"optimal": "0.15", "rltopa": "darkmagenta"}
+_BAR_COLOURS = {"optimal": "0.15", "vtopa-airtime": "tab:green", "rltopa": "darkmagenta"}
 
 
 def ecdf(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -249,4 +253,59 @@ def campaign_figures(runs: pd.DataFrame, out_dir: Path, ues: pd.DataFrame | None
             if not u.empty:
                 paths += _per_ue(g, u, f"{what}: throughput per UE, {n} runs per position",
                                  out_dir / f"{stem}-per-ue")
+    return paths
+
+
+def _base_workload(name: str, scale: float) -> str:
+    suffix = f"-x{scale:g}"
+    return name[:-len(suffix)] if name.endswith(suffix) else name
+
+
+def load_sweep_figures(runs: pd.DataFrame, offsets_of: dict[str, list[str]],
+                       out_dir: Path) -> list[Path]:
+    """Where the paper's claim holds: per scene and swept workload, each method
+    position's median throughput, and its gain over the best of its offsets,
+    against the offered load.  ``offsets_of``: method position -> the offset
+    positions it is compared with (its own, or all of them)."""
+    if runs.empty or runs["load_scale"].nunique() < 2:
+        return []
+    runs = runs.assign(base=[_base_workload(w, s) for w, s in zip(runs["workload"], runs["load_scale"])])
+    paths: list[Path] = []
+    for (scene, base, radio), g in runs.groupby(["scene", "base", "radio"], sort=False):
+        if g["load_scale"].nunique() < 2:
+            continue
+        med = (g.groupby(["load_scale", "position"]).agg(thr=("throughput_mbps", "median"),
+                                                        offered=("offered_mbps", "median"),
+                                                        served=("served_ues", "median"))
+               .reset_index())
+        fig, axes = plt.subplots(1, 2, figsize=(10.0, 4.0))
+        for ref, offs in offsets_of.items():
+            r = med[med["position"] == ref].sort_values("load_scale")
+            if r.empty:
+                continue
+            style = {k: v for k, v in STYLES.get(ref, {}).items() if k != "zorder"}
+            best = (med[med["position"].isin(offs)].groupby("load_scale")["thr"].max()
+                    .reindex(r["load_scale"]).to_numpy())
+            gain = 100.0 * (r["thr"].to_numpy() - best) / best
+            kw = dict(marker=_METHOD_MARKERS.get(ref, "o"), label=LABELS.get(ref, ref), **style)
+            axes[0].plot(r["offered"], r["thr"], **kw)
+            axes[1].plot(r["offered"], gain, **kw)
+            if ref == "optimal":
+                axes[0].plot(r["offered"], best, color="0.5", linestyle=":", marker="x",
+                             label="best 10 m offset of VTOPA")
+        axes[0].plot(med["offered"].sort_values().unique(), med["offered"].sort_values().unique(),
+                     color="0.8", linewidth=1, label="offered = carried")
+        axes[0].set_ylabel("median aggregate throughput (Mbit/s)")
+        axes[1].axhline(0.0, color="0.3", linewidth=0.8)
+        axes[1].set_ylabel("gain over the best offset (%)")
+        for ax in axes:
+            ax.set_xlabel("offered load, all UEs (Mbit/s)")
+            ax.grid(True, alpha=0.3)
+        axes[0].legend(fontsize=7, loc="upper left")
+        n = int(g.groupby(["load_scale", "position"]).size().min())
+        run_word = "run" if n == 1 else "runs"
+        fig.suptitle(f"{scene}, use case {base}: load sweep ({n} {run_word} per point); "
+                     "a gain > 0 means the method beats all five offsets", fontsize=9)
+        fig.tight_layout()
+        paths += _save(fig, out_dir / f"{scene}-{base}-load-sweep")
     return paths

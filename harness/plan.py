@@ -111,17 +111,41 @@ def _scaled_demands(campaign: Campaign, workload: Workload, demands: dict[str, f
 
 
 def _placement_key(pos: Position, opt: dict[str, Any]) -> str:
-    """Placements are shared by positions with the same method and options."""
+    """Placements are shared by positions with the same method, options, model and objective."""
     method = pos.method or opt["method"]
-    return method if not pos.options else f"{method}:{canonical(pos.options)}"
+    key = method if not pos.options else f"{method}:{canonical(pos.options)}"
+    for name in ("model", "objective"):
+        value = getattr(pos, name)
+        if value is not None and value != opt[name]:
+            key += f"|{name}={value}"
+    return key
 
 
-def _methods_needed(campaign: Campaign) -> dict[str, tuple[str, dict[str, Any]]]:
-    """Placement key -> (method, options) for every method position, sorted by key."""
+def _methods_needed(campaign: Campaign) -> dict[str, tuple[str, dict[str, Any], str, str]]:
+    """Placement key -> (method, options, model, objective) for every method position."""
     opt = campaign.optimizer
-    out = {_placement_key(p, opt): (p.method or opt["method"], dict(p.options))
+    out = {_placement_key(p, opt): (p.method or opt["method"], dict(p.options),
+                                    p.model or opt["model"], p.objective or opt["objective"])
            for p in campaign.positions if p.kind == "method"}
     return dict(sorted(out.items()))
+
+
+def _predictor(campaign: Campaign, scene_obj, radio: dict[str, Any],
+               progress: Callable[[str], None]):
+    """The model that predicts what each run measures: the airtime model with the
+    campaign's window and queues, or (no calibration) the campaign's own model."""
+    from optimizer.airtime import AirtimeModel, CalibrationError, Queues, load_calibration
+
+    opt = campaign.optimizer
+    try:
+        cal = load_calibration(opt.get("calibration"))
+        queues = Queues(warmup_s=campaign.warmup_s, duration_s=campaign.duration_s,
+                        **{k: radio[k] for k in ("tc_queue_max_packets", "mac_queue_max_packets",
+                                                 "mac_queue_max_delay_ms") if k in radio})
+        return AirtimeModel.for_scene(scene_obj, calibration=cal, queues=queues)
+    except CalibrationError as exc:
+        progress(f"predictions with the {opt['model']} model: {exc}")
+        return opt["model"]
 
 
 def make_plan(campaign: Campaign, sim_id: str,
@@ -148,13 +172,13 @@ def make_plan(campaign: Campaign, sim_id: str,
             for radio_index, radio in enumerate(campaign.radio):
                 group = Group(scene_label, workload.name, radio_index, demands, {},
                               load_scale=workload.scale)
-                for key, (method, options) in _methods_needed(campaign).items():
+                for key, (method, options, model, objective) in _methods_needed(campaign).items():
                     progress(f"optimising {scene_label} {workload.name} with {key}")
                     try:
-                        placement = place(scene_obj, demands, method=method, model=opt["model"],
-                                          seed=int(opt.get("seed", 0)),
+                        placement = place(scene_obj, demands, method=method, model=model,
+                                          objective=objective, seed=int(opt.get("seed", 0)),
                                           nlos_loss_db=float(opt.get("nlos_loss_db", 20.0)),
-                                          **options)
+                                          calibration=opt.get("calibration"), **options)
                     except ValueError as exc:
                         raise CampaignError(f"{campaign.source}: {scene_label} {workload.name}: "
                                             f"method {key}: {exc}") from exc
@@ -171,9 +195,10 @@ def make_plan(campaign: Campaign, sim_id: str,
                                                 f"from {pos.base!r}, which must come before it in the list")
                         xyz = [b + o for b, o in zip(base, pos.offset)]
                     group.positions[pos.name] = [float(v) for v in xyz]
+                predictor = _predictor(campaign, scene_obj, radio, progress)
                 for name, xyz in group.positions.items():
                     try:
-                        group.predictions[name] = evaluate_at(scene_obj, demands, xyz, model=opt["model"],
+                        group.predictions[name] = evaluate_at(scene_obj, demands, xyz, model=predictor,
                                                               nlos_loss_db=float(opt.get("nlos_loss_db", 20.0))).to_dict()
                     except ValueError as exc:
                         raise CampaignError(f"{scene_path}: {workload.name}: position {name} {xyz}: {exc}") from exc

@@ -134,6 +134,28 @@ def execute(plan: Plan, store: ResultStore, executor: LocalExecutor | DaskExecut
         progress.close()
 
 
+def _offsets_of(plan: Plan) -> dict[str, list[str]]:
+    """Method position -> the positions its "up to" compares it with: its own offsets,
+    or (a method without any, like RLTOPA) every fixed and offset position."""
+    others = [p.name for p in plan.positions if p.kind != "method"]
+    out = {}
+    for ref in (p.name for p in plan.positions if p.kind == "method"):
+        out[ref] = [p.name for p in plan.positions if p.kind == "offset" and p.base == ref] or others
+    return out
+
+
+def _headline(plan: Plan, improvement: pd.DataFrame) -> pd.DataFrame:
+    """The "up to" table: each optimiser's position against its own offsets (the paper's
+    comparison), or, for a method without offsets of its own (RLTOPA), all fixed and
+    offset positions."""
+    compared = _offsets_of(plan)
+    parts = [aggregate.headline_table(improvement[improvement["reference"] == ref],
+                                      compared.get(ref) or None)
+             for ref in improvement["reference"].unique()]
+    parts = [p for p in parts if not p.empty]
+    return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
+
+
 def write_outputs(plan: Plan, store: ResultStore, out_dir: Path, report: Report) -> None:
     """Consolidated tables, figures and the optimiser's placements."""
     labelled = [(run, store.load_result(run.key)) for run in plan.runs if store.has_result(run.key)]
@@ -149,12 +171,12 @@ def write_outputs(plan: Plan, store: ResultStore, out_dir: Path, report: Report)
     methods = [p.name for p in plan.positions if p.kind == "method"]
     improvement = aggregate.improvement_tables(runs, methods or ["optimal"])
     improvement.to_csv(tables / "improvement.csv", index=False)
-    others = [p.name for p in plan.positions if p.kind != "method"]
-    report.headline = (aggregate.headline_table(improvement, others or None)
-                       if not improvement.empty else pd.DataFrame())
+    report.headline = (_headline(plan, improvement) if not improvement.empty else pd.DataFrame())
     report.headline.to_csv(tables / "headline.csv", index=False)
     prediction = aggregate.prediction_table(plan.groups, ues)
     prediction.to_csv(tables / "prediction.csv", index=False)
+    prediction_by_position = aggregate.prediction_summary(prediction)
+    prediction_by_position.to_csv(tables / "prediction-summary.csv", index=False)
     md = ["# Results", "", "## Per position", "", aggregate.to_markdown(report.summary),
           "## Improvement of each optimiser's position over the others (%, 95 % bootstrap CI "
           "over runs)", "",
@@ -163,11 +185,14 @@ def write_outputs(plan: Plan, store: ResultStore, out_dir: Path, report: Report)
           "The `*_same_service*` columns compare only with positions that serve at least as many "
           "UEs (>= 10 % of their demand) as the reference; `served_ues_*` say how many each side "
           "serves (median over runs).", "", aggregate.to_markdown(report.headline),
-          "## Optimiser's prediction vs ns-3", "", aggregate.to_markdown(prediction, ".2f")]
+          "## The airtime model's prediction vs ns-3, per position", "",
+          aggregate.to_markdown(prediction_by_position, ".1f"),
+          "## The prediction vs ns-3, per UE", "", aggregate.to_markdown(prediction, ".2f")]
     (tables / "results.md").write_text("\n".join(md))
     (tables / "improvement.md").write_text(aggregate.to_markdown(_compact_improvement(improvement)))
     (tables / "prediction.md").write_text(aggregate.to_markdown(prediction, ".2f"))
     report.figures = figures.campaign_figures(runs, out_dir / "figures", ues) if not runs.empty else []
+    report.figures += figures.load_sweep_figures(runs, _offsets_of(plan), out_dir / "figures")
     for g in plan.groups:
         name = f"{g.scene}-{g.workload}" + (f"-radio{g.radio}" if len({x.radio for x in plan.groups}) > 1 else "")
         write_json_atomic(out_dir / "placements" / f"{slug(name)}.json",

@@ -7,14 +7,18 @@ the model that predicts the simulator is an airtime model:
 1. **Links** as ns-3 computes them: ITU-R P.1411 loss (:class:`ItuModel`),
    the UE transmitting, noise -174 dBm/Hz + 10 log10(W) + 7 dB
    (ns-3's default RxNoiseFigure): -84.96 dBm at 160 MHz.
-2. **Served**: ns-3 detects a preamble only above -82 dBm
-   (``ThresholdPreambleDetectionModel``), so a UE below it never associates
-   and sends nothing; the calibration measures this threshold.
+2. **Served**: ns-3's ``ThresholdPreambleDetectionModel`` drops every frame
+   below -82 dBm or below 4 dB of SNR over the PPDU's width (at 160 MHz the
+   SNR rule binds: -80.96 dBm).  A UE below it never gets an ARP reply or a
+   BlockAck through, so it sends nothing; the calibration measures this
+   threshold.
 3. **MCS**: the fastest whose IdealWifiManager threshold the SNR meets
-   (:data:`optimizer.mcs.SNR_REQ_DB`); below MCS 0's threshold, MCS 0.
-4. **One access** of a station: AIFS and backoff (the contention overhead
-   ``x_N`` for N contending stations, calibrated on ns-3), then an A-MPDU
-   (:mod:`optimizer.mac80211ac`), SIFS and the BlockAck.
+   (:data:`optimizer.mcs.SNR_REQ_DB`); below MCS 0's threshold, MCS 0.  At
+   160 MHz only SNRs of 4.0-4.5 dB are served at MCS 0.
+4. **One access** of a station: AIFS, backoff and collisions (the
+   contention overhead ``x_N = a_N + b_N T`` for N contending stations whose
+   accesses last T, calibrated on ns-3: a collision wastes about one PPDU),
+   then an A-MPDU (:mod:`optimizer.mac80211ac`), SIFS and the BlockAck.
 5. **DCF sharing** (water-filling): every backlogged station wins the same
    number of accesses per second, lambda.  A saturated station sends a
    full A-MPDU per access and gets lambda * bits_full; an unsaturated one
@@ -84,9 +88,14 @@ class Queues:
 
 @dataclass(frozen=True)
 class Calibration:
-    """Constants measured on ns-3 by ``./vtopa calibrate``, and what they were made for."""
+    """Constants measured on ns-3 by ``./vtopa calibrate``, and what they were made for.
 
-    overhead_us: dict[int, float]
+    contention : {N: (base_us, per_ppdu)}: the contention overhead of one access with
+    N contending stations is base_us + per_ppdu x (the PPDU + SIFS + BlockAck airtime),
+    idle backoff plus collisions, which waste about one PPDU each.
+    """
+
+    contention: dict[int, tuple[float, float]]
     queue_start_s: float
     min_rx_dbm: float
     radio: dict[str, Any]
@@ -95,21 +104,26 @@ class Calibration:
     runs: list[dict[str, Any]] = field(default_factory=list)
     fit: dict[str, Any] = field(default_factory=dict)
 
-    def overhead(self, n: np.ndarray) -> np.ndarray:
-        """Contention overhead per access (us) for n contending stations: the measured
-        values, linear between them, and the last slope beyond the largest n measured."""
-        ns = np.array(sorted(self.overhead_us), float)
-        xs = np.array([self.overhead_us[int(k)] for k in ns])
+    def overhead(self, n: np.ndarray, access_us: np.ndarray) -> np.ndarray:
+        """Contention overhead per access (us) for n contending stations whose accesses
+        last ``access_us``: the measured coefficients, linear between station counts and
+        continued along the last two beyond the largest (broadcast n and access_us)."""
+        ns = np.array(sorted(self.contention), float)
+        coef = np.array([self.contention[int(k)] for k in ns])          # (K, 2)
         n = np.maximum(np.asarray(n, float), ns[0])
-        out = np.interp(n, ns, xs)
-        if len(ns) >= 2:
-            slope = (xs[-1] - xs[-2]) / (ns[-1] - ns[-2])
-            out = np.where(n > ns[-1], xs[-1] + slope * (n - ns[-1]), out)
-        return out
+        out = []
+        for c in (coef[:, 0], coef[:, 1]):
+            v = np.interp(n, ns, c)
+            if len(ns) >= 2:
+                slope = (c[-1] - c[-2]) / (ns[-1] - ns[-2])
+                v = np.where(n > ns[-1], c[-1] + slope * (n - ns[-1]), v)
+            out.append(v)
+        return np.maximum(out[0] + np.maximum(out[1], 0.0) * np.asarray(access_us, float), 0.0)
 
     def describe(self) -> dict[str, Any]:
         return {"source": self.source, "simulator": self.simulator, "radio": self.radio,
-                "overhead_us": {str(k): round(v, 3) for k, v in sorted(self.overhead_us.items())},
+                "contention": {str(k): {"base_us": round(a, 3), "per_ppdu": round(b, 5)}
+                               for k, (a, b) in sorted(self.contention.items())},
                 "queue_start_s": self.queue_start_s, "min_rx_dbm": self.min_rx_dbm}
 
     def to_dict(self) -> dict[str, Any]:
@@ -134,11 +148,13 @@ def calibration_from_dict(doc: Any, source: str = "<calibration>") -> Calibratio
     if not isinstance(doc, dict) or doc.get("format") != CALIBRATION_FORMAT:
         raise bad("format", f"expected {CALIBRATION_FORMAT!r}")
     try:
-        overhead = {int(k): float(v) for k, v in doc["overhead_us"].items()}
+        contention = {int(k): (float(v["base_us"]), float(v["per_ppdu"]))
+                      for k, v in doc["contention"].items()}
     except (KeyError, AttributeError, TypeError, ValueError):
-        raise bad("overhead_us", "expected {stations: microseconds}") from None
-    if not overhead or any(k < 1 or not math.isfinite(v) or v < 0 for k, v in overhead.items()):
-        raise bad("overhead_us", "expected positive station counts and finite overheads >= 0")
+        raise bad("contention", "expected {stations: {base_us, per_ppdu}}") from None
+    if not contention or any(k < 1 or not all(math.isfinite(x) for x in v)
+                             for k, v in contention.items()):
+        raise bad("contention", "expected station counts >= 1 and finite coefficients")
     for key in ("queue_start_s", "min_rx_dbm"):
         v = doc.get(key)
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
@@ -146,7 +162,7 @@ def calibration_from_dict(doc: Any, source: str = "<calibration>") -> Calibratio
     radio = doc.get("radio")
     if not isinstance(radio, dict) or any(k not in radio for k in RADIO_KEYS):
         raise bad("radio", f"expected an object with {', '.join(RADIO_KEYS)}")
-    return Calibration(overhead_us=overhead, queue_start_s=float(doc["queue_start_s"]),
+    return Calibration(contention=contention, queue_start_s=float(doc["queue_start_s"]),
                        min_rx_dbm=float(doc["min_rx_dbm"]), radio=dict(radio),
                        simulator=dict(doc.get("simulator") or {}), source=str(source),
                        runs=list(doc.get("runs") or []), fit=dict(doc.get("fit") or {}))
@@ -347,7 +363,10 @@ class AirtimeModel(ItuModel):
         mc = np.maximum(mcs, 0)
         tab = self.table
         n_cont = served.sum(axis=1)
-        x = cal.overhead(np.maximum(n_cont, 1))[:, None]
+        # collisions cost about the PPDUs on the channel: the contenders' mean full access
+        mean_access = (np.where(served, tab.full_us[mc], 0.0).sum(axis=1)
+                       / np.maximum(n_cont, 1))
+        x = cal.overhead(np.maximum(n_cont, 1), mean_access)[:, None]
         full = tab.full_us[mc] + x
         fixed = tab.fixed_us[mc] + x
         bits = tab.bits_full[mc]

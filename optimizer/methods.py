@@ -20,7 +20,7 @@ import numpy as np
 
 from . import pso as pso_mod
 from . import rltopa as rltopa_mod
-from .problem import TIE_COLUMNS, Problem, order
+from .problem import EVAL_CHUNK, TIE_COLUMNS, Problem, order
 
 
 @dataclass
@@ -56,24 +56,52 @@ def exhaustive(problem: Problem, seed: int = 0, **_: object) -> MethodResult:
     return MethodResult(best=best, ties=ties, evaluations=len(keys), all_keys=keys)
 
 
+#: PSO's start rule per link model: "random" (Table 1: stratified random valid positions)
+#: or "coarse" (the best of a scan of every COARSE_STRIDE-th valid position per axis).
+PSO_INIT = {"paper": "random", "itu": "random", "airtime": "coarse"}
+COARSE_STRIDE = 4
+
+
+def coarse_starts(problem: Problem, n: int, stride: int = COARSE_STRIDE
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """The n best valid positions of a scan of every ``stride``-th grid point along each
+    axis, and every position scanned: a start for searches on plateau-shaped fitness
+    (the airtime model's is a step function of the MCS vector)."""
+    nx, ny, nz = problem.grid.shape
+    ix, iy, iz = np.unravel_index(problem.valid_idx, (nx, ny, nz))
+    cand = problem.valid_idx[(ix % stride == 0) & (iy % stride == 0) & (iz % stride == 0)]
+    if cand.size == 0:
+        return cand, cand
+    keys = np.concatenate([problem.evaluate_indices(cand[s:s + EVAL_CHUNK]).keys()
+                           for s in range(0, len(cand), EVAL_CHUNK)])
+    return cand[order(keys)[:n]], cand
+
+
 def pso(problem: Problem, seed: int = 0, **options: object) -> MethodResult:
-    """Table 1's PSO; ``options`` override :data:`optimizer.pso.TABLE1`."""
+    """Table 1's PSO; ``options`` override :data:`optimizer.pso.TABLE1`, and ``init``
+    ("random" or "coarse", default by link model: :data:`PSO_INIT`) picks the starts."""
     opts = dict(pso_mod.TABLE1)
     opts.update({k: v for k, v in options.items() if k in opts})
+    init = str(options.get("init") or PSO_INIT.get(problem.model.name, "random"))
+    if init not in ("random", "coarse"):
+        raise ValueError(f"pso: init {init!r}: choose random or coarse")
     rng = np.random.default_rng(seed)
 
     def score(idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         ev = problem.evaluate_indices(idx)
         return ev.keys(), ev.perfect
 
+    starts, scanned = (coarse_starts(problem, int(opts["particles"])) if init == "coarse"
+                       else (None, np.zeros(0, np.int64)))
     res = pso_mod.optimise(problem.valid_idx, problem.grid.points, score,
-                           problem.snapper.snap, rng, **opts)
+                           problem.snapper.snap, rng, starts=starts, **opts)
     vidx = np.array(sorted(res.visited), dtype=np.int64)
     vkeys = np.array([res.visited[i] for i in vidx.tolist()])
     ties = _tied(vkeys, vidx, res.best_key)
-    return MethodResult(best=res.best_idx, ties=ties, evaluations=len(vidx),
+    return MethodResult(best=res.best_idx, ties=ties,
+                        evaluations=len(set(res.visited) | set(scanned.tolist())),
                         info={"iterations": res.iterations, "stopped_early": res.stopped_early,
-                              "options": opts})
+                              "init": init, "options": opts})
 
 
 def centroid(problem: Problem, seed: int = 0, **_: object) -> MethodResult:
@@ -124,7 +152,7 @@ METHODS: dict[str, Callable[..., MethodResult]] = {
 }
 #: The options each method takes, with their defaults (none for exhaustive and centroid).
 METHOD_OPTIONS: dict[str, dict[str, object]] = {
-    "pso": pso_mod.TABLE1,
+    "pso": {**pso_mod.TABLE1, "init": None},
     "exhaustive": {},
     "centroid": {},
     "rltopa": rltopa_mod.DEFAULTS,

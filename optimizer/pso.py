@@ -83,21 +83,26 @@ def optimise(valid_idx: np.ndarray, points_of: Callable[[np.ndarray], np.ndarray
              score: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
              snap: Callable[[np.ndarray], np.ndarray], rng: np.random.Generator,
              particles: int = 30, iterations: int = 100, w: float = 0.7, c1: float = 1.5,
-             c2: float = 1.5, patience: int = 10) -> PsoResult:
+             c2: float = 1.5, patience: int = 10, starts: np.ndarray | None = None) -> PsoResult:
     """Run the PSO of Algorithm 1 (lines 10-37) over the valid grid indices ``valid_idx``.
 
     points_of(idx) -> (m, 3) positions.  Particles start on distinct valid
-    positions drawn by ``rng``; initial velocities follow SPSO 2011: a
+    positions drawn by ``rng`` (or on ``starts``, distinct valid indices); initial velocities follow SPSO 2011: a
     random point of the valid set's bounding box minus the start, so the
     first moves explore the whole space.  Positions are scored once:
     ``visited`` caches every key.
     """
     n_p = min(particles, len(valid_idx))
-    # One start in each of n_p equal strata of the valid positions (x-major
-    # order), so the swarm begins spread over the whole search space.
-    edges = np.linspace(0, len(valid_idx), n_p + 1).astype(np.int64)
-    start = rng.integers(edges[:-1], np.maximum(edges[1:], edges[:-1] + 1))
-    idx = valid_idx[start]
+    if starts is not None and len(starts):
+        # given starts (e.g. the best of a coarse scan): the swarm begins there
+        idx = np.asarray(starts, np.int64)[:n_p]
+        n_p = len(idx)
+    else:
+        # One start in each of n_p equal strata of the valid positions (x-major
+        # order), so the swarm begins spread over the whole search space.
+        edges = np.linspace(0, len(valid_idx), n_p + 1).astype(np.int64)
+        start = rng.integers(edges[:-1], np.maximum(edges[1:], edges[:-1] + 1))
+        idx = valid_idx[start]
     pos = points_of(idx)
     lo, hi = bounds_of(valid_idx, points_of)
     vel = rng.uniform(lo, hi, size=(n_p, 3)) - pos

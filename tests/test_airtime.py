@@ -25,8 +25,11 @@ RADIO = {"standard": "802.11ac", "channel_width_mhz": 160, "guard_interval_ns": 
 
 
 def cal(**kw) -> Calibration:
-    doc = {"format": "vtopa-airtime-calibration/1", "overhead_us": {"1": 110.0, "2": 80.0,
-                                                                    "4": 70.0, "8": 75.0},
+    doc = {"format": "vtopa-airtime-calibration/1",
+           "contention": {"1": {"base_us": 110.0, "per_ppdu": 0.0},
+                          "2": {"base_us": 80.0, "per_ppdu": 0.1},
+                          "4": {"base_us": 70.0, "per_ppdu": 0.2},
+                          "8": {"base_us": 75.0, "per_ppdu": 0.4}},
            "queue_start_s": 0.2, "min_rx_dbm": -82.0, "radio": dict(RADIO),
            "simulator": {"ns3_version": "3.37", "simulator_id": "abc"}}
     doc.update(kw)
@@ -135,15 +138,18 @@ def test_calibration_round_trip_and_validation(tmp_path):
     path = tmp_path / "cal.json"
     path.write_text(json.dumps(c.to_dict()))
     back = load_calibration(path)
-    assert back.overhead_us == c.overhead_us and back.min_rx_dbm == c.min_rx_dbm
+    assert back.contention == c.contention and back.min_rx_dbm == c.min_rx_dbm
     assert back.queue_start_s == c.queue_start_s and back.radio == c.radio
-    # between and beyond the measured station counts
-    np.testing.assert_allclose(back.overhead([1, 3, 8, 10]), [110, 75, 75, 77.5])
+    # between and beyond the measured station counts, for 1000 us accesses
+    np.testing.assert_allclose(back.overhead(np.array([1, 3, 8, 10]), 1000.0),
+                               [110, 75 + 150, 75 + 400, 77.5 + 500])
     path.write_text("{not json")
     with pytest.raises(CalibrationError, match="cal.json.*calibrate"):
         load_calibration(path)
-    with pytest.raises(CalibrationError, match="overhead_us"):
-        cal(overhead_us={"0": 5})
+    with pytest.raises(CalibrationError, match="contention"):
+        cal(contention={"0": {"base_us": 5, "per_ppdu": 0}})
+    with pytest.raises(CalibrationError, match="contention"):
+        cal(contention={"2": 5})
     with pytest.raises(CalibrationError, match="min_rx_dbm"):
         cal(min_rx_dbm="low")
     with pytest.raises(CalibrationError, match="no airtime calibration"):

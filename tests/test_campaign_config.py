@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -16,14 +17,42 @@ def write(tmp_path, text: str, name: str = "c.yaml"):
     return path
 
 
-def test_default_campaign_is_the_papers_evaluation():
+def test_default_campaign_is_the_papers_evaluation_extended():
     c = default_campaign()
-    assert [w.name for w in c.workloads] == ["A", "B", "C"]
-    assert [p.name for p in c.positions] == ["optimal", "rltopa", "left", "right", "front", "back", "up"]
-    assert c.runs == 30
-    offsets = {p.name: p.offset for p in c.positions if p.kind == "offset"}
-    assert offsets == {"left": (0, -10, 0), "right": (0, 10, 0), "front": (10, 0, 0),
-                       "back": (-10, 0, 0), "up": (0, 0, 10)}
+    assert [w.name for w in c.workloads] == ["A", "B", "C", "A-x0.1", "A-x0.25", "A-x0.5", "A-x0.75"]
+    assert [w.scale for w in c.workloads][3:] == [0.1, 0.25, 0.5, 0.75]
+    names = [p.name for p in c.positions]
+    assert names[:8] == ["optimal", "vtopa-airtime", "rltopa", "left", "right", "front", "back", "up"]
+    assert c.runs == 10
+    airtime = c.positions[1]
+    assert (airtime.method, airtime.model, airtime.objective) == ("pso", "airtime",
+                                                                  "served-throughput")
+    offsets = {p.name: (p.base, p.offset) for p in c.positions if p.kind == "offset"}
+    for d, v in {"left": (0, -10, 0), "right": (0, 10, 0), "front": (10, 0, 0),
+                 "back": (-10, 0, 0), "up": (0, 0, 10)}.items():
+        assert offsets[d] == ("optimal", v)
+        assert offsets[f"airtime-{d}"] == ("vtopa-airtime", v)
+    # the shipped file says the same
+    f = load_campaign(Path(__file__).resolve().parent.parent / "campaigns" / "paper-porto.yaml")
+    assert f.resolved()["positions"] == c.resolved()["positions"]
+    assert [w.name for w in f.workloads] == [w.name for w in c.workloads]
+
+
+def test_load_scales_per_workload_and_its_errors(tmp_path):
+    scene = json.dumps(str(default_campaign().scenes[0]))
+    path = write(tmp_path, "format: vtopa-campaign/1\nscenes: [%s]\ncases: [A, B]\n"
+                 "load_scales: {B: [0.5, 2]}\n" % scene)
+    c = load_campaign(path)
+    assert [w.name for w in c.workloads] == ["A", "B-x0.5", "B-x2"]
+    bad = write(tmp_path, "format: vtopa-campaign/1\nscenes: [%s]\ncases: [A]\n"
+                "load_scales: {Z: [0.5]}\n" % scene, "bad.yaml")
+    with pytest.raises(CampaignError, match="load_scales.Z.*no such workload"):
+        load_campaign(bad)
+    # a command line that replaces the cases drops a sweep of cases it removed
+    c = resolve_campaign(parse_args(["--cases", "B", "--quick"]))
+    assert [w.name for w in c.workloads] == ["B"]
+    c = resolve_campaign(parse_args(["--cases", "A", "--quick"]))
+    assert [w.name for w in c.workloads] == ["A", "A-x0.1", "A-x0.25", "A-x0.5", "A-x0.75"]
 
 
 def test_quick_and_flags_override_the_file(tmp_path):

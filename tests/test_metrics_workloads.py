@@ -70,7 +70,7 @@ def test_load_scales_expand_every_workload_with_a_suffix():
     assert c.resolved()["load_scales"] == [0.25, 1.0]
     default = parse_campaign({"format": "vtopa-campaign/1", "cases": ["A", "B"]})
     assert [w.name for w in default.workloads] == ["A", "B"] and default.load_scales == [1.0]
-    assert [w.name for w in default_campaign().workloads] == ["A", "B", "C"]
+    assert [w.name for w in default_campaign().workloads][:3] == ["A", "B", "C"]
 
 
 def test_load_scales_multiply_the_demands_the_planner_and_the_runs_get():
