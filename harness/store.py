@@ -184,7 +184,11 @@ class ResultStore:
         two runners on one directory would both execute every missing run."""
         self.check_writable()
         path = self.root / LOCK_FILE
-        handle = open(path, "a+")
+        try:  # O_NOFOLLOW: a planted symlink must not make us write elsewhere
+            fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, FILE_MODE)
+        except OSError as exc:
+            raise _oserror(path, exc, "open the lock file (remove it if it is a link)") from exc
+        handle = os.fdopen(fd, "r+")
         try:
             fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:

@@ -718,3 +718,14 @@ def test_more_fuzz_findings_are_messages(tmp_path):
     with pytest.raises(SceneError) as err:
         load_scene(doc)
     assert len(str(err.value)) < 1000
+
+
+def test_lock_file_symlink_is_not_followed(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    victim = tmp_path / "victim"
+    victim.write_text("keep")
+    (out / ".lock").symlink_to(victim)
+    with pytest.raises(StoreError, match=r"\.lock: cannot open the lock file"):
+        ResultStore(out).lock()
+    assert victim.read_text() == "keep"
