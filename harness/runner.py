@@ -27,7 +27,7 @@ from .campaign import Campaign
 from .executors import LocalExecutor, DaskExecutor, Outcome
 from .ns3_install import POINTER_FILE, REPO_ROOT, installed_prefix
 from .plan import Plan, PlannedRun, canonical, make_plan, simulator_id
-from .store import ResultStore, StoreError, write_json_atomic
+from .store import ResultStore, StoreError, inside, write_json_atomic
 
 MANIFEST = "manifest.json"
 
@@ -160,7 +160,7 @@ def write_outputs(plan: Plan, store: ResultStore, out_dir: Path, report: Report)
     """Consolidated tables, figures and the optimiser's placements."""
     labelled = [(run, store.load_result(run.key)) for run in plan.runs if store.has_result(run.key)]
     runs, ues = aggregate.run_rows(labelled)
-    tables = out_dir / "tables"
+    tables = inside(out_dir, out_dir / "tables")  # not a link that leads out of --out
     tables.mkdir(parents=True, exist_ok=True)
     runs.to_csv(tables / "runs.csv", index=False)
     ues.to_csv(tables / "ues.csv", index=False)
@@ -191,7 +191,8 @@ def write_outputs(plan: Plan, store: ResultStore, out_dir: Path, report: Report)
     (tables / "results.md").write_text("\n".join(md))
     (tables / "improvement.md").write_text(aggregate.to_markdown(_compact_improvement(improvement)))
     (tables / "prediction.md").write_text(aggregate.to_markdown(prediction, ".2f"))
-    report.figures = figures.campaign_figures(runs, out_dir / "figures", ues) if not runs.empty else []
+    report.figures = (figures.campaign_figures(runs, inside(out_dir, out_dir / "figures"), ues)
+                      if not runs.empty else [])
     report.figures += figures.load_sweep_figures(runs, _offsets_of(plan), out_dir / "figures")
     for g in plan.groups:
         name = f"{g.scene}-{g.workload}" + (f"-radio{g.radio}" if len({x.radio for x in plan.groups}) > 1 else "")

@@ -221,7 +221,7 @@ class ResultStore:
     def quarantine(self, path: Path, why: str) -> None:
         """Move a stored file that failed verification aside (never delete it)."""
         stamp = dt.datetime.now().strftime("%Y%m%dT%H%M%S")
-        target = self.quarantine_dir / f"{path.parent.name}-{path.name}.{stamp}.{os.getpid()}"
+        target = inside(self.root, self.quarantine_dir / f"{path.parent.name}-{path.name}.{stamp}.{os.getpid()}")
         try:
             self.quarantine_dir.mkdir(parents=True, exist_ok=True)
             os.replace(path, target)

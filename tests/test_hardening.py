@@ -729,3 +729,20 @@ def test_lock_file_symlink_is_not_followed(tmp_path):
     with pytest.raises(StoreError, match=r"\.lock: cannot open the lock file"):
         ResultStore(out).lock()
     assert victim.read_text() == "keep"
+
+
+@pytest.mark.parametrize("folder", ["tables", "placements", "runs", "quarantine"])
+def test_a_symlinked_output_folder_does_not_lead_outside(tmp_path, folder):
+    out = tmp_path / "out"
+    out.mkdir()
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (out / folder).symlink_to(elsewhere, target_is_directory=True)
+    if folder == "quarantine":
+        _, ex, _ = run_fake(tmp_path, tmp_path / "out2")
+        (tmp_path / "out2" / "quarantine").symlink_to(elsewhere, target_is_directory=True)
+        (tmp_path / "out2" / "runs" / f"{ex.executed[0]}.json").write_text("{}")
+        out = tmp_path / "out2"
+    with pytest.raises(StoreError, match="outside the output directory"):
+        run_fake(tmp_path, out)
+    assert list(elsewhere.iterdir()) == []
