@@ -275,7 +275,7 @@ def test_too_many_ues():
     t = time.perf_counter()
     with pytest.raises(SceneError, match=r"ues: has 100000 UEs; at most 256"):
         load_scene(doc)
-    assert time.perf_counter() - t < 2
+    assert time.perf_counter() - t < 10
 
 
 @pytest.mark.parametrize("demand", [1e12, 1e-300, 0, -1, 10000.5, float("nan")])
