@@ -25,6 +25,8 @@ from typing import Any, Iterable
 import numpy as np
 import pandas as pd
 
+from optimizer.airtime import SERVED_SHARE, jain_index
+
 #: The paper's headline results (Section 5.2): improvement of VTOPA's
 #: position over the offsets, "up to", in % (throughput gain, delay reduction).
 PAPER_HEADLINES = {
@@ -41,7 +43,7 @@ PAPER_RLTOPA_HEADLINES = {
 PAPER_BY_REFERENCE = {"optimal": PAPER_HEADLINES, "rltopa": PAPER_RLTOPA_HEADLINES}
 
 #: A UE counts as served when it receives at least this share of its demand.
-SERVED_FRACTION = 0.1
+SERVED_FRACTION = SERVED_SHARE
 
 DELAY_FIELDS = ("mean_delay_ms", "p50_delay_ms", "p95_delay_ms")
 #: Counters that only newer results give (NaN for older ones).
@@ -86,11 +88,9 @@ def service_metrics(offered: np.ndarray, throughput: np.ndarray,
     if n == 0:
         return {"demand_ues": 0, "served_ues": 0, "jain_index": float("nan"),
                 "min_satisfaction": float("nan")}
-    squares = float(np.sum(x ** 2))
     # A relative tolerance: 5.85 of 58.5 Mbit/s is served, whatever the rounding.
     served = int(np.sum(x >= served_fraction * (1 - 1e-9)))
-    return {"demand_ues": n, "served_ues": served,
-            "jain_index": float(np.sum(x) ** 2 / (n * squares)) if squares > 0 else 0.0,
+    return {"demand_ues": n, "served_ues": served, "jain_index": float(jain_index(x)),
             "min_satisfaction": float(np.min(x))}
 
 
