@@ -5,8 +5,8 @@
 # 10 m left, right, front, back and up of VTOPA's), VTOPA with the airtime
 # model and the served-throughput objective, with its own five offsets; and
 # case A again at 0.1, 0.25, 0.5 and 0.75 of its demands (the load sweep).
-# 3 runs of 3 s per position (the paper: 30 runs; its run length is not given)
-# keep the whole campaign near 20 min on 2 cores; --runs 30 --duration 5 gives
+# 2 runs of 3 s per position (the paper: 30 runs; its run length is not given)
+# keep the whole campaign near 15 min on 2 idle cores; --runs 30 --duration 5 gives
 # the paper's count and this project's earlier run length.
 format: vtopa-campaign/1
 name: paper-porto
@@ -34,7 +34,7 @@ positions:
   - {name: airtime-up, from: vtopa-airtime, offset: [0, 0, 10]}
 offset_m: 10
 optimizer: {method: pso, model: paper, objective: paper, seed: 0}
-runs: 3
+runs: 2
 duration_s: 3.0
 warmup_s: 1.0
 timeout_s: 600

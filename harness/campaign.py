@@ -63,7 +63,7 @@ DEFAULT_CAMPAIGN: dict[str, Any] = {
                                  ("back", (-1, 0, 0)), ("up", (0, 0, 1))))],
     "offset_m": 10.0,
     "optimizer": {"method": "pso", "model": "paper", "objective": "paper", "seed": 0},
-    "runs": 3,
+    "runs": 2,
     "duration_s": 3.0,
     "warmup_s": 1.0,
     "radio": [{}],

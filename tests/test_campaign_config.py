@@ -23,7 +23,7 @@ def test_default_campaign_is_the_papers_evaluation_extended():
     assert [w.scale for w in c.workloads][3:] == [0.1, 0.25, 0.5, 0.75]
     names = [p.name for p in c.positions]
     assert names[:8] == ["optimal", "vtopa-airtime", "rltopa", "left", "right", "front", "back", "up"]
-    assert c.runs == 3 and c.duration_s == 3.0
+    assert c.runs == 2 and c.duration_s == 3.0
     airtime = c.positions[1]
     assert (airtime.method, airtime.model, airtime.objective) == ("pso", "airtime",
                                                                   "served-throughput")
