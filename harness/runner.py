@@ -46,12 +46,23 @@ class Report:
     figures: list[Path] = field(default_factory=list)
 
 
-def git_commit() -> dict[str, Any]:
+def git_commit(out_dir: Path | None = None) -> dict[str, Any]:
+    """The commit the results come from, and whether tracked files differ from it.
+    The output directory itself is left out: re-running into committed results
+    changes those files, not the code that made them."""
     def git(*args: str) -> str:
-        return subprocess.run(["git", *args], cwd=REPO_ROOT, capture_output=True, text=True).stdout.strip()
+        return subprocess.run(["git", *args], cwd=REPO_ROOT, capture_output=True, text=True).stdout
 
-    commit = git("rev-parse", "HEAD")
-    return {"commit": commit or None, "dirty": bool(git("status", "--porcelain", "--untracked-files=no"))}
+    commit = git("rev-parse", "HEAD").strip()
+    spec = ["--", "."]
+    if out_dir is not None:
+        try:
+            spec.append(f":(exclude){Path(out_dir).resolve().relative_to(REPO_ROOT.resolve()).as_posix()}")
+        except ValueError:
+            pass  # outside the clone: nothing to leave out
+    changed = [ln for ln in git("status", "--porcelain", "--untracked-files=no", *spec).splitlines() if ln]
+    return {"commit": commit or None, "dirty": bool(changed),
+            "changed": [line[3:] for line in changed[:10]]}
 
 
 def _ns3_info() -> dict[str, Any]:
@@ -273,7 +284,7 @@ def write_manifest(campaign: Campaign, plan: Plan | None, out_dir: Path, report:
     manifest = {
         "format": "vtopa-manifest/1",
         "campaign": campaign.resolved(),
-        "git": git_commit(),
+        "git": git_commit(out_dir),
         "ns3": _ns3_info(),
         "simulator_id": plan.simulator_id if plan else None,
         "optimiser": ({f"{g.scene}/{g.workload}/radio{g.radio}": {"positions": g.positions,

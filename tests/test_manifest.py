@@ -1,0 +1,32 @@
+"""The manifest's git record: re-running into committed results is not a dirty tree."""
+
+from __future__ import annotations
+
+import subprocess
+
+from harness.runner import REPO_ROOT, git_commit
+
+
+def test_output_directory_is_left_out_of_the_dirty_check(tmp_path):
+    clone = tmp_path / "clone"
+    subprocess.run(["git", "init", "-q", str(clone)], check=True)
+    (clone / "results" / "c").mkdir(parents=True)
+    (clone / "results" / "c" / "t.csv").write_text("a\n")
+    (clone / "code.py").write_text("x = 1\n")
+    git = ["git", "-C", str(clone), "-c", "user.name=t", "-c", "user.email=t@t"]
+    subprocess.run([*git, "add", "."], check=True)
+    subprocess.run([*git, "commit", "-q", "-m", "c"], check=True)
+    (clone / "results" / "c" / "t.csv").write_text("b\n")   # the campaign rewrote its table
+    import harness.runner as runner
+    saved = runner.REPO_ROOT
+    runner.REPO_ROOT = clone
+    try:
+        info = git_commit(clone / "results" / "c")
+        assert info["dirty"] is False and info["changed"] == []
+        assert git_commit()["dirty"] is True          # without the exclusion it is dirty
+        (clone / "code.py").write_text("x = 2\n")     # a code change is always dirty
+        info = git_commit(clone / "results" / "c")
+        assert info["dirty"] is True and info["changed"] == ["code.py"]
+    finally:
+        runner.REPO_ROOT = saved
+    assert runner.REPO_ROOT == REPO_ROOT
