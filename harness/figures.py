@@ -72,7 +72,7 @@ def _label(position: str, g: pd.DataFrame) -> str:
 def _save(fig, out: Path) -> list[Path]:
     paths = []
     for suffix in (".png", ".pdf"):
-        path = out.with_suffix(suffix)
+        path = out.with_name(out.name + suffix)   # names may hold dots (A-x0.25)
         fig.savefig(path, dpi=150, bbox_inches="tight")
         paths.append(path)
     plt.close(fig)

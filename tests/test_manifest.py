@@ -1,4 +1,5 @@
-"""The manifest's git record: re-running into committed results is not a dirty tree."""
+"""What a campaign writes beside its runs: the manifest's git record (re-running into
+committed results is not a dirty tree) and figure file names."""
 
 from __future__ import annotations
 
@@ -30,3 +31,17 @@ def test_output_directory_is_left_out_of_the_dirty_check(tmp_path):
     finally:
         runner.REPO_ROOT = saved
     assert runner.REPO_ROOT == REPO_ROOT
+
+
+def test_figure_names_keep_dots_of_workload_names(tmp_path):
+    """A-x0.25 and A-x0.5 must not both become A-x0.png."""
+    from harness.figures import _save, plt
+
+    paths = []
+    for name in ("porto-A-x0.25-service", "porto-A-x0.5-service"):
+        fig, _ = plt.subplots()
+        paths += _save(fig, tmp_path / name)
+    assert sorted(p.name for p in paths) == [
+        "porto-A-x0.25-service.pdf", "porto-A-x0.25-service.png",
+        "porto-A-x0.5-service.pdf", "porto-A-x0.5-service.png"]
+    assert all(p.is_file() for p in paths)
