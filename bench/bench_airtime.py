@@ -153,6 +153,9 @@ def summarise(df: pd.DataFrame) -> pd.DataFrame:
     pos = (df.groupby(["set", "scene", "load", "position"], sort=False)
            .agg(measured=("measured_mbps", "sum"), predicted=("predicted_mbps", "sum"),
                 paper=("paper_mbps", "sum")).reset_index())
+    # relative errors where ns-3 carried something (a position where nothing arrives,
+    # predicted as such, is counted by the served columns)
+    pos = pos[pos.measured > 0].copy()
     pos["agg_err"] = (pos.predicted - pos.measured).abs() / pos.measured
     pos["paper_err"] = (pos.paper - pos.measured).abs() / pos.measured
     served = df[df.measured_served]
@@ -238,17 +241,25 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--warmup", type=float, default=1.0, help="warm-up s per run (default 1)")
     ap.add_argument("-j", "--jobs", type=int, default=None, help="parallel runs (default: all cores)")
     ap.add_argument("-o", "--out", type=Path, default=RESULTS / "airtime.md")
+    ap.add_argument("--from-csv", type=Path, default=None,
+                    help="re-make the report from the per-UE rows of an earlier run "
+                         "(<out>-ues.csv) instead of running ns-3 again; the optimiser "
+                         "timing is measured anew")
     args = ap.parse_args(argv)
     cal = load_calibration()
     warnings = check_calibration(cal, AirtimeModel().mac, simulator_identity())
     for w in warnings:
         print(f"warning: {w}")
     t0 = time.perf_counter()
-    cases = porto_cases() + random_cases(args.scenes)
-    df = run_all(cases, args.duration, args.warmup, args.jobs)
-    wall = time.perf_counter() - t0
     stem = args.out.with_suffix("")
-    df.to_csv(stem.with_name(stem.name + "-ues.csv"), index=False)
+    if args.from_csv is not None:
+        df = pd.read_csv(args.from_csv)
+        wall = float("nan")
+    else:
+        cases = porto_cases() + random_cases(args.scenes)
+        df = run_all(cases, args.duration, args.warmup, args.jobs)
+        wall = time.perf_counter() - t0
+        df.to_csv(stem.with_name(stem.name + "-ues.csv"), index=False)
     png = figure(df, stem.with_name(stem.name + "-scatter.png"))
     from harness.aggregate import to_markdown
     table = summarise(df)
@@ -264,7 +275,9 @@ def main(argv: list[str] | None = None) -> int:
              f"Targets (issue 10): aggregate MAE <= 3 %, max <= 10 %; per-UE MAE <= 8 %; served "
              f"and MCS exact >= 99 %.", "",
              f"Figure: `{png.relative_to(ROOT)}`; data: `{stem.name}-ues.csv`.",
-             f"Wall time {wall / 60:.1f} min; warnings: {'; '.join(warnings) or 'none'}."]
+             (f"Wall time {wall / 60:.1f} min" if wall == wall else
+              f"Report re-made from `{args.from_csv}` (the ns-3 runs of an earlier invocation)")
+             + f"; warnings: {'; '.join(warnings) or 'none'}."]
     write_report(args.out.stem, lines, "./vtopa bench airtime " + " ".join(argv or sys.argv[1:]))
     return 0
 
