@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from pathlib import Path
 
@@ -135,25 +134,14 @@ def resolve_campaign(args: argparse.Namespace, scene_override: Path | None = Non
 
 
 def parse_demands(text: str) -> list[float]:
-    """--demands D1,D2,...: Mbit/s per UE in the scene's order; 0 or - sends nothing."""
-    values = []
-    for i, item in enumerate(text.split(",")):
-        item = item.strip()
-        if item == "-":
-            values.append(0.0)
-            continue
-        try:
-            v = float(item)
-        except ValueError:
-            raise CampaignError(f"--demands {text}: value {i + 1} ({item!r}) is not a number; give Mbit/s "
-                                "per UE in the scene's order, 0 or - for none, e.g. 20,20,0,5.5") from None
-        if not math.isfinite(v) or v < 0:
-            raise CampaignError(f"--demands {text}: value {i + 1} ({item}) must be a finite rate >= 0 "
-                                "in Mbit/s (0 or - for a UE that sends nothing)")
-        values.append(v)
-    if not any(values):
-        raise CampaignError(f"--demands {text}: every demand is 0; give at least one UE a rate in Mbit/s")
-    return values
+    """--demands D1,D2,...: Mbit/s per UE in the scene's order; 0 or - sends nothing
+    (the optimiser's parser, :func:`optimizer.cli.demand_list`)."""
+    from optimizer.cli import demand_list
+
+    try:
+        return demand_list(text)
+    except ValueError as exc:
+        raise CampaignError(str(exc)) from None
 
 
 def headline_view(headline: pd.DataFrame) -> pd.DataFrame:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 from pathlib import Path
@@ -110,23 +111,39 @@ def _xyz(flag: str, text: str) -> list[float]:
     return xyz
 
 
+def demand_list(text: str, flag: str = "--demands") -> list[float]:
+    """``D1,D2,...``: Mbit/s per UE in the scene's order, 0 or - for a UE that sends
+    nothing; ValueError naming the flag and the value otherwise."""
+    values = []
+    for i, item in enumerate(text.split(",")):
+        item = item.strip()
+        if item == "-":
+            values.append(0.0)
+            continue
+        try:
+            v = float(item)
+        except ValueError:
+            raise ValueError(f"{flag} {text}: value {i + 1} ({item!r}) is not a number; give Mbit/s "
+                             "per UE in the scene's order, 0 or - for none, e.g. 20,20,0,5.5") from None
+        if not math.isfinite(v) or v < 0:
+            raise ValueError(f"{flag} {text}: value {i + 1} ({item}) must be a finite rate >= 0 "
+                             "in Mbit/s (0 or - for a UE that sends nothing)")
+        if v > mcs.MAX_DEMAND_MBPS:
+            raise ValueError(f"{flag} {text}: value {i + 1} ({item}) exceeds "
+                             f"{mcs.MAX_DEMAND_MBPS:g} Mbit/s")
+        values.append(v)
+    if not any(values):
+        raise ValueError(f"{flag} {text}: every demand is 0; give at least one UE a rate in Mbit/s")
+    return values
+
+
 def parse_demands(text: str, ue_ids: list[str], flag: str = "--demands") -> dict[str, float]:
-    """``D1,D2,...`` (Mbit/s per UE in the scene's order; 0 = sends nothing) as {UE: Mbit/s}."""
-    try:
-        vals = [float(v) for v in text.split(",")]
-    except ValueError:
-        raise ValueError(f"{flag}: expected comma-separated numbers (Mbit/s), got {text!r}") from None
+    """:func:`demand_list` as {UE id: Mbit/s} for the scene's UEs (those with a demand)."""
+    vals = demand_list(text, flag)
     if len(vals) != len(ue_ids):
         raise ValueError(f"{flag}: {len(vals)} values for {len(ue_ids)} UEs "
                          f"({', '.join(ue_ids)}); give one per UE in order")
-    for uid, v in zip(ue_ids, vals):
-        if not (0.0 <= v <= mcs.MAX_DEMAND_MBPS):
-            raise ValueError(f"{flag}: {v:g} for {uid} must lie in [0, {mcs.MAX_DEMAND_MBPS:g}] "
-                             "Mbit/s")
-    out = {uid: v for uid, v in zip(ue_ids, vals) if v > 0}
-    if not out:
-        raise ValueError(f"{flag}: every demand is 0; give at least one UE a demand")
-    return out
+    return {uid: v for uid, v in zip(ue_ids, vals) if v > 0}
 
 
 def _demands(args: argparse.Namespace, scene) -> dict[str, float]:

@@ -230,3 +230,27 @@ def test_paper_objective_keys_unchanged_by_the_airtime_work():
 def _scene_obj(doc):
     from scenes import load_scene
     return load_scene(doc)
+
+
+def test_the_issue_command_prints_the_airtime_fields():
+    """./vtopa optimize scenes/porto.json --case A --model airtime --objective
+    served-throughput --json, and --at and --demands, as a user runs them."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parent.parent
+    base = [sys.executable, "-m", "optimizer", "scenes/porto.json", "--model", "airtime", "--json"]
+    for extra in (["--case", "A", "--objective", "served-throughput"],
+                  ["--case", "A", "--at", "86,54,53"],
+                  ["--demands", "10,10,10,10,-,5,5,5"]):
+        proc = subprocess.run(base + extra, cwd=repo, capture_output=True, text=True)
+        assert proc.returncode == 0, proc.stderr
+        doc = json.loads(proc.stdout)
+        assert {"aggregate_mbps", "served_count", "jain_index", "airtime"} <= set(doc)
+        assert {"load", "saturated_ues", "calibration"} <= set(doc["airtime"])
+        for u in doc["ues"]:
+            assert {"rate_mbps", "predicted_delay_ms", "served"} <= set(u)
+    assert [u["id"] for u in doc["ues"]] == ["UE1", "UE2", "UE3", "UE4", "UE6", "UE7", "UE8"]
+    bad = subprocess.run(base + ["--demands", "10,10"], cwd=repo, capture_output=True, text=True)
+    assert bad.returncode == 2 and "--demands" in bad.stderr and "8 UEs" in bad.stderr
