@@ -113,7 +113,7 @@ class Placement:
         tv = "-" if self.tied_visited is None else str(self.tied_visited)
         tt = "not counted (--count-ties)" if self.tied_total is None else str(self.tied_total)
         lines.append(f"tied optimal positions: {tv} found by the method, {tt} in the whole "
-                     f"search space (same R and LoS count)")
+                     f"search space (same first two criteria of the objective: for paper, R and LoS count)")
         for q in self.optimal_positions[:5]:
             lines.append(f"  ({q[0]:g}, {q[1]:g}, {q[2]:g})")
         rl = self.extra.get("rltopa")
