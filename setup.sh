@@ -2,10 +2,15 @@
 # Set up everything this project needs, doing only what is missing:
 #   1. Debian build dependencies (apt-get),
 #   2. the Python virtual environment .venv/ with the pinned requirements
-#      (requirements.txt, every version fixed by constraints.txt),
+#      (requirements.txt, every version fixed by constraints.txt); the
+#      packages pip must compile (cppyy-backend, CPyCppyy) are built once into
+#      $VTOPA_CACHE/wheels/<python>-<platform>/ and installed from there,
 #   3. ns-3 built from source into $VTOPA_CACHE (default ~/.cache/vtopa),
 #   4. the project's own ns-3 code (ns3-scripts/) built into build/ns3-scripts.
-# A second call finishes in seconds.
+# A second call finishes in seconds, and so does a second clone's first call
+# (it compiles nothing: every cache is outside the clone).
+# VTOPA_SETUP_TIMES=FILE appends each step's wall and CPU time to FILE
+# (./vtopa bench setup uses it).
 #
 # Options:
 #   --ns3-source PATH   build ns-3 from this tree or release tarball instead of
@@ -35,7 +40,23 @@ done
 say() { [ "$QUIET" = 1 ] || echo "$@"; }
 as_root() { if [ "$(id -u)" = 0 ]; then "$@"; else sudo "$@"; fi; }
 
+# Step times for ./vtopa bench setup: wall (microseconds) and the CPU time of
+# finished children (fields 16-17 of /proc/$$/stat, in clock ticks).
+TICKS="$(getconf CLK_TCK)"
+step_begin() {
+  STEP_NAME="$1"; STEP_T0="${EPOCHREALTIME/./}"
+  local st; read -ra st < "/proc/$$/stat"; STEP_C0=$(( st[15] + st[16] ))
+}
+step_end() {
+  [ -n "${VTOPA_SETUP_TIMES:-}" ] || return 0
+  local st; read -ra st < "/proc/$$/stat"
+  local now="${EPOCHREALTIME/./}"
+  printf '%s\t%s\t%s\t%s\n' "$STEP_NAME" $(( now - STEP_T0 )) \
+    $(( (st[15] + st[16] - STEP_C0) * 1000000 / TICKS )) "$now" >> "$VTOPA_SETUP_TIMES"
+}
+
 # ---- 1. Debian packages ----------------------------------------------------
+step_begin "Debian packages (check, install if missing)"
 DEB_PACKAGES=(cmake ninja-build g++ ccache pkg-config python3-dev python3-venv
               nlohmann-json3-dev libsqlite3-dev libxml2-dev dpkg-dev bzip2 xz-utils)
 missing=()
@@ -69,16 +90,38 @@ if [ -z "${VTOPA_NS3_SOURCE:-}" ] && ! grep -rqsE '^(deb-src|Types:.*deb-src)' /
   as_root apt-get update -qq
   APT_UPDATED=1
 fi
+step_end
 
 # ---- 2. Python virtual environment ------------------------------------------
 PYTHON="${PYTHON:-python3}"
+CACHE="${VTOPA_CACHE:-$HOME/.cache/vtopa}"
 stamp=".venv/.requirements.sha256"
 want="$(cat requirements.txt constraints.txt | sha256sum | cut -d' ' -f1)"
 if [ ! -x .venv/bin/python ] || [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
   echo "setup: creating .venv with the pinned requirements (a few minutes the first time)"
+  step_begin "venv (python -m venv, pip upgrade)"
   [ -x .venv/bin/python ] || "$PYTHON" -m venv .venv
   .venv/bin/python -m pip install -q --upgrade pip
-  .venv/bin/python -m pip install -q -r requirements.txt -c constraints.txt
+  step_end
+  # Packages that come only as source: built once per Python and platform,
+  # then every clone installs the wheel (pip's own cache may be off or pruned).
+  WHEELS="$CACHE/wheels/$(.venv/bin/python -c 'import sys, sysconfig; print(f"cp{sys.version_info[0]}{sys.version_info[1]}-{sysconfig.get_platform()}")')"
+  mkdir -p "$WHEELS"
+  for name in cppyy-backend CPyCppyy; do
+    pin="$(grep -iE "^${name}==" constraints.txt || true)"
+    [ -n "$pin" ] || continue
+    file="$(echo "${pin%%==*}" | tr '-' '_')-${pin##*==}-"
+    shopt -s nocaseglob nullglob; built=("$WHEELS/$file"*.whl); shopt -u nocaseglob nullglob
+    if [ ${#built[@]} -eq 0 ]; then
+      echo "setup: compiling $pin into a wheel, once for this machine (3-4 min for CPyCppyy)"
+      step_begin "pip wheel $pin (compile)"
+      .venv/bin/python -m pip wheel -q --no-deps --find-links "$WHEELS" -w "$WHEELS" -c constraints.txt "$pin"
+      step_end
+    fi
+  done
+  step_begin "pip install -r requirements.txt (wheels: download, unpack)"
+  .venv/bin/python -m pip install -q --find-links "$WHEELS" -r requirements.txt -c constraints.txt
+  step_end
   echo "$want" > "$stamp"
 else
   say "setup: .venv up to date"
@@ -88,4 +131,6 @@ fi
 export PYTHONPATH="$ROOT${PYTHONPATH:+:$PYTHONPATH}"
 BUILD_ARGS=("${NS3_ARGS[@]}")
 [ "$QUIET" = 1 ] && BUILD_ARGS+=(--quiet)
+step_begin "ns-3 and ns3-scripts (python -m harness build)"
 .venv/bin/python -m harness build "${BUILD_ARGS[@]}"
+step_end

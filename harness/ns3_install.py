@@ -17,19 +17,27 @@ package fetched with ``apt-get source`` and checked against its ``.dsc``.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import fcntl
 import hashlib
 import json
 import os
+import platform
 import re
+import resource
 import shutil
 import subprocess
 import sys
 import tarfile
 import time
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
-#: Modules the project needs; ns-3 adds what they depend on.
+#: Modules the project needs; ns-3 adds what they depend on (antenna, bridge,
+#: energy, spectrum, stats, traffic-control).  The scenario (ns3-scripts/)
+#: includes headers of exactly these; flow-monitor is no longer used (the
+#: scenario counts packets with its own TrafficLedger).
 NS3_MODULES = (
     "core",
     "network",
@@ -38,12 +46,18 @@ NS3_MODULES = (
     "mobility",
     "propagation",
     "wifi",
-    "flow-monitor",
 )
-BUILD_PROFILE = "optimized"
+#: ns-3's "release" profile: -O3, no -march=native (portable across x86-64).
+BUILD_PROFILE = "release"
+#: Source files per unity (jumbo) translation unit; 0 switches unity builds off.
+#: Measured in bench/results/setup.md; needs the patch of _patch_for_unity.
+UNITY_BATCH = 8
 #: Bump when the build recipe changes in a way that changes the install.
-RECIPE_VERSION = 2
+RECIPE_VERSION = 3
 MARKER = "vtopa-ns3.json"
+LOCK_NAME = ".ns3-build.lock"
+#: The measured cold build (bench/results/setup.md), for the progress message.
+MEASURED_BUILD = "about 12 min on 2 idle cores from an empty ccache"
 REPO_ROOT = Path(__file__).resolve().parent.parent
 #: Where the clone records which ns-3 install it was set up against.
 POINTER_FILE = REPO_ROOT / "build" / "ns3.json"
@@ -54,6 +68,7 @@ class BuildError(RuntimeError):
 
 
 def cache_root() -> Path:
+    """Where installs, ccache, downloads and logs live ($VTOPA_CACHE)."""
     return Path(os.environ.get("VTOPA_CACHE", Path.home() / ".cache" / "vtopa")).expanduser()
 
 
@@ -207,9 +222,16 @@ def compiler_id() -> str:
 
 
 def build_options() -> dict:
+    """Everything of the recipe that changes the binaries (hashed into the key)."""
     return {
         "modules": list(NS3_MODULES),
         "profile": BUILD_PROFILE,
+        # What the compiled code may assume of the CPU: the platform's
+        # baseline, never the build machine's own (-march=native is off).
+        "native": False,
+        "machine": platform.machine(),
+        "cxxflags": os.environ.get("CXXFLAGS", ""),
+        "unity_batch": UNITY_BATCH,
         "python_bindings": True,
         "examples": False,
         "tests": False,
@@ -219,15 +241,18 @@ def build_options() -> dict:
 
 
 def install_key(source: Source, options: dict) -> str:
+    """Short hash of the source and the options: the install's name in the cache."""
     blob = json.dumps({"source": source.sha256, "version": source.version, **options}, sort_keys=True)
     return hashlib.sha256(blob.encode()).hexdigest()[:12]
 
 
 def prefix_for(source: Source, options: dict) -> Path:
+    """The install directory for this source and options."""
     return cache_root() / f"ns-{source.version}-{install_key(source, options)}"
 
 
 def read_marker(prefix: Path) -> dict | None:
+    """The finished install's description, or None if ``prefix`` is no finished install."""
     marker = prefix / MARKER
     if not marker.is_file():
         return None
@@ -284,8 +309,158 @@ def _run_logged(cmd: list[str], log, cwd: Path, env: dict, progress: bool = Fals
     return proc.wait()
 
 
+#: ns-3.37's log.h names every file's log component ``g_log``; in a unity
+#: build several files share one translation unit, so with logging compiled
+#: out (the release profile) each gets a unique name instead.
+_LOG_DEFINE = (
+    "#define NS_LOG_COMPONENT_DEFINE(name)                                                              \\\n"
+    "    static ns3::LogComponent g_log = ns3::LogComponent(name, __FILE__)"
+)
+_LOG_DEFINE_UNITY = (
+    "#define NS_LOG_UNITY_CAT2(a, b) a##b\n"
+    "#define NS_LOG_UNITY_CAT(a, b) NS_LOG_UNITY_CAT2(a, b)\n"
+    "#ifdef NS3_LOG_ENABLE\n" + _LOG_DEFINE + "\n#else\n"
+    "#define NS_LOG_COMPONENT_DEFINE(name)                                                              \\\n"
+    "    static ns3::LogComponent NS_LOG_UNITY_CAT(g_log_, __COUNTER__) = ns3::LogComponent(name, __FILE__)\n"
+    "#endif"
+)
+#: The one place outside the log macros that reads ``g_log`` (only to decide
+#: whether to compute a value that is logged; never true with logging off).
+_HE_PHY_GLOG = "if (g_log.IsEnabled(ns3::LOG_FUNCTION))"
+_HE_PHY_UNITY = ("#ifdef NS3_LOG_ENABLE\n    if (g_log.IsEnabled(ns3::LOG_FUNCTION))\n"
+                 "#else\n    if (false)\n#endif")
+
+
+#: Files that define a file-local helper of the same name as another file of
+#: their module (or specialise a template after a neighbour instantiated it):
+#: each is compiled on its own.  Found by compiling every unity unit of
+#: ns-3.37; see docs/setup.md.
+UNITY_EXCLUDED = {
+    "network": ("src/network/utils/mac16-address.cc", "src/network/utils/mac64-address.cc"),
+    "stats": ("src/stats/model/sqlite-output.cc",),
+    "traffic-control": ("src/traffic-control/model/codel-queue-disc.cc",),
+    "test": ("src/test/ns3tc/fq-cobalt-queue-disc-test-suite.cc", "src/test/ns3tc/fq-pie-queue-disc-test-suite.cc"),
+}
+
+
+def _unity_exclusions_cmake() -> str:
+    """CMake that marks UNITY_EXCLUDED files SKIP_UNITY_BUILD_INCLUSION, for
+    the end of ns-3's top-level CMakeLists.txt (every module known by then)."""
+    lines = ["", "# Added by VTOPA's set-up (harness/ns3_install.py): files that cannot share",
+             "# a unity translation unit with their neighbours."]
+    for module, files in UNITY_EXCLUDED.items():
+        lines += [f"if(TARGET lib{module}-obj OR TARGET lib{module})",
+                  f"  set_source_files_properties({' '.join(files)} DIRECTORY src/{module}",
+                  "                              PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)",
+                  "endif()"]
+    return "\n".join(lines) + "\n"
+
+
+def _patch_for_unity(tree: Path) -> bool:
+    """Make the tree build as unity translation units; False if this ns-3's
+    sources are not the ones the patch knows (then build without unity)."""
+    log_h = tree / "src" / "core" / "model" / "log.h"
+    he_phy = tree / "src" / "wifi" / "model" / "he" / "he-phy.cc"
+    version = (tree / "VERSION").read_text().strip() if (tree / "VERSION").is_file() else ""
+    if version != "3.37" or not log_h.is_file() or _LOG_DEFINE not in log_h.read_text():
+        return False
+    log_h.write_text(log_h.read_text().replace(_LOG_DEFINE, _LOG_DEFINE_UNITY))
+    if he_phy.is_file():
+        he_phy.write_text(he_phy.read_text().replace(_HE_PHY_GLOG, _HE_PHY_UNITY))
+    with open(tree / "CMakeLists.txt", "a") as cmakelists:
+        cmakelists.write(_unity_exclusions_cmake())
+    return True
+
+
+def record_step(name: str, wall_s: float, cpu_s: float) -> None:
+    """Append a set-up step's wall and CPU time to ``$VTOPA_SETUP_TIMES`` (if
+    set), the file bench/bench_setup.py reads; same format as setup.sh's."""
+    path = os.environ.get("VTOPA_SETUP_TIMES")
+    if path:
+        with open(path, "a") as handle:
+            handle.write(f"{name}\t{round(wall_s * 1e6)}\t{round(cpu_s * 1e6)}\t{round(time.time() * 1e6)}\n")
+
+
+def children_cpu() -> float:
+    """User + system CPU seconds of this process's finished children."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+@contextlib.contextmanager
+def build_lock(root: Path | None = None) -> Iterator[None]:
+    """Hold the cache's build lock (``fcntl.flock`` on ``.ns3-build.lock``).
+
+    Only the holder creates or deletes staging and build directories, so two
+    set-ups (two clones, CI and a session) never delete each other's.  A
+    second one waits; the kernel drops the lock if the holder dies."""
+    root = root or cache_root()
+    root.mkdir(parents=True, exist_ok=True)
+    with open(root / LOCK_NAME, "a+") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.seek(0)
+            holder = handle.read().strip() or "another process"
+            print(f"ns-3: waiting for another set-up that is building into {root} ({holder}; "
+                  f"lock {root / LOCK_NAME}) ...", flush=True)
+            fcntl.flock(handle, fcntl.LOCK_EX)
+        handle.seek(0)
+        handle.truncate()
+        handle.write(f"pid {os.getpid()} since {time.strftime('%H:%M:%S')}\n")
+        handle.flush()
+        try:
+            yield
+        finally:
+            handle.seek(0)
+            handle.truncate()
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def install_once(prefix: Path, build: Callable[[], Path], rebuild: bool = False) -> tuple[Path, bool]:
+    """The finished install at ``prefix``, calling ``build`` under the build
+    lock if there is none; returns (prefix, whether this call built it).  A
+    set-up that waited for another one's build reuses it (unless ``rebuild``)."""
+    if not rebuild and read_marker(prefix) is not None:
+        return prefix, False
+    with build_lock(prefix.parent):
+        if not rebuild and read_marker(prefix) is not None:
+            print(f"ns-3: {prefix.name} was built by the other set-up meanwhile; using it", flush=True)
+            return prefix, False
+        return build(), True
+
+
+def _relative_pkgconfig(staging: Path, prefix: Path) -> None:
+    """Point ns-3's pkg-config files at their own location (``${pcfiledir}``)
+    rather than at ``prefix``, so that a moved or restored cache still works
+    (the libraries' run paths are ``$ORIGIN`` and the CMake files relative)."""
+    for pc in (staging / "lib" / "pkgconfig").glob("*.pc"):
+        pc.write_text(pc.read_text().replace(f'"{prefix}/', '"${pcfiledir}/../../').replace(f"{prefix}/", "${pcfiledir}/../../"))
+
+
+def publish(staging: Path, prefix: Path, marker: dict) -> None:
+    """Write the marker into a finished staging directory and rename it into
+    place: until then no reader takes ``prefix`` for a finished install."""
+    if not staging.is_dir():
+        raise BuildError(f"{staging}: the staging directory vanished during the build; "
+                         "was the cache deleted by hand?")
+    (staging / MARKER).write_text(json.dumps(marker, indent=2) + "\n")
+    if prefix.exists():
+        shutil.rmtree(prefix)
+    staging.rename(prefix)
+
+
+def _timed_step(name: str, cmd: list[str], log, cwd: Path, env: dict, progress: bool = False) -> int:
+    """Run one build step through ``_run_logged`` and record its wall/CPU time."""
+    wall, cpu = time.monotonic(), children_cpu()
+    code = _run_logged(cmd, log, cwd, env, progress)
+    record_step(name, time.monotonic() - wall, children_cpu() - cpu)
+    return code
+
+
 def build_ns3(source: Source, options: dict, jobs: int) -> Path:
-    """Configure, build and install ns-3 into its cache prefix; return it."""
+    """Configure, build and install ns-3 into its cache prefix; return it.
+    Call it holding ``build_lock`` (``install_once`` does)."""
     prefix = prefix_for(source, options)
     staging = prefix.with_name(prefix.name + ".partial")
     work = cache_root() / "build" / prefix.name
@@ -307,34 +482,46 @@ def build_ns3(source: Source, options: dict, jobs: int) -> Path:
     env.setdefault("CCACHE_SLOPPINESS", "pch_defines,time_macros,include_file_mtime,include_file_ctime")
 
     started = time.time()
+    steps_done: dict[str, float] = {}
     print(f"ns-3 {source.version}: building into {prefix} with {jobs} jobs "
-          f"(log: {log_path}); about 20-30 min on 2 cores from an empty ccache", flush=True)
+          f"(log: {log_path}); {MEASURED_BUILD}, longer on a loaded machine", flush=True)
     with open(log_path, "w") as log:
+        wall, cpu = time.monotonic(), children_cpu()
         tree = _unpack(source, work / "src")
+        unity = bool(options.get("unity_batch")) and _patch_for_unity(tree)
+        if options.get("unity_batch") and not unity:
+            print(f"ns-3 {source.version}: not ns-3.37's sources, so no unity build (slower)", flush=True)
+        record_step("ns-3 unpack", time.monotonic() - wall, children_cpu() - cpu)
         build_dir = work / "cmake-build"
         configure = [
             "cmake", "-S", str(tree), "-B", str(build_dir), "-G", "Ninja",
             "-DCMAKE_BUILD_TYPE=release",
-            f"-DNS3_NATIVE_OPTIMIZATIONS={'ON' if options['profile'] == 'optimized' else 'OFF'}",
+            f"-DNS3_NATIVE_OPTIMIZATIONS={'ON' if options.get('native') else 'OFF'}",
             f"-DNS3_ENABLED_MODULES={';'.join(options['modules'])}",
             "-DNS3_EXAMPLES=OFF", "-DNS3_TESTS=OFF",
             "-DNS3_PYTHON_BINDINGS=ON",
+            # ns-3's default; it precompiles the standard library headers.
+            "-DNS3_PRECOMPILE_HEADERS=ON",
+            f"-DCMAKE_UNITY_BUILD={'ON' if unity else 'OFF'}",
+            f"-DCMAKE_UNITY_BUILD_BATCH_SIZE={options.get('unity_batch') or 8}",
             # Relative: installed under the prefix (staging dir included).
             "-DNS3_BINDINGS_INSTALL_DIR=lib/python",
             f"-DPython3_EXECUTABLE={sys.executable}",
             "-DNS3_WARNINGS_AS_ERRORS=OFF",
             "-DNS3_GTK3=OFF", "-DNS3_VISUALIZER=OFF",
             f"-DCMAKE_INSTALL_PREFIX={prefix}",
-            # The installed libraries find each other without LD_LIBRARY_PATH.
-            f"-DCMAKE_INSTALL_RPATH={prefix}/lib",
+            # The installed libraries find each other without LD_LIBRARY_PATH,
+            # wherever the cache directory is moved.
+            "-DCMAKE_INSTALL_RPATH=$ORIGIN",
         ]
         steps = [
-            (configure, False),
-            (["cmake", "--build", str(build_dir), "-j", str(jobs)], True),
-            (["cmake", "--install", str(build_dir), "--prefix", str(staging)], False),
+            ("ns-3 configure", configure, False),
+            ("ns-3 compile", ["cmake", "--build", str(build_dir), "-j", str(jobs)], True),
+            ("ns-3 install", ["cmake", "--install", str(build_dir), "--prefix", str(staging)], False),
         ]
-        for cmd, progress in steps:
-            if _run_logged(cmd, log, tree, env, progress) != 0:
+        for name, cmd, progress in steps:
+            step_wall = time.monotonic()
+            if _timed_step(name, cmd, log, tree, env, progress) != 0:
                 log.flush()
                 shutil.rmtree(staging, ignore_errors=True)
                 raise BuildError(
@@ -342,6 +529,8 @@ def build_ns3(source: Source, options: dict, jobs: int) -> Path:
                     f"---- first error ----\n{first_error(log_path.read_text(errors='replace'))}\n---------------------\n"
                     f"Full log: {log_path}\nNothing was installed; the next run starts this build again."
                 )
+            steps_done[name] = round(time.monotonic() - step_wall, 1)
+    _relative_pkgconfig(staging, prefix)
     # Installed bindings expect the installed libraries one level up.
     if not (staging / "lib" / "python" / "ns" / "__init__.py").is_file():
         shutil.rmtree(staging, ignore_errors=True)
@@ -351,14 +540,13 @@ def build_ns3(source: Source, options: dict, jobs: int) -> Path:
         "key": install_key(source, options),
         "source": {"kind": source.kind, "path": str(source.path), "sha256": source.sha256, **source.origin},
         "options": options,
+        "unity_build": unity,
         "build_seconds": round(time.time() - started, 1),
+        "step_seconds": steps_done,
         "jobs": jobs,
         "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }
-    (staging / MARKER).write_text(json.dumps(marker, indent=2) + "\n")
-    if prefix.exists():
-        shutil.rmtree(prefix)
-    staging.rename(prefix)
+    publish(staging, prefix, marker)
     shutil.rmtree(work, ignore_errors=True)
     print(f"ns-3 {source.version}: installed in {prefix} ({marker['build_seconds'] / 60:.1f} min)", flush=True)
     return prefix
@@ -368,12 +556,13 @@ def ensure_ns3(user_source: str | None = None, jobs: int | None = None, rebuild:
                quiet: bool = False) -> Path:
     """Return the prefix of a finished ns-3 install, building it if needed,
     and record it in ``build/ns3.json`` for the rest of the project."""
+    wall, cpu = time.monotonic(), children_cpu()
     source = resolve_source(user_source or os.environ.get("VTOPA_NS3_SOURCE"))
     options = build_options()
+    record_step("ns-3 source (apt-get source, checksums)", time.monotonic() - wall, children_cpu() - cpu)
     prefix = prefix_for(source, options)
-    if rebuild or read_marker(prefix) is None:
-        prefix = build_ns3(source, options, jobs or os.cpu_count() or 1)
-    elif not quiet:
+    prefix, built = install_once(prefix, lambda: build_ns3(source, options, jobs or os.cpu_count() or 1), rebuild)
+    if not built and not quiet:
         print(f"ns-3 {source.version}: found in cache {prefix}", flush=True)
     POINTER_FILE.parent.mkdir(parents=True, exist_ok=True)
     tmp = POINTER_FILE.with_suffix(".tmp")

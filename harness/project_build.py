@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import os
 import subprocess
+import time
 from pathlib import Path
 
-from .ns3_install import REPO_ROOT, BuildError, first_error
+from .ns3_install import REPO_ROOT, BuildError, cache_root, children_cpu, first_error, record_step
 
 SCRIPTS_SOURCE = REPO_ROOT / "ns3-scripts"
 SCRIPTS_BUILD = REPO_ROOT / "build" / "ns3-scripts"
@@ -41,6 +42,7 @@ def _configured_prefix() -> str | None:
 
 def build_scripts(ns3_prefix: Path, jobs: int | None = None, quiet: bool = False) -> Path:
     """Configure (when needed) and build ns3-scripts; return the scenario binary."""
+    wall, cpu = time.monotonic(), children_cpu()
     if _configured_prefix() != str(ns3_prefix):
         if not quiet:
             print(f"ns3-scripts: configuring against {ns3_prefix}", flush=True)
@@ -48,14 +50,25 @@ def build_scripts(ns3_prefix: Path, jobs: int | None = None, quiet: bool = False
               f"-DCMAKE_PREFIX_PATH={ns3_prefix}", "-DCMAKE_BUILD_TYPE=Release",
               "-DCMAKE_CXX_COMPILER_LAUNCHER=ccache"], "configure")
     _run(["cmake", "--build", str(SCRIPTS_BUILD), "-j", str(jobs or os.cpu_count() or 1)], "build")
+    record_step("ns3-scripts configure + build", time.monotonic() - wall, children_cpu() - cpu)
     binary = SCRIPTS_BUILD / SCENARIO_NAME
     if not quiet:
         print(f"ns3-scripts: {binary} is up to date", flush=True)
     return binary
 
 
+def _ccache_env() -> dict:
+    """ccache in the shared cache, with paths relative to the clone, so that a
+    second clone of the project gets hits for every file: no compiling."""
+    env = dict(os.environ)
+    env.setdefault("CCACHE_DIR", str(cache_root() / "ccache"))
+    env.setdefault("CCACHE_BASEDIR", str(REPO_ROOT))
+    env.setdefault("CCACHE_NOHASHDIR", "1")
+    return env
+
+
 def _run(cmd: list[str], step: str) -> None:
-    proc = subprocess.run(cmd, capture_output=True, text=True)
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=_ccache_env())
     if proc.returncode != 0:
         log = SCRIPTS_BUILD / f"{step}.log"
         log.parent.mkdir(parents=True, exist_ok=True)
