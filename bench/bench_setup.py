@@ -54,24 +54,21 @@ class Step:
 
 
 class MachineSampler(threading.Thread):
-    """Samples /proc/stat (busy jiffies of every process) and /proc/loadavg
-    every few seconds, so each step can be given the machine's load."""
+    """Appends a line of /proc/stat's CPU counters and the 1-min load average
+    to ``machine.tsv`` every few seconds (the format of a shell loop of
+    ``date +%s.%N``, ``head -1 /proc/stat``, ``/proc/loadavg``), so each step
+    can be given the machine's load, also when the report is made later."""
 
-    def __init__(self, interval: float = 5.0) -> None:
+    def __init__(self, path: Path, interval: float = 5.0) -> None:
         super().__init__(daemon=True)
-        self.interval = interval
-        self.samples: list[tuple[float, float, float]] = []  # (time, busy seconds so far, load1)
+        self.path, self.interval = path, interval
         self._stop = threading.Event()
 
-    @staticmethod
-    def _busy_seconds() -> float:
-        fields = [int(x) for x in Path("/proc/stat").read_text().splitlines()[0].split()[1:]]
-        idle = fields[3] + fields[4]  # idle + iowait
-        return (sum(fields[:8]) - idle) / os.sysconf("SC_CLK_TCK")
-
     def sample(self) -> None:
-        load1 = float(Path("/proc/loadavg").read_text().split()[0])
-        self.samples.append((time.time(), self._busy_seconds(), load1))
+        counters = Path("/proc/stat").read_text().splitlines()[0].split()[1:]
+        load1 = Path("/proc/loadavg").read_text().split()[0]
+        with open(self.path, "a") as handle:
+            handle.write(f"{time.time():.3f} {' '.join(counters)} {load1}\n")
 
     def run(self) -> None:
         while not self._stop.is_set():
@@ -83,13 +80,29 @@ class MachineSampler(threading.Thread):
         self.join()
         self.sample()
 
-    def annotate(self, step: Step) -> None:
-        """Mean busy cores (all processes) and the mean load1 during the step."""
-        start = step.end - step.wall_s
-        inside = [s for s in self.samples if start - self.interval <= s[0] <= step.end + self.interval]
-        if len(inside) >= 2 and inside[-1][0] > inside[0][0]:
-            step.busy_cores = (inside[-1][1] - inside[0][1]) / (inside[-1][0] - inside[0][0])
-            step.load1 = sum(s[2] for s in inside) / len(inside)
+
+def read_samples(path: Path) -> list[tuple[float, float, float]]:
+    """(time, busy CPU seconds of the whole machine so far, load1) per sample."""
+    samples = []
+    if path.is_file():
+        tick = os.sysconf("SC_CLK_TCK")
+        for line in path.read_text().splitlines():
+            fields = line.split()
+            if len(fields) < 10:
+                continue
+            counters = [int(x) for x in fields[1:-1]][:8]
+            busy = sum(counters) - counters[3] - counters[4]  # all but idle and iowait
+            samples.append((float(fields[0]), busy / tick, float(fields[-1])))
+    return samples
+
+
+def annotate(step: Step, samples: list[tuple[float, float, float]], slack: float = 6.0) -> None:
+    """Mean busy cores (every process) and mean load1 during the step."""
+    start = step.end - step.wall_s
+    inside = [s for s in samples if start - slack <= s[0] <= step.end + slack]
+    if len(inside) >= 2 and inside[-1][0] > inside[0][0]:
+        step.busy_cores = (inside[-1][1] - inside[0][1]) / (inside[-1][0] - inside[0][0])
+        step.load1 = sum(s[2] for s in inside) / len(inside)
 
 
 def copy_clone(dest: Path) -> None:
@@ -111,7 +124,8 @@ def children_cpu() -> float:
 
 
 def run_timed(phase: str, name: str, cmd: list[str], cwd: Path, env: dict, log: Path) -> tuple[Step, str]:
-    """Run ``cmd`` (output to ``log`` and echoed), return its Step and output."""
+    """Run ``cmd`` (output to ``log`` and echoed), return its Step and output;
+    the step is also appended to ``$VTOPA_SETUP_TIMES`` of ``env``."""
     print(f"== {phase}: {name}: {' '.join(cmd)}", flush=True)
     wall, cpu = time.monotonic(), children_cpu()
     with open(log, "w") as handle:
@@ -122,6 +136,8 @@ def run_timed(phase: str, name: str, cmd: list[str], cwd: Path, env: dict, log: 
             sys.stdout.write("   " + line)
         code = proc.wait()
     step = Step(phase, name, time.monotonic() - wall, children_cpu() - cpu, time.time())
+    with open(env["VTOPA_SETUP_TIMES"], "a") as handle:
+        handle.write(f"{name}\t{round(step.wall_s * 1e6)}\t{round(step.cpu_s * 1e6)}\t{round(step.end * 1e6)}\n")
     if code != 0:
         raise SystemExit(f"bench setup: {name} failed (exit {code}); see {log}")
     return step, log.read_text(errors="replace")
@@ -144,107 +160,149 @@ def ccache_stats(env: dict) -> dict[str, int]:
     return {key: int(stats.get(key, 0)) for key in ("direct_cache_hit", "preprocessed_cache_hit", "cache_miss")}
 
 
-def setup_once(phase: str, clone: Path, env: dict, work: Path, jobs: int, with_tests: bool) -> tuple[list[Step], str]:
-    """./setup.sh (and optionally the tests) in ``clone``; the steps it recorded."""
-    times = work / f"{phase}.times"
-    times.unlink(missing_ok=True)
-    env = dict(env, VTOPA_SETUP_TIMES=str(times))
-    total, output = run_timed(phase, "./setup.sh, in all", ["./setup.sh", "--jobs", str(jobs)], clone, env, work / f"{phase}-setup.log")
-    steps = read_times(times, phase) + [total]
+def setup_once(phase: str, clone: Path, env: dict, work: Path, jobs: int, with_tests: bool) -> str:
+    """./setup.sh (and optionally the tests) in ``clone``; returns setup's output.
+    Every step lands in ``WORKDIR/<phase>.times``."""
+    env = dict(env, VTOPA_SETUP_TIMES=str(work / f"{phase}.times"))
+    _, output = run_timed(phase, "./setup.sh, in all", ["./setup.sh", "--jobs", str(jobs)], clone, env,
+                          work / f"{phase}-setup.log")
     if with_tests:
-        test, test_out = run_timed(phase, "./vtopa test -q", ["./vtopa", "test", "-q"], clone, env, work / f"{phase}-test.log")
-        summary = [line for line in test_out.splitlines() if re.search(r"\d+ passed|failed|error", line)]
-        test.name += f" ({summary[-1].strip('= ') if summary else 'no summary'})"
-        steps.append(test)
-    return steps, output
+        # setup.sh runs again first (quiet, a second): its lines are not the cold set-up's.
+        quiet = dict(env, VTOPA_SETUP_TIMES=str(work / f"{phase}-test-setup.times"))
+        run_timed(phase, "./vtopa test -q", ["./vtopa", "test", "-q"], clone, quiet, work / f"{phase}-test.log")
+        with open(env["VTOPA_SETUP_TIMES"], "a") as handle:
+            handle.write((work / f"{phase}-test-setup.times").read_text().splitlines()[-1] + "\n")
+    return output
 
 
 def fmt_s(seconds: float) -> str:
     return f"{seconds / 60:.1f} min" if seconds >= 90 else f"{seconds:.1f} s"
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--workdir", required=True, type=Path,
-                        help="scratch directory for the clones and the throw-away caches (must not exist or be empty)")
-    parser.add_argument("--tests", action="store_true", help="also run ./vtopa test -q in the first clone")
-    parser.add_argument("--jobs", type=int, default=os.cpu_count(), help="compile jobs (default: all cores)")
-    args = parser.parse_args()
-    work = args.workdir.resolve()
-    if work.exists() and any(work.iterdir()):
-        raise SystemExit(f"bench setup: {work} is not empty; give a new or empty --workdir (caches must start empty)")
-    work.mkdir(parents=True, exist_ok=True)
-    cache = work / "cache"
-    env = dict(os.environ, VTOPA_CACHE=str(cache), CCACHE_DIR=str(work / "ccache"),
-               PIP_CACHE_DIR=str(work / "pip-cache"))
-    for key in ("VIRTUAL_ENV", "PYTHONPATH", "VTOPA_NS3_PREFIX", "VTOPA_SCENARIO"):
-        env.pop(key, None)
-    env["PATH"] = os.pathsep.join(p for p in env.get("PATH", "").split(os.pathsep) if "/.venv/" not in p)
-
-    sampler = MachineSampler()
-    sampler.start()
-    started = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
-    cold_clone, warm_clone = work / "clone", work / "clone2"
-    copy_clone(cold_clone)
-    cold, _ = setup_once("cold", cold_clone, env, work, args.jobs, args.tests)
-
-    copy_clone(warm_clone)
+def second_clone(work: Path, env: dict, jobs: int) -> None:
+    """A new clone on the same caches; records in second-clone.json what it compiled."""
+    clone = work / "clone2"
+    copy_clone(clone)
     before = ccache_stats(env)
-    warm, warm_out = setup_once("second clone", warm_clone, env, work, args.jobs, False)
+    output = setup_once("second clone", clone, env, work, jobs, False)
     after = ccache_stats(env)
-    sampler.stop()
-    for step in cold + warm:
-        sampler.annotate(step)
+    facts = {
+        "ccache_misses": after["cache_miss"] - before["cache_miss"],
+        "ccache_hits": sum(after[k] - before[k] for k in ("direct_cache_hit", "preprocessed_cache_hit")),
+        "wheels_built": len(re.findall(r"compiling .* into a wheel|Building wheel", output)),
+        "ns3_built": "building into" in output,
+    }
+    (work / "second-clone.json").write_text(json.dumps(facts, indent=2) + "\n")
 
-    misses = after["cache_miss"] - before["cache_miss"]
-    hits = sum(after[k] - before[k] for k in ("direct_cache_hit", "preprocessed_cache_hit"))
-    wheel_builds = len(re.findall(r"compiling .* into a wheel|Building wheel", warm_out))
-    ns3_built = "building into" in warm_out
-    marker = json.loads((cold_clone / "build" / "ns3.json").read_text())
 
-    rows = [
-        ["phase", "step", "wall_s", "cpu_s", "cpu_per_wall", "machine_busy_cores", "load1"],
-        *[[s.phase, s.name, f"{s.wall_s:.1f}", f"{s.cpu_s:.1f}", f"{s.cpu_s / s.wall_s:.2f}" if s.wall_s else "",
-           f"{s.busy_cores:.2f}", f"{s.load1:.2f}"] for s in cold + warm],
-    ]
+#: How setup.sh's own steps begin (the harness's sub-steps are indented).
+TOP_LEVEL = ("Debian", "venv", "pip ", "ns-3 and")
+
+
+def report(work: Path, jobs: int, command: str) -> None:
+    """bench/results/setup.md and setup.csv from what WORKDIR holds."""
+    samples = read_samples(work / "machine.tsv")
+    steps = []
+    for phase in ("cold", "second clone"):
+        phase_steps = read_times(work / f"{phase}.times", phase)
+        top = [s for s in phase_steps if s.name.startswith(TOP_LEVEL)]
+        if top and not any(s.name.startswith("./setup.sh") for s in phase_steps):
+            # A run whose in-all line was not recorded: the sum of setup.sh's own steps.
+            phase_steps.append(Step(phase, "./setup.sh, in all (sum of its steps)", sum(s.wall_s for s in top),
+                                    sum(s.cpu_s for s in top), max(s.end for s in top)))
+        steps += phase_steps
+    for step in steps:
+        annotate(step, samples)
+    rows = [["phase", "step", "wall_s", "cpu_s", "cpu_per_wall", "machine_busy_cores", "load1"]]
+    rows += [[s.phase, s.name, f"{s.wall_s:.1f}", f"{s.cpu_s:.1f}", f"{s.cpu_s / s.wall_s:.2f}" if s.wall_s else "",
+              f"{s.busy_cores:.2f}", f"{s.load1:.2f}"] for s in steps]
     csv_path = RESULTS / "setup.csv"
     csv_path.parent.mkdir(parents=True, exist_ok=True)
     with open(csv_path, "w", newline="") as handle:
         csv.writer(handle).writerows(rows)
 
+    pointer = work / "clone" / "build" / "ns3.json"
+    marker = json.loads(pointer.read_text()) if pointer.is_file() else {"options": {}}
+    options = marker["options"]
     cores = os.cpu_count()
+    started = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime(min(s.end - s.wall_s for s in steps))) if steps else "?"
+    compiler = subprocess.run(["c++", "--version"], capture_output=True, text=True).stdout.splitlines()[0]
     lines = [
         "# Set-up benchmark: from empty caches, and a second clone",
         "",
-        f"Machine: {cores} cores, {platform.machine()}, Python {platform.python_version()}, "
-        f"{subprocess.run(['c++', '--version'], capture_output=True, text=True).stdout.splitlines()[0]}; "
-        f"started {started}; {args.jobs} compile jobs; run under `nice -n {os.nice(0)}`.",
-        f"ns-3 {marker.get('version')}, install `{Path(marker['prefix']).name}`: modules "
-        f"{', '.join(marker['options']['modules'])} (+ dependencies), profile {marker['options']['profile']}, "
-        f"native {marker['options']['native']}, unity build {marker.get('unity_build')} "
-        f"(batch {marker['options'].get('unity_batch')}), precompiled headers on.",
+        f"Machine: {cores} cores, {platform.machine()}, Python {platform.python_version()}, {compiler}; "
+        f"started {started}; {jobs} compile jobs; run under `nice -n 19` beside other people's work.",
+        f"ns-3 {marker.get('version')}, install `{Path(marker.get('prefix', '?')).name}`: modules "
+        f"{', '.join(options.get('modules', []))} (+ dependencies), profile {options.get('profile')}, "
+        f"-march=native {'on' if options.get('native') else 'off'}, unity build {marker.get('unity_build')} "
+        f"({options.get('unity_batch')} files per unit), precompiled headers on.",
         "",
-        "CPU is the user + system time of the step's own processes; *machine busy* is how many of the",
+        "CPU is the user + system time of the step's own processes. *Machine busy* is how many of the",
         f"{cores} cores the whole machine (every process, ours and other people's) kept busy during the",
-        "step, from /proc/stat: where it is near the core count while our CPU/wall is lower, other work",
-        "slowed the step down, and the CPU time is the better figure to compare.",
+        "step (/proc/stat); where it is near the core count while our CPU / wall is well below it,",
+        "other work slowed the step down and its CPU time is the figure to compare.",
         "",
         "| phase | step | wall | CPU (user+sys) | CPU / wall | machine busy (cores) | load avg (1 min) |",
         "|---|---|---|---|---|---|---|",
     ]
-    for s in cold + warm:
-        indent = "" if s.name.startswith("./") or s.name.startswith("ns-3 and") else "&nbsp;&nbsp;"
+    for s in steps:
+        indent = "" if s.name.startswith(("./", *TOP_LEVEL)) else "&nbsp;&nbsp;"
         lines.append(f"| {s.phase} | {indent}{s.name} | {fmt_s(s.wall_s)} | {fmt_s(s.cpu_s)} | "
                      f"{s.cpu_s / s.wall_s:.2f} | {s.busy_cores:.2f} | {s.load1:.2f} |")
-    lines += [
-        "",
-        f"Second clone (same caches, new .venv and build/): ccache {hits} hits and {misses} misses "
-        f"(a miss is a compiler run), {wheel_builds} wheels built by pip, ns-3 "
-        f"{'BUILT AGAIN' if ns3_built else 'taken from the cache'}: "
-        f"{'nothing compiled' if misses == 0 and wheel_builds == 0 and not ns3_built else 'SOMETHING WAS COMPILED'}.",
-    ]
-    write_report("setup", lines, "nice -n 19 ./vtopa bench setup --workdir DIR" + (" --tests" if args.tests else ""))
+    test_log = work / "cold-test.log"
+    if test_log.is_file():
+        summary = [line.strip("= ") for line in test_log.read_text(errors="replace").splitlines()
+                   if re.search(r"\d+ (passed|failed)", line)]
+        lines += ["", f"Test suite of the cold clone: {summary[-1] if summary else 'no pytest summary (interrupted?)'}."]
+    facts_path = work / "second-clone.json"
+    if facts_path.is_file():
+        facts = json.loads(facts_path.read_text())
+        nothing = facts["ccache_misses"] == 0 and facts["wheels_built"] == 0 and not facts["ns3_built"]
+        lines += ["", f"Second clone (same caches, its own new .venv and build/): ccache {facts['ccache_hits']} hits "
+                  f"and {facts['ccache_misses']} misses (a miss is a compiler run), {facts['wheels_built']} wheels "
+                  f"built by pip, ns-3 {'BUILT AGAIN' if facts['ns3_built'] else 'taken from the cache'}: "
+                  f"{'nothing compiled' if nothing else 'SOMETHING WAS COMPILED'}."]
+    else:
+        lines += ["", "Second clone: not run."]
+    write_report("setup", lines, command)
     print(f"(csv: {csv_path}; delete {work} when done)")
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--workdir", required=True, type=Path,
+                        help="scratch directory for the clones and the throw-away caches (new or empty)")
+    parser.add_argument("--tests", action="store_true", help="also run ./vtopa test -q in the first clone")
+    parser.add_argument("--jobs", type=int, default=os.cpu_count(), help="compile jobs (default: all cores)")
+    parser.add_argument("--report-only", action="store_true",
+                        help="only write the table from what an earlier (perhaps interrupted) run left in --workdir")
+    parser.add_argument("--second-clone-only", action="store_true",
+                        help="only the second-clone step, on the caches an earlier run left in --workdir")
+    args = parser.parse_args()
+    work = args.workdir.resolve()
+    command = "nice -n 19 ./vtopa bench setup --workdir DIR" + (" --tests" if args.tests else "")
+    env = dict(os.environ, VTOPA_CACHE=str(work / "cache"), CCACHE_DIR=str(work / "ccache"),
+               PIP_CACHE_DIR=str(work / "pip-cache"))
+    for key in ("VIRTUAL_ENV", "PYTHONPATH", "VTOPA_NS3_PREFIX", "VTOPA_SCENARIO"):
+        env.pop(key, None)
+    env["PATH"] = os.pathsep.join(p for p in env.get("PATH", "").split(os.pathsep) if "/.venv/" not in p)
+    if args.report_only:
+        report(work, args.jobs, command)
+        return 0
+    if not args.second_clone_only:
+        if work.exists() and any(work.iterdir()):
+            raise SystemExit(f"bench setup: {work} is not empty; give a new or empty --workdir (caches must start empty)")
+        work.mkdir(parents=True, exist_ok=True)
+    sampler = MachineSampler(work / "machine.tsv")
+    sampler.start()
+    try:
+        if not args.second_clone_only:
+            copy_clone(work / "clone")
+            setup_once("cold", work / "clone", env, work, args.jobs, args.tests)
+        second_clone(work, env, args.jobs)
+    finally:
+        sampler.stop()
+    report(work, args.jobs, command)
     return 0
 
 

@@ -381,10 +381,11 @@ def record_step(name: str, wall_s: float, cpu_s: float) -> None:
             handle.write(f"{name}\t{round(wall_s * 1e6)}\t{round(cpu_s * 1e6)}\t{round(time.time() * 1e6)}\n")
 
 
-def children_cpu() -> float:
-    """User + system CPU seconds of this process's finished children."""
-    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return usage.ru_utime + usage.ru_stime
+def cpu_seconds() -> float:
+    """User + system CPU seconds of this process and its finished children
+    (a step's CPU time is the difference; unpacking runs in-process)."""
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
 
 
 @contextlib.contextmanager
@@ -452,9 +453,9 @@ def publish(staging: Path, prefix: Path, marker: dict) -> None:
 
 def _timed_step(name: str, cmd: list[str], log, cwd: Path, env: dict, progress: bool = False) -> int:
     """Run one build step through ``_run_logged`` and record its wall/CPU time."""
-    wall, cpu = time.monotonic(), children_cpu()
+    wall, cpu = time.monotonic(), cpu_seconds()
     code = _run_logged(cmd, log, cwd, env, progress)
-    record_step(name, time.monotonic() - wall, children_cpu() - cpu)
+    record_step(name, time.monotonic() - wall, cpu_seconds() - cpu)
     return code
 
 
@@ -486,12 +487,12 @@ def build_ns3(source: Source, options: dict, jobs: int) -> Path:
     print(f"ns-3 {source.version}: building into {prefix} with {jobs} jobs "
           f"(log: {log_path}); {MEASURED_BUILD}, longer on a loaded machine", flush=True)
     with open(log_path, "w") as log:
-        wall, cpu = time.monotonic(), children_cpu()
+        wall, cpu = time.monotonic(), cpu_seconds()
         tree = _unpack(source, work / "src")
         unity = bool(options.get("unity_batch")) and _patch_for_unity(tree)
         if options.get("unity_batch") and not unity:
             print(f"ns-3 {source.version}: not ns-3.37's sources, so no unity build (slower)", flush=True)
-        record_step("ns-3 unpack", time.monotonic() - wall, children_cpu() - cpu)
+        record_step("ns-3 unpack", time.monotonic() - wall, cpu_seconds() - cpu)
         build_dir = work / "cmake-build"
         configure = [
             "cmake", "-S", str(tree), "-B", str(build_dir), "-G", "Ninja",
@@ -556,10 +557,10 @@ def ensure_ns3(user_source: str | None = None, jobs: int | None = None, rebuild:
                quiet: bool = False) -> Path:
     """Return the prefix of a finished ns-3 install, building it if needed,
     and record it in ``build/ns3.json`` for the rest of the project."""
-    wall, cpu = time.monotonic(), children_cpu()
+    wall, cpu = time.monotonic(), cpu_seconds()
     source = resolve_source(user_source or os.environ.get("VTOPA_NS3_SOURCE"))
     options = build_options()
-    record_step("ns-3 source (apt-get source, checksums)", time.monotonic() - wall, children_cpu() - cpu)
+    record_step("ns-3 source (apt-get source, checksums)", time.monotonic() - wall, cpu_seconds() - cpu)
     prefix = prefix_for(source, options)
     prefix, built = install_once(prefix, lambda: build_ns3(source, options, jobs or os.cpu_count() or 1), rebuild)
     if not built and not quiet:

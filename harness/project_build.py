@@ -12,7 +12,7 @@ import subprocess
 import time
 from pathlib import Path
 
-from .ns3_install import REPO_ROOT, BuildError, cache_root, children_cpu, first_error, record_step
+from .ns3_install import REPO_ROOT, BuildError, cache_root, cpu_seconds, first_error, record_step
 
 SCRIPTS_SOURCE = REPO_ROOT / "ns3-scripts"
 SCRIPTS_BUILD = REPO_ROOT / "build" / "ns3-scripts"
@@ -42,7 +42,7 @@ def _configured_prefix() -> str | None:
 
 def build_scripts(ns3_prefix: Path, jobs: int | None = None, quiet: bool = False) -> Path:
     """Configure (when needed) and build ns3-scripts; return the scenario binary."""
-    wall, cpu = time.monotonic(), children_cpu()
+    wall, cpu = time.monotonic(), cpu_seconds()
     if _configured_prefix() != str(ns3_prefix):
         if not quiet:
             print(f"ns3-scripts: configuring against {ns3_prefix}", flush=True)
@@ -50,7 +50,7 @@ def build_scripts(ns3_prefix: Path, jobs: int | None = None, quiet: bool = False
               f"-DCMAKE_PREFIX_PATH={ns3_prefix}", "-DCMAKE_BUILD_TYPE=Release",
               "-DCMAKE_CXX_COMPILER_LAUNCHER=ccache"], "configure")
     _run(["cmake", "--build", str(SCRIPTS_BUILD), "-j", str(jobs or os.cpu_count() or 1)], "build")
-    record_step("ns3-scripts configure + build", time.monotonic() - wall, children_cpu() - cpu)
+    record_step("ns3-scripts configure + build", time.monotonic() - wall, cpu_seconds() - cpu)
     binary = SCRIPTS_BUILD / SCENARIO_NAME
     if not quiet:
         print(f"ns3-scripts: {binary} is up to date", flush=True)
