@@ -37,7 +37,8 @@ as_root() { if [ "$(id -u)" = 0 ]; then "$@"; else sudo "$@"; fi; }
 
 # ---- 1. Debian packages ----------------------------------------------------
 DEB_PACKAGES=(cmake ninja-build g++ ccache pkg-config python3-dev python3-venv
-              nlohmann-json3-dev libsqlite3-dev libxml2-dev dpkg-dev bzip2 xz-utils)
+              nlohmann-json3-dev libsqlite3-dev libxml2-dev dpkg-dev bzip2 xz-utils
+              chromium chromium-driver)
 missing=()
 for pkg in "${DEB_PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || missing+=("$pkg")
