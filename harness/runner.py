@@ -27,6 +27,7 @@ from .campaign import Campaign
 from .executors import LocalExecutor, DaskExecutor, Outcome
 from .ns3_install import POINTER_FILE, REPO_ROOT, installed_prefix
 from .plan import Plan, PlannedRun, canonical, make_plan, simulator_id
+from .report import after_campaign
 from .store import ResultStore, StoreError, inside, write_json_atomic
 
 MANIFEST = "manifest.json"
@@ -316,6 +317,7 @@ def run_campaign(campaign: Campaign, out_dir: Path, executor: LocalExecutor | Da
     store.lock()  # a clear error if the directory is read-only or another runner uses it
     try:
         _run_locked(campaign, out_dir, executor, store, report, started, show_progress, log, command, prune)
+        after_campaign(out_dir, report, log)  # the HTML report; a failure there only warns
     finally:
         store.unlock()
     return report

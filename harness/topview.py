@@ -1,0 +1,142 @@
+"""The top view of one UAV position as a small SVG: buildings, UEs, the UAV and
+its link to each UE, solid for line of sight and dashed for none (so that the
+two stay apart in grey-scale print too), y pointing up as in the optimiser's
+figure.  Written by hand, not by matplotlib: a few kB per position, the same
+bytes for the same input, and no fonts or images to embed."""
+
+from __future__ import annotations
+
+import math
+from html import escape
+from typing import Any, Sequence
+
+#: Drawing area (px) of the longer venue side, and the margins around it.
+SIZE_PX = 360.0
+MARGIN = {"left": 44.0, "right": 14.0, "top": 30.0, "bottom": 86.0}
+LOS_COLOUR = "#1b7837"
+NLOS_COLOUR = "#b2182b"
+
+
+def _nice_step(span: float) -> float:
+    """A tick step of 1, 2 or 5 times a power of ten giving 4-8 ticks."""
+    raw = span / 5.0
+    power = 10.0 ** math.floor(math.log10(raw)) if raw > 0 else 1.0
+    for factor in (1.0, 2.0, 5.0, 10.0):
+        if raw <= factor * power:
+            return factor * power
+    return 10.0 * power
+
+
+def _f(v: float) -> str:
+    """A coordinate with at most one decimal (stable bytes for stable input)."""
+    text = f"{v:.1f}"
+    return text[:-2] if text.endswith(".0") else text
+
+
+def top_view_svg(scene: dict[str, Any], uav: Sequence[float], ues: Sequence[dict[str, Any]],
+                 title: str) -> str:
+    """The SVG document of one position.
+
+    scene: a vtopa-scene/1 document (venue, buildings with bottom/top corners);
+    uav: (x, y, z) in m; ues: dicts with ``id``, ``position`` (x, y, z) and ``los``
+    (True, False, or None when no result says).
+    """
+    (x0, x1), (y0, y1) = scene["venue"]["x"], scene["venue"]["y"]
+    scale = SIZE_PX / max(x1 - x0, y1 - y0, 1e-9)
+    w, h = (x1 - x0) * scale, (y1 - y0) * scale
+    width, height = MARGIN["left"] + w + MARGIN["right"], MARGIN["top"] + h + MARGIN["bottom"]
+
+    def px(x: float) -> str:
+        return _f(MARGIN["left"] + (x - x0) * scale)
+
+    def py(y: float) -> str:  # y up: the venue's y1 is at the top
+        return _f(MARGIN["top"] + (y1 - y) * scale)
+
+    out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{_f(width)}" height="{_f(height)}" '
+           f'viewBox="0 0 {_f(width)} {_f(height)}" font-family="sans-serif" font-size="10">',
+           f"<title>{escape(title)}</title>",
+           '<rect width="100%" height="100%" fill="white"/>',
+           f'<text x="{_f(width / 2)}" y="16" text-anchor="middle" font-size="11">{escape(title)}</text>',
+           f'<rect x="{px(x0)}" y="{py(y1)}" width="{_f(w)}" height="{_f(h)}" fill="none" stroke="#444"/>']
+    step = _nice_step(max(x1 - x0, y1 - y0))
+    ticks = [x0 + i * step for i in range(int((x1 - x0) / step + 1e-9) + 1)]
+    for x in ticks:
+        out.append(f'<line x1="{px(x)}" y1="{py(y0)}" x2="{px(x)}" y2="{_f(float(py(y0)) + 4)}" stroke="#444"/>'
+                   f'<text x="{px(x)}" y="{_f(float(py(y0)) + 14)}" text-anchor="middle">{x:g}</text>')
+    for y in [y0 + i * step for i in range(int((y1 - y0) / step + 1e-9) + 1)]:
+        out.append(f'<line x1="{_f(float(px(x0)) - 4)}" y1="{py(y)}" x2="{px(x0)}" y2="{py(y)}" stroke="#444"/>'
+                   f'<text x="{_f(float(px(x0)) - 6)}" y="{_f(float(py(y)) + 3)}" text-anchor="end">{y:g}</text>')
+    out.append(f'<text x="{_f(MARGIN["left"] + w / 2)}" y="{_f(MARGIN["top"] + h + 28)}" '
+               'text-anchor="middle">x (m)</text>')
+    out.append(f'<text x="12" y="{_f(MARGIN["top"] + h / 2)}" text-anchor="middle" '
+               f'transform="rotate(-90 12 {_f(MARGIN["top"] + h / 2)})">y (m)</text>')
+    for b in scene.get("buildings", []):
+        pts = " ".join(f"{px(c[0])},{py(c[1])}" for c in b["bottom_corners"])
+        top = max(c[2] for c in b["top_corners"])
+        cx, cy = inside_point(b["bottom_corners"])
+        out.append(f'<polygon points="{pts}" fill="#c8c8c8" stroke="#404040" stroke-width="1.2"/>'
+                   f'<text x="{px(cx)}" y="{py(cy)}" text-anchor="middle" fill="#303030">'
+                   f'{escape(str(b["id"]))} {top:g} m</text>')
+    ux, uy = float(uav[0]), float(uav[1])
+    for u in ues:
+        x, y = u["position"][0], u["position"][1]
+        los = u.get("los")
+        colour = "#777777" if los is None else LOS_COLOUR if los else NLOS_COLOUR
+        dash = "" if los else ' stroke-dasharray="5 3"'
+        out.append(f'<line x1="{px(ux)}" y1="{py(uy)}" x2="{px(x)}" y2="{py(y)}" stroke="{colour}" '
+                   f'stroke-width="1.4"{dash}><title>{escape(str(u["id"]))}: '
+                   f'{"unknown" if los is None else "LoS" if los else "NLoS"}</title></line>')
+    for u in ues:
+        x, y = u["position"][0], u["position"][1]
+        los = u.get("los")
+        colour = "#777777" if los is None else LOS_COLOUR if los else NLOS_COLOUR
+        shape = (f'<circle cx="{px(x)}" cy="{py(y)}" r="4" fill="{colour}" stroke="black" stroke-width="0.6"/>'
+                 if los or los is None else
+                 f'<rect x="{_f(float(px(x)) - 3.5)}" y="{_f(float(py(y)) - 3.5)}" width="7" height="7" '
+                 f'fill="{colour}" stroke="black" stroke-width="0.6"/>')
+        out.append(shape + f'<text x="{_f(float(px(x)) + 6)}" y="{_f(float(py(y)) - 5)}">'
+                   f'{escape(str(u["id"]))}</text>')
+    star = _star(float(px(ux)), float(py(uy)), 9.0)
+    out.append(f'<polygon points="{star}" fill="#f1a340" stroke="black" stroke-width="0.8"/>')
+    # Legend under the axes: it covers nothing.
+    ly = MARGIN["top"] + h + 46
+    lx = MARGIN["left"]
+    out.append(f'<line x1="{_f(lx)}" y1="{_f(ly)}" x2="{_f(lx + 24)}" y2="{_f(ly)}" stroke="{LOS_COLOUR}" '
+               f'stroke-width="1.4"/><circle cx="{_f(lx + 24)}" cy="{_f(ly)}" r="4" fill="{LOS_COLOUR}" '
+               f'stroke="black" stroke-width="0.6"/><text x="{_f(lx + 32)}" y="{_f(ly + 3)}">UE, line of sight</text>')
+    lx2 = lx + 150
+    out.append(f'<line x1="{_f(lx2)}" y1="{_f(ly)}" x2="{_f(lx2 + 24)}" y2="{_f(ly)}" stroke="{NLOS_COLOUR}" '
+               f'stroke-width="1.4" stroke-dasharray="5 3"/><rect x="{_f(lx2 + 20.5)}" y="{_f(ly - 3.5)}" '
+               f'width="7" height="7" fill="{NLOS_COLOUR}" stroke="black" stroke-width="0.6"/>'
+               f'<text x="{_f(lx2 + 32)}" y="{_f(ly + 3)}">UE, no line of sight</text>')
+    ly2 = ly + 18
+    out.append(f'<polygon points="{_star(lx + 12, ly2, 7.0)}" fill="#f1a340" stroke="black" stroke-width="0.8"/>'
+               f'<text x="{_f(lx + 32)}" y="{_f(ly2 + 3)}">UAV at ({", ".join(f"{c:g}" for c in uav)}) m</text>'
+               f'<rect x="{_f(lx2 + 14)}" y="{_f(ly2 - 5)}" width="14" height="10" fill="#c8c8c8" stroke="#404040"/>'
+               f'<text x="{_f(lx2 + 32)}" y="{_f(ly2 + 3)}">building, roof height</text>')
+    out.append("</svg>")
+    return "\n".join(out) + "\n"
+
+
+def inside_point(corners: Sequence[Sequence[float]]) -> tuple[float, float]:
+    """A point surely inside a (possibly non-convex) footprint, for its label:
+    the centroid of its largest triangle, as the optimiser's figure does."""
+    import numpy as np
+
+    from optimizer.geometry import triangulate_polygon
+
+    poly = np.asarray([c[:2] for c in corners], float)
+    tri = poly[triangulate_polygon(poly)]
+    areas = np.abs(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]))
+    c = tri[int(np.argmax(areas))].mean(axis=0)
+    return float(c[0]), float(c[1])
+
+
+def _star(cx: float, cy: float, r: float) -> str:
+    """The points of a five-pointed star centred on (cx, cy)."""
+    pts = []
+    for i in range(10):
+        a = math.pi / 2 + i * math.pi / 5
+        rr = r if i % 2 == 0 else r * 0.45
+        pts.append(f"{_f(cx + rr * math.cos(a))},{_f(cy - rr * math.sin(a))}")
+    return " ".join(pts)
