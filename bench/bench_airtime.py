@@ -105,51 +105,135 @@ def random_cases(n: int) -> list[dict]:
     return out
 
 
-def run_all(cases: list[dict], duration: float, warmup: float, jobs: int | None) -> pd.DataFrame:
-    """Run ns-3 at every position of every case; one row per UE-position."""
+def _case_key(c: dict) -> str:
+    return f"{c['scene']}|{c['load']}"
+
+
+def run_all(cases: list[dict], duration: float, warmup: float, jobs: int | None,
+            repeats: int = 0) -> pd.DataFrame:
+    """Run ns-3 at every position of every case; one row per UE-position and run.
+
+    ``repeats``: the first that many random saturated positions are run a second
+    time (run 2), to measure ns-3's own run-to-run spread (the floor of any
+    per-UE error against a single run)."""
     tasks, meta = [], {}
+    extra = 0
     for ci, c in enumerate(cases):
         for pname, xyz in c["positions"].items():
-            key = f"{ci}-{pname}"
-            tasks.append((key, _spec(c["doc"], xyz, c["demands"], duration, warmup)))
-            meta[key] = (c, pname, xyz)
+            runs = [1]
+            if c["set"] == "random" and c["load"] == "saturated" and extra < repeats:
+                runs.append(2)
+                extra += 1
+            for r in runs:
+                key = f"{ci}-{pname}-r{r}"
+                tasks.append((key, {**_spec(c["doc"], xyz, c["demands"], duration, warmup),
+                                    "run": r}))
+                meta[key] = (c, pname, xyz, r)
+    # longest first: more UEs and more offered traffic take longer to simulate
+    tasks.sort(key=lambda t: -(len(t[1]["demands_mbps"]) * (1.0 + sum(t[1]["demands_mbps"].values()) / 1e3)))
     ex = LocalExecutor(jobs)
     print(f"{len(tasks)} ns-3 runs of {duration:g} s on {ex.jobs} cores", flush=True)
-    queues = Queues(warmup_s=warmup, duration_s=duration)
     rows = []
     t0 = time.perf_counter()
-    for done, (key, result, error, secs) in enumerate(ex.run(tasks, timeout=1800), 1):
+    for done, (key, result, error, secs) in enumerate(ex.run(tasks, timeout=3600), 1):
         if error is not None:
             raise SystemExit(f"run {key} failed: {error['message']}")
-        c, pname, xyz = meta[key]
-        sc = load_scene(c["doc"])
-        air = evaluate_at(sc, c["demands"], xyz, model=AirtimeModel.for_scene(sc, queues=queues))
-        paper = evaluate_at(sc, c["demands"], xyz)
-        pred = {u["id"]: u for u in air.ues}
-        pap = {u["id"]: u for u in paper.ues}
+        c, pname, xyz, r = meta[key]
         for u in result["ues"]:
-            p = pred[u["id"]]
             dmd = float(u["offered_mbps"])
             rows.append({
                 "set": c["set"], "scene": c["scene"], "load": c["load"], "position": pname,
+                "run": r, "x": xyz[0], "y": xyz[1], "z": xyz[2],
+                "duration_s": duration, "warmup_s": warmup,
                 "ue": u["id"], "demand_mbps": dmd, "los": u["los"],
-                "measured_mbps": float(u["throughput_mbps"]), "predicted_mbps": p["rate_mbps"],
-                "paper_mbps": pap[u["id"]]["rate_mbps"],
+                "measured_mbps": float(u["throughput_mbps"]),
                 "measured_served": float(u["throughput_mbps"]) >= SERVED_SHARE * dmd,
-                "predicted_served": bool(p["served"]),
-                "measured_mcs": u.get("mcs"), "predicted_mcs": p.get("link_mcs"),
-                "measured_delay_ms": u.get("mean_delay_ms"),
-                "predicted_delay_ms": p.get("predicted_delay_ms"),
-                "saturated": bool(p.get("saturated")),
+                "measured_mcs": u.get("mcs"), "measured_delay_ms": u.get("mean_delay_ms"),
             })
-        print(f"  [{done}/{len(tasks)}] {c['scene']} {c['load']} {pname}: measured "
-              f"{result['aggregate']['throughput_mbps']:.1f}, predicted {air.aggregate_mbps:.1f} "
-              f"Mbit/s ({secs:.1f} s; {time.perf_counter() - t0:.0f} s elapsed)", flush=True)
+        left = (time.perf_counter() - t0) / done * (len(tasks) - done)
+        print(f"  [{done}/{len(tasks)}] {c['scene']} {c['load']} {pname} run {r}: "
+              f"{result['aggregate']['throughput_mbps']:.1f} Mbit/s ({secs:.1f} s; "
+              f"about {left / 60:.0f} min left)", flush=True)
     return pd.DataFrame(rows)
 
 
+def scene_docs(n_random: int) -> dict[str, dict]:
+    """The scene documents of the bench by name (porto and the random scenes)."""
+    import json
+    docs = {"porto": json.loads((SCENES_DIR / "porto.json").read_text())}
+    rng = np.random.default_rng(7)
+    for i in range(n_random):
+        doc, _ = random_scene(rng, i)
+        docs[doc["name"]] = doc
+    return docs
+
+
+def predict(df: pd.DataFrame, docs: dict[str, dict], duration: float, warmup: float,
+            calibration=None, suffix: str = "") -> pd.DataFrame:
+    """Add the airtime model's (and the paper model's) predictions to measured rows,
+    at the stored positions and demands: no ns-3 run, so a model change is measured
+    against the same simulations."""
+    queues = Queues(warmup_s=warmup, duration_s=duration)
+    out = df.copy()
+    cols = {k: [] for k in ("predicted_mbps", "predicted_served", "predicted_mcs",
+                            "predicted_delay_ms", "saturated", "paper_mbps")}
+    index = []
+    for (scene, load, pos, run), g in out.groupby(["scene", "load", "position", "run"], sort=False):
+        doc = docs["porto" if scene.startswith("porto") else scene]
+        sc = load_scene(doc)
+        demands = dict(zip(g.ue, g.demand_mbps))
+        xyz = [float(g.x.iloc[0]), float(g.y.iloc[0]), float(g.z.iloc[0])]
+        air = evaluate_at(sc, demands, xyz, model=AirtimeModel.for_scene(
+            sc, queues=queues, calibration=calibration))
+        paper = evaluate_at(sc, demands, xyz)
+        pred = {u["id"]: u for u in air.ues}
+        pap = {u["id"]: u for u in paper.ues}
+        for i, ue in zip(g.index, g.ue):
+            p = pred[ue]
+            index.append(i)
+            cols["predicted_mbps"].append(p["rate_mbps"])
+            cols["predicted_served"].append(bool(p["served"]))
+            cols["predicted_mcs"].append(p.get("link_mcs"))
+            cols["predicted_delay_ms"].append(p.get("predicted_delay_ms"))
+            cols["saturated"].append(bool(p.get("saturated")))
+            cols["paper_mbps"].append(pap[ue]["rate_mbps"])
+    pred = pd.DataFrame(cols, index=index)
+    for k in pred:
+        if not (suffix and k == "paper_mbps"):
+            out[k + suffix] = pred[k]
+    return out
+
+
+def noise_floor(df: pd.DataFrame) -> pd.DataFrame:
+    """ns-3 against itself: run 1 vs run 2 at the repeated positions (aggregate and per UE,
+    over the UEs served in both), and the model against the mean of the two runs."""
+    rep = df[df.run == 2]
+    if rep.empty:
+        return pd.DataFrame()
+    keys = ["scene", "load", "position", "ue"]
+    a = df[df.run == 1].merge(rep[keys + ["measured_mbps", "measured_served"]], on=keys,
+                              suffixes=("", "_2"))
+    both = a[a.measured_served & a.measured_served_2].copy()
+    mean = (both.measured_mbps + both.measured_mbps_2) / 2.0
+    per_ue_runs = ((both.measured_mbps - both.measured_mbps_2).abs() / mean)
+    per_ue_model = ((both.predicted_mbps - mean).abs() / mean)
+    agg = a.groupby(["scene", "load", "position"]).agg(
+        m1=("measured_mbps", "sum"), m2=("measured_mbps_2", "sum"), p=("predicted_mbps", "sum"))
+    agg = agg[(agg.m1 > 0) & (agg.m2 > 0)]
+    mean_agg = (agg.m1 + agg.m2) / 2.0
+    return pd.DataFrame([{
+        "positions": len(agg), "UE-positions": len(both),
+        "aggregate, run 1 vs run 2, mean %": 100 * ((agg.m1 - agg.m2).abs() / mean_agg).mean(),
+        "aggregate, model vs mean of runs, MAE %": 100 * ((agg.p - mean_agg).abs() / mean_agg).mean(),
+        "per-UE, run 1 vs run 2, mean %": 100 * per_ue_runs.mean(),
+        "per-UE, model vs mean of runs, MAE %": 100 * per_ue_model.mean(),
+    }])
+
+
 def summarise(df: pd.DataFrame) -> pd.DataFrame:
-    """Errors per data set and load (and over everything held out)."""
+    """Errors per data set and load (and over everything held out), against run 1."""
+    if "run" in df:
+        df = df[df.run == 1]
     pos = (df.groupby(["set", "scene", "load", "position"], sort=False)
            .agg(measured=("measured_mbps", "sum"), predicted=("predicted_mbps", "sum"),
                 paper=("paper_mbps", "sum")).reset_index())
@@ -205,6 +289,8 @@ def figure(df: pd.DataFrame, out: Path) -> Path:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    if "run" in df:
+        df = df[df.run == 1]
     fig, axes = plt.subplots(1, 2, figsize=(9.6, 4.2))
     pos = (df.groupby(["set", "scene", "load", "position"], sort=False)
            .agg(measured=("measured_mbps", "sum"), predicted=("predicted_mbps", "sum"),
@@ -241,10 +327,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--warmup", type=float, default=1.0, help="warm-up s per run (default 1)")
     ap.add_argument("-j", "--jobs", type=int, default=None, help="parallel runs (default: all cores)")
     ap.add_argument("-o", "--out", type=Path, default=RESULTS / "airtime.md")
+    ap.add_argument("--repeats", type=int, default=20,
+                    help="random saturated positions run a second time, for ns-3's own "
+                         "run-to-run spread (default 20)")
     ap.add_argument("--from-csv", type=Path, default=None,
-                    help="re-make the report from the per-UE rows of an earlier run "
-                         "(<out>-ues.csv) instead of running ns-3 again; the optimiser "
-                         "timing is measured anew")
+                    help="re-make the report from the measurements of an earlier run "
+                         "(<out>-ues.csv) instead of running ns-3 again: the model's "
+                         "predictions and the optimiser timing are computed anew")
     args = ap.parse_args(argv)
     cal = load_calibration()
     warnings = check_calibration(cal, AirtimeModel().mac, simulator_identity())
@@ -257,20 +346,46 @@ def main(argv: list[str] | None = None) -> int:
         wall = float("nan")
     else:
         cases = porto_cases() + random_cases(args.scenes)
-        df = run_all(cases, args.duration, args.warmup, args.jobs)
+        df = run_all(cases, args.duration, args.warmup, args.jobs, args.repeats)
         wall = time.perf_counter() - t0
-        df.to_csv(stem.with_name(stem.name + "-ues.csv"), index=False)
+    measured = [c for c in df.columns if not c.startswith(("predicted_", "paper_", "saturated"))]
+    df = df[measured]
+    if "x" not in df:
+        raise SystemExit(f"{args.from_csv}: no positions (x, y, z) stored; re-run the bench")
+    n_random = 1 + max([int(s.split("-")[1]) for s in df.scene.unique() if s.startswith("random-")],
+                       default=-1)
+    docs = scene_docs(n_random)
+    dur, wup = float(df.duration_s.iloc[0]), float(df.warmup_s.iloc[0])
+    df = predict(df, docs, dur, wup, cal)
+    import dataclasses
+    per_n = predict(df, docs, dur, wup, dataclasses.replace(cal, dcf=None), suffix="_pern")
+    df.to_csv(stem.with_name(stem.name + "-ues.csv"), index=False)
     png = figure(df, stem.with_name(stem.name + "-scatter.png"))
     from harness.aggregate import to_markdown
     table = summarise(df)
+    if cal.dcf is not None:
+        alt = per_n.drop(columns=[c for c in per_n if c.startswith("predicted_") and
+                                  not c.endswith("_pern")] + ["saturated"])
+        alt = alt.rename(columns={c: c[:-5] for c in alt if c.endswith("_pern")})
+        prev = summarise(alt)
+        prev["data"] = prev["data"] + " (per-N contention table)"
+        table = pd.concat([table, prev[prev.data.str.startswith(("all", "random"))]],
+                          ignore_index=True)
+    noise = noise_floor(df)
     lines = ["# Airtime model vs ns-3 (held-out scenes)", "",
              f"{df.groupby(['scene', 'load', 'position']).ngroups} positions, {len(df)} UE-positions; "
-             f"one ns-3 run of {args.duration:g} s ({args.warmup:g} s warm-up) each; "
+             f"one ns-3 run of {dur:g} s ({wup:g} s warm-up) each; "
              f"calibration `{cal.source}` ({cal.simulator.get('simulator_id')}).",
              "Errors: aggregate |sum pred - sum meas| / sum meas per position; per-UE "
              "|pred - meas| / meas over the UEs ns-3 serves (>= 10 % of demand); served and "
              "MCS exact per UE-position (MCS where both serve the UE).", "",
              to_markdown(table, ".1f"), "",
+             "Contention: Bianchi's model with three scales fitted by `./vtopa calibrate` "
+             "(the rows without a suffix); the per-N table of the same calibration runs "
+             "beside it.", "",
+             *(["ns-3 against itself (the floor of any per-UE error against one run): "
+                "random saturated positions run twice, and the model against the mean of "
+                "the two runs:", "", to_markdown(noise, ".1f"), ""] if len(noise) else []),
              "Optimiser time with the airtime model (one core):", "", *timing(), "",
              f"Targets (issue 10): aggregate MAE <= 3 %, max <= 10 %; per-UE MAE <= 8 %; served "
              f"and MCS exact >= 99 %.", "",

@@ -8,7 +8,10 @@ from the standard; three things it takes from the simulator:
   in a scene with no buildings, each at the distance where its SNR lies in
   the middle of that MCS's band; x_N = bits per full A-MPDU / measured
   aggregate throughput - the access's airtime T, then x_N = a_N + b_N T by
-  least squares over the MCS (collisions waste about one PPDU each);
+  least squares over the MCS (collisions waste about one PPDU each); and
+  the three scales of Bianchi's contention model fitted to the same runs
+  (:mod:`optimizer.dcf`), which the model uses because it holds for any N
+  and for stations at different MCS;
 * when the saturated stations' **queues start** to fill (association,
   ARP): from the mean delay of those runs and the queue build-up formula;
 * the **served threshold**: one UE whose received power steps across the
@@ -36,6 +39,7 @@ import numpy as np
 
 from optimizer import itu
 from optimizer import mcs as mcs_table
+from optimizer.dcf import fit_dcf
 from optimizer.airtime import (CALIBRATION_FORMAT, DEFAULT_CALIBRATION, Calibration, Queues,
                                calibration_from_dict, ns3_noise_dbm, radio_signature,
                                window_mean_delay_s)
@@ -193,12 +197,13 @@ def fit(results: list[tuple[dict[str, Any], dict[str, Any]]], mac: MacConfig,
         raise RuntimeError("calibration: the served-threshold probes were all served or all "
                            f"unserved (served at {served_rx}, not at {unserved_rx})")
     threshold = (min(served_rx) + max(unserved_rx)) / 2.0
+    dcf = dcf_fit_of_runs(rows, mac)
     contention = {}
     for n, xs in sorted(per_n.items()):
         t = np.array(access[n], float)
         slope, base = np.polyfit(t, np.array(xs, float), 1) if len(xs) >= 2 else (0.0, xs[0])
         contention[n] = (float(base), float(slope))
-    return {"contention": contention,
+    return {"contention": contention, "dcf": dcf,
             "queue_start_s": float(np.median(starts)) if starts else 0.15,
             "min_rx_dbm": threshold, "runs": rows,
             "fit": {"overhead_us_per_mcs": {str(n): [round(v, 3) for v in xs]
@@ -207,6 +212,41 @@ def fit(results: list[tuple[dict[str, Any], dict[str, Any]]], mac: MacConfig,
                                           for n, xs in sorted(access.items())},
                     "queue_start_estimates_s": [round(s, 4) for s in starts],
                     "served_rx_dbm": sorted(served_rx), "unserved_rx_dbm": sorted(unserved_rx)}}
+
+
+def dcf_fit_of_runs(rows: list[dict[str, Any]], mac: MacConfig):
+    """Bianchi's contention scales fitted to the saturation rows of a calibration
+    (each with ``stations``, ``mcs`` and the aggregate ``throughput_mbps``)."""
+    tab = AccessTable.build(mac)
+    sat = [r for r in rows if r.get("kind") == "saturation" and r.get("throughput_mbps", 0) > 0]
+    if len(sat) < 3:
+        raise RuntimeError(f"calibration: {len(sat)} saturation runs carried traffic; "
+                           "at least 3 are needed to fit the contention model")
+    n = np.array([r["stations"] for r in sat], float)
+    m = np.array([r["mcs"] for r in sat], int)
+    t = tab.full_us[m]
+    x = tab.bits_full[m] / np.array([r["throughput_mbps"] for r in sat], float) - t
+    return fit_dcf(n, t, x, mac.cw_min, mac.cw_max, mac.aifs_us, mac.slot_us)
+
+
+def refit(path: Path, out: Path | None = None, log: Callable[[str], None] = print) -> Calibration:
+    """Re-fit the contention model of an existing table from the runs it stores (no
+    ns-3 run): for a table made before the model had a ``dcf`` fit, or after a
+    change of the fit.  Writes ``out`` (default: ``path``) atomically."""
+    doc = json.loads(Path(path).read_text(encoding="utf-8"))
+    calibration_from_dict(doc, str(path))
+    mac = MacConfig(**{k: v for k, v in (doc.get("mac") or {}).items()
+                       if k in MacConfig.__dataclass_fields__})
+    dcf = dcf_fit_of_runs(doc.get("runs") or [], mac)
+    doc["dcf"] = dcf.to_dict()
+    doc["refit"] = {"made": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
+                    "of": "dcf", "source": "./vtopa calibrate --refit"}
+    target = Path(out or path)
+    write_json_atomic(target, doc)
+    log(f"{target}: contention re-fitted from {len(doc.get('runs') or [])} stored runs: "
+        f"idle x{dcf.idle_scale:.3f}, collisions x{dcf.collision_scale:.3f} "
+        f"{dcf.collision_extra_us:+.1f} us")
+    return calibration_from_dict(doc, str(target))
 
 
 def calibrate(out: Path, mac: MacConfig | None = None, duration: float = 2.0,
@@ -240,6 +280,7 @@ def calibrate(out: Path, mac: MacConfig | None = None, duration: float = 2.0,
                         "mcs": list(MCS), "uav_z_m": UAV_Z, "ue_z_m": UE_Z},
            "contention": {str(n): {"base_us": round(a, 3), "per_ppdu": round(b, 5)}
                           for n, (a, b) in constants["contention"].items()},
+           "dcf": constants["dcf"].to_dict(),
            "queue_start_s": round(constants["queue_start_s"], 4),
            "min_rx_dbm": round(constants["min_rx_dbm"], 3),
            "fit": constants["fit"], "runs": constants["runs"]}
@@ -258,7 +299,7 @@ def main(argv: list[str] | None = None) -> int:
         description="Measure the airtime model's constants (contention overhead per number of "
                     "stations, queue start, served threshold) on ns-3 with synthetic "
                     "saturation runs, and write them as a calibration table.")
-    ap.add_argument("-o", "--out", type=Path, default=DEFAULT_CALIBRATION,
+    ap.add_argument("-o", "--out", type=Path, default=None,
                     help=f"where to write the table (default {DEFAULT_CALIBRATION})")
     ap.add_argument("--width", type=int, choices=(20, 40, 80, 160), default=160,
                     help="channel width in MHz (default 160)")
@@ -268,12 +309,22 @@ def main(argv: list[str] | None = None) -> int:
                     help="simulated seconds per run, warm-up included (default 2)")
     ap.add_argument("--warmup", type=float, default=1.0, help="warm-up seconds (default 1)")
     ap.add_argument("-j", "--jobs", type=int, default=None, help="parallel runs (default: all cores)")
+    ap.add_argument("--refit", type=Path, default=None, metavar="TABLE",
+                    help="re-fit the contention model of an existing table from its stored "
+                         "runs, without running ns-3 (writes --out if given, else TABLE)")
     args = ap.parse_args(argv)
+    if args.refit is not None:
+        try:
+            refit(args.refit, args.out)
+        except (OSError, ValueError, RuntimeError) as exc:
+            print(f"error: {args.refit}: {exc}", file=sys.stderr)
+            return 2
+        return 0
     if not 0 <= args.warmup < args.duration <= 60:
         print("error: --warmup and --duration: need 0 <= warmup < duration <= 60", file=sys.stderr)
         return 2
     try:
-        calibrate(args.out, MacConfig(channel_width_mhz=args.width, guard_interval_ns=args.gi),
+        calibrate(args.out or DEFAULT_CALIBRATION, MacConfig(channel_width_mhz=args.width, guard_interval_ns=args.gi),
                   args.duration, args.warmup, args.jobs)
     except RuntimeError as exc:
         print(f"error: {exc}", file=sys.stderr)

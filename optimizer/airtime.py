@@ -54,6 +54,7 @@ from typing import Any
 import numpy as np
 
 from . import mcs as mcs_table
+from .dcf import DcfFit, dcf_from_dict, mean_pairwise_max
 from .links import ItuModel, Radio
 from .mac80211ac import AccessTable, MacConfig
 
@@ -93,6 +94,11 @@ class Calibration:
     contention : {N: (base_us, per_ppdu)}: the contention overhead of one access with
     N contending stations is base_us + per_ppdu x (the PPDU + SIFS + BlockAck airtime),
     idle backoff plus collisions, which waste about one PPDU each.
+    dcf : Bianchi's contention with three scales fitted to the same runs
+    (:class:`optimizer.dcf.DcfFit`); when present the model uses it, because it
+    holds for every N and for stations at different MCS (a collision lasts as long
+    as the longer transmission), where the per-N table is measured only for N
+    identical stations and extrapolated beyond its largest N.
     """
 
     contention: dict[int, tuple[float, float]]
@@ -103,11 +109,17 @@ class Calibration:
     source: str = ""
     runs: list[dict[str, Any]] = field(default_factory=list)
     fit: dict[str, Any] = field(default_factory=dict)
+    dcf: DcfFit | None = None
 
-    def overhead(self, n: np.ndarray, access_us: np.ndarray) -> np.ndarray:
+    def overhead(self, n: np.ndarray, access_us: np.ndarray,
+                 collision_us: np.ndarray | None = None) -> np.ndarray:
         """Contention overhead per access (us) for n contending stations whose accesses
-        last ``access_us``: the measured coefficients, linear between station counts and
-        continued along the last two beyond the largest (broadcast n and access_us)."""
+        last ``access_us`` on average and whose collisions last ``collision_us``
+        (default: access_us).  With a ``dcf`` fit: Bianchi's model; without: the
+        per-N coefficients, linear between station counts and continued along the
+        last two beyond the largest (broadcast n and access_us)."""
+        if self.dcf is not None:
+            return self.dcf.overhead_us(n, access_us if collision_us is None else collision_us)
         ns = np.array(sorted(self.contention), float)
         coef = np.array([self.contention[int(k)] for k in ns])          # (K, 2)
         n = np.maximum(np.asarray(n, float), ns[0])
@@ -121,10 +133,13 @@ class Calibration:
         return np.maximum(out[0] + np.maximum(out[1], 0.0) * np.asarray(access_us, float), 0.0)
 
     def describe(self) -> dict[str, Any]:
-        return {"source": self.source, "simulator": self.simulator, "radio": self.radio,
-                "contention": {str(k): {"base_us": round(a, 3), "per_ppdu": round(b, 5)}
-                               for k, (a, b) in sorted(self.contention.items())},
-                "queue_start_s": self.queue_start_s, "min_rx_dbm": self.min_rx_dbm}
+        d = {"source": self.source, "simulator": self.simulator, "radio": self.radio,
+             "contention": {str(k): {"base_us": round(a, 3), "per_ppdu": round(b, 5)}
+                            for k, (a, b) in sorted(self.contention.items())},
+             "queue_start_s": self.queue_start_s, "min_rx_dbm": self.min_rx_dbm}
+        if self.dcf is not None:
+            d["dcf"] = self.dcf.to_dict()
+        return d
 
     def to_dict(self) -> dict[str, Any]:
         d = {"format": CALIBRATION_FORMAT}
@@ -162,7 +177,14 @@ def calibration_from_dict(doc: Any, source: str = "<calibration>") -> Calibratio
     radio = doc.get("radio")
     if not isinstance(radio, dict) or any(k not in radio for k in RADIO_KEYS):
         raise bad("radio", f"expected an object with {', '.join(RADIO_KEYS)}")
-    return Calibration(contention=contention, queue_start_s=float(doc["queue_start_s"]),
+    dcf = None
+    if doc.get("dcf") is not None:
+        try:
+            dcf = dcf_from_dict(doc["dcf"])
+        except (KeyError, AttributeError, TypeError, ValueError) as exc:
+            raise bad("dcf", f"expected {{model: bianchi, idle_scale, collision_scale, "
+                             f"collision_extra_us}} ({exc})") from None
+    return Calibration(dcf=dcf, contention=contention, queue_start_s=float(doc["queue_start_s"]),
                        min_rx_dbm=float(doc["min_rx_dbm"]), radio=dict(radio),
                        simulator=dict(doc.get("simulator") or {}), source=str(source),
                        runs=list(doc.get("runs") or []), fit=dict(doc.get("fit") or {}))
@@ -364,9 +386,11 @@ class AirtimeModel(ItuModel):
         tab = self.table
         n_cont = served.sum(axis=1)
         # collisions cost about the PPDUs on the channel: the contenders' mean full access
+        # (per-N table), or the mean longer access of two contenders (Bianchi fit)
         mean_access = (np.where(served, tab.full_us[mc], 0.0).sum(axis=1)
                        / np.maximum(n_cont, 1))
-        x = cal.overhead(np.maximum(n_cont, 1), mean_access)[:, None]
+        collision = mean_pairwise_max(tab.full_us[mc], served)
+        x = cal.overhead(np.maximum(n_cont, 1), mean_access, collision)[:, None]
         full = tab.full_us[mc] + x
         fixed = tab.fixed_us[mc] + x
         bits = tab.bits_full[mc]

@@ -61,6 +61,7 @@ class MacConfig:
     sifs_us: float = 16.0
     aifsn: int = 3
     cw_min: int = 15
+    cw_max: int = 1023
     vht_preamble_us: float = 40.0
     legacy_preamble_us: float = 20.0
     block_ack_bytes: int = 32

@@ -1,0 +1,157 @@
+"""DCF contention: Bianchi's fixed point, and what a collision costs.
+
+Why a structural model: the contention overhead per access depends on the
+number of backlogged stations N and on how long their transmissions last.
+Measuring it per N (``./vtopa calibrate``) is noisy, and says nothing for N
+beyond the largest count measured.  Bianchi's saturation model (IEEE JSAC
+2000) gives the shape for every N from the standard's CWmin/CWmax: the
+probability tau that a station transmits in a slot, solved from
+
+    tau = 2 (1 - 2p) / ((1 - 2p)(W + 1) + p W (1 - (2p)^m)),
+    p = 1 - (1 - tau)^(N - 1),        W = CWmin + 1, CWmax + 1 = 2^m W,
+
+and from it, per successful access, the idle backoff slots and the number
+of collisions.  ns-3's numbers differ from the textbook by factors (its
+slot accounting, retransmissions), so the calibration fits three scales to
+ns-3 runs; see :class:`DcfFit`.
+
+A collision lasts as long as the longest of the colliding transmissions.
+With stations at different MCS that is longer than their mean access:
+:func:`mean_pairwise_max` gives the mean over the pairs of contenders.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+
+@lru_cache(maxsize=4096)
+def bianchi_tau(n: int, cw_min: int = 15, cw_max: int = 1023) -> tuple[float, float]:
+    """(tau, p) of Bianchi's fixed point for n saturated stations (bisection)."""
+    if n <= 1:
+        return 2.0 / (cw_min + 2.0), 0.0
+    w = cw_min + 1.0
+    m = max(0, int(round(math.log2((cw_max + 1.0) / w))))
+
+    def excess(tau: float) -> float:
+        p = 1.0 - (1.0 - tau) ** (n - 1)
+        q = 1.0 - 2.0 * p
+        return tau - 2.0 * q / (q * (w + 1.0) + p * w * (1.0 - (2.0 * p) ** m))
+
+    lo, hi = 1e-12, 2.0 / (w + 1.0)
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if excess(mid) < 0 else (lo, mid)
+    tau = 0.5 * (lo + hi)
+    return tau, 1.0 - (1.0 - tau) ** (n - 1)
+
+
+@lru_cache(maxsize=4096)
+def _terms(n: int, cw_min: int, cw_max: int) -> tuple[float, float]:
+    if n <= 1:
+        return cw_min / 2.0, 0.0
+    tau, _ = bianchi_tau(n, cw_min, cw_max)
+    p_tr = 1.0 - (1.0 - tau) ** n
+    p_s = n * tau * (1.0 - tau) ** (n - 1) / p_tr
+    return (1.0 - p_tr) / (p_tr * p_s), (1.0 - p_s) / p_s
+
+
+def contention_terms(n: np.ndarray, cw_min: int = 15, cw_max: int = 1023
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Per successful access with n backlogged stations: (idle backoff slots,
+    collisions), elementwise over the integer array n (n <= 1: no collisions,
+    a mean backoff of CWmin / 2 slots)."""
+    n = np.asarray(n)
+    flat = np.maximum(np.rint(n).astype(int), 1).ravel()
+    uniq, inv = np.unique(flat, return_inverse=True)
+    vals = np.array([_terms(int(k), cw_min, cw_max) for k in uniq]).reshape(-1, 2)
+    return vals[inv, 0].reshape(n.shape), vals[inv, 1].reshape(n.shape)
+
+
+def mean_pairwise_max(t: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """(m,) mean over the unordered pairs of the masked entries of each row of t (m, n)
+    of max(t_i, t_j): the mean length of a two-station collision.  Rows with fewer
+    than two entries give their single value (or 0)."""
+    t = np.where(mask, np.asarray(t, float), -np.inf)
+    s = np.sort(t, axis=1)
+    k = mask.sum(axis=1)
+    n = t.shape[1]
+    # in ascending order, the entry at sorted position p (0-based) is the larger of
+    # the pair with every masked entry before it: p - (n - k) of them
+    below = np.arange(n)[None, :] - (n - k)[:, None]
+    w = np.where(below > 0, below, 0)
+    total = np.where(np.isfinite(s), s, 0.0) * w
+    pairs = k * (k - 1) / 2.0
+    single = np.where(k >= 1, np.where(np.isfinite(s[:, -1]), s[:, -1], 0.0), 0.0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(k >= 2, total.sum(axis=1) / np.maximum(pairs, 1.0), single)
+
+
+@dataclass(frozen=True)
+class DcfFit:
+    """Contention overhead per successful access (us), fitted to ns-3:
+
+        x = AIFS + idle_scale * slot * idle(N) + collision_scale * coll(N) * (Tc + AIFS)
+            + collision_extra_us * coll(N)
+
+    idle(N), coll(N): Bianchi's idle slots and collisions per success; Tc: the mean
+    length of a collision (the longer of two contenders' full accesses).
+    """
+
+    idle_scale: float
+    collision_scale: float
+    collision_extra_us: float
+    cw_min: int = 15
+    cw_max: int = 1023
+    aifs_us: float = 43.0
+    slot_us: float = 9.0
+
+    def overhead_us(self, n: np.ndarray, collision_us: np.ndarray) -> np.ndarray:
+        idle, coll = contention_terms(n, self.cw_min, self.cw_max)
+        x = (self.aifs_us + self.idle_scale * self.slot_us * idle
+             + coll * (self.collision_scale * (np.asarray(collision_us, float) + self.aifs_us)
+                       + self.collision_extra_us))
+        return np.maximum(x, 0.0)
+
+    def to_dict(self) -> dict:
+        return {"model": "bianchi", "idle_scale": round(self.idle_scale, 5),
+                "collision_scale": round(self.collision_scale, 5),
+                "collision_extra_us": round(self.collision_extra_us, 3),
+                "cw_min": self.cw_min, "cw_max": self.cw_max,
+                "aifs_us": self.aifs_us, "slot_us": self.slot_us}
+
+
+def fit_dcf(stations: np.ndarray, access_us: np.ndarray, overhead_us: np.ndarray,
+            cw_min: int = 15, cw_max: int = 1023, aifs_us: float = 43.0,
+            slot_us: float = 9.0) -> DcfFit:
+    """Least squares of the measured overheads (homogeneous runs: Tc = the access),
+    weighted by 1 / (access + overhead) so that the fit minimises the relative error
+    of the predicted throughput, not of the overhead (long low-MCS accesses would
+    dominate otherwise)."""
+    n = np.asarray(stations, float)
+    t = np.asarray(access_us, float)
+    x = np.asarray(overhead_us, float)
+    idle, coll = contention_terms(n, cw_min, cw_max)
+    a = np.column_stack([slot_us * idle, coll * (t + aifs_us), coll])
+    y = x - aifs_us
+    w = 1.0 / np.maximum(t + x, 1.0)
+    sol, *_ = np.linalg.lstsq(a * w[:, None], y * w, rcond=None)
+    return DcfFit(float(sol[0]), float(sol[1]), float(sol[2]), cw_min, cw_max, aifs_us, slot_us)
+
+
+def dcf_from_dict(doc: dict) -> DcfFit:
+    """A :class:`DcfFit` from its ``to_dict`` form (KeyError/TypeError/ValueError if malformed)."""
+    if doc.get("model") != "bianchi":
+        raise ValueError(f"unknown model {doc.get('model')!r}")
+    f = DcfFit(float(doc["idle_scale"]), float(doc["collision_scale"]),
+               float(doc["collision_extra_us"]), int(doc.get("cw_min", 15)),
+               int(doc.get("cw_max", 1023)), float(doc.get("aifs_us", 43.0)),
+               float(doc.get("slot_us", 9.0)))
+    vals = (f.idle_scale, f.collision_scale, f.collision_extra_us, f.aifs_us, f.slot_us)
+    if not all(math.isfinite(v) for v in vals) or not 0 <= f.cw_min < f.cw_max <= 65535:
+        raise ValueError("expected finite scales and 0 <= cw_min < cw_max")
+    return f
