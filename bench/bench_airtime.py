@@ -110,12 +110,14 @@ def _case_key(c: dict) -> str:
 
 
 def run_all(cases: list[dict], duration: float, warmup: float, jobs: int | None,
-            repeats: int = 0) -> pd.DataFrame:
+            repeats: int = 0, partial: Path | None = None) -> pd.DataFrame:
     """Run ns-3 at every position of every case; one row per UE-position and run.
 
     ``repeats``: the first that many random saturated positions are run a second
     time (run 2), to measure ns-3's own run-to-run spread (the floor of any
-    per-UE error against a single run)."""
+    per-UE error against a single run).  ``partial``: the rows so far are kept
+    there after every run, so that an interrupted bench still gives a report
+    (``--from-csv``)."""
     tasks, meta = [], {}
     extra = 0
     for ci, c in enumerate(cases):
@@ -150,6 +152,8 @@ def run_all(cases: list[dict], duration: float, warmup: float, jobs: int | None,
                 "measured_served": float(u["throughput_mbps"]) >= SERVED_SHARE * dmd,
                 "measured_mcs": u.get("mcs"), "measured_delay_ms": u.get("mean_delay_ms"),
             })
+        if partial is not None:
+            pd.DataFrame(rows).to_csv(partial, index=False)
         left = (time.perf_counter() - t0) / done * (len(tasks) - done)
         print(f"  [{done}/{len(tasks)}] {c['scene']} {c['load']} {pname} run {r}: "
               f"{result['aggregate']['throughput_mbps']:.1f} Mbit/s ({secs:.1f} s; "
@@ -346,7 +350,8 @@ def main(argv: list[str] | None = None) -> int:
         wall = float("nan")
     else:
         cases = porto_cases() + random_cases(args.scenes)
-        df = run_all(cases, args.duration, args.warmup, args.jobs, args.repeats)
+        df = run_all(cases, args.duration, args.warmup, args.jobs, args.repeats,
+                     partial=stem.with_name(stem.name + "-ues.partial.csv"))
         wall = time.perf_counter() - t0
     measured = [c for c in df.columns if not c.startswith(("predicted_", "paper_", "saturated"))]
     df = df[measured]
