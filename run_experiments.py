@@ -1,50 +1,63 @@
 #!/usr/bin/env python3
 """Reproduce the VTOPA paper's evaluation, or run any campaign of simulations.
 
-With no arguments: the shipped Porto-like scene, use cases A, B and C, 30 ns-3
-runs each at VTOPA's optimal position and 10 m left, right, front, back and
-up (5 s per run, 1 s warm-up), then the tables and figures, in
-results/paper-porto/.  --quick is the smoke version (2 short runs each).
+With no arguments: the shipped Porto-like scene, use cases A, B and C (and case
+A at 0.1-0.75 of its load), 2 ns-3 runs of 3 s (1 s warm-up) at each of
+VTOPA's positions, RLTOPA's and 10 m left, right, front, back and up of
+VTOPA's, then the tables and figures, in results/paper-porto/.
 
-    ./vtopa run                                # the full reproduction
-    ./vtopa run --quick                        # a couple of minutes on 2 cores
+    ./vtopa run                                # the reproduction
+    ./vtopa run --quick                        # every case and position, 2 runs of 1.5 s
     ./vtopa run campaigns/sweep.yaml --jobs 2  # a campaign file
     ./vtopa run --executor dask --scheduler tcp://HOST:8786
     ./vtopa run --from-images DIR --quick      # images -> scene -> optimiser -> ns-3
 
-Interrupted campaigns resume: a rerun executes only the missing runs.
+Interrupted campaigns resume: a rerun executes only the missing runs.  An
+override of what runs (--runs, --duration, --warmup, --cases, --mcs,
+--demands, --positions) adds a suffix to the campaign's name and so to the
+default results directory (results/paper-porto-runs1-dur1.5/): it never
+writes over the campaign's own results.  A directory holding another
+campaign's results is refused unless --force.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
+import os
+import re
 import sys
 from pathlib import Path
-
-import pandas as pd
 
 ROOT = Path(__file__).resolve().parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from harness import aggregate  # noqa: E402
-from harness.campaign import (QUICK, CampaignError, default_campaign, load_campaign,  # noqa: E402
-                              parse_campaign)
-from harness.executors import make_executor  # noqa: E402
-from harness.runner import run_campaign  # noqa: E402
+# The project's modules (pandas, the optimiser, ns-3's helpers) are imported where
+# they are used, so that --help answers at once.
+
+#: Where results go by default: $VTOPA_RESULTS, else results/ of the clone, or of
+#: the current directory when the project is pip-installed (no clone around it).
+RESULTS = Path(os.environ.get("VTOPA_RESULTS") or
+               (ROOT / "results" if (ROOT / "ns3-scripts").is_dir() else Path.cwd() / "results"))
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(prog="run_experiments.py", description=__doc__.split("\n\n")[0],
+    parser = argparse.ArgumentParser(prog="./vtopa run", description=__doc__.split("\n\n")[0],
                                      epilog="Campaign files: docs/campaigns.md.",
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("campaign", nargs="?", help="a campaign file (YAML or JSON, vtopa-campaign/1); "
                         "default: the paper's evaluation")
     parser.add_argument("--quick", action="store_true", help="smoke campaign: 2 runs of 1.5 s per position")
-    parser.add_argument("--out", help="results directory (default: results/<campaign name>/)")
+    parser.add_argument("--out", help="results directory (default: results/<campaign name>/, the name "
+                        "with a suffix for each override, e.g. results/paper-porto-runs1/)")
+    parser.add_argument("--force", action="store_true",
+                        help="run into --out even if it holds another campaign's results (they mix)")
     parser.add_argument("--jobs", "-j", type=int, help="parallel runs (default: all cores)")
-    parser.add_argument("--executor", choices=["local", "dask"], default="local")
+    parser.add_argument("--executor", choices=["local", "dask"], default="local",
+                        help="where runs execute: local processes (default) or a Dask cluster "
+                             "(--scheduler; docs/campaigns.md)")
     parser.add_argument("--scheduler", help="Dask scheduler address tcp://HOST:PORT, or local[:N] for a LocalCluster")
     parser.add_argument("--runs", type=int, help="runs per position (overrides the campaign)")
     parser.add_argument("--duration", type=float, help="simulated seconds per run, warm-up included")
@@ -60,7 +73,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--positions", help="comma-separated positions, e.g. optimal,rltopa,left,up "
                                              "(optimal = the campaign's optimiser method; rltopa, "
                                              "pso, exhaustive, centroid = that method's answer)")
-    parser.add_argument("--name", help="campaign name (names the default results directory)")
+    parser.add_argument("--name", help="campaign name (names the default results directory; "
+                        "no override suffix is added to it)")
     parser.add_argument("--timeout", type=float, help="wall-time limit per run in seconds")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--prune", action="store_true",
@@ -81,6 +95,8 @@ def _join_demands(argv: list[str]) -> list[str]:
 
 def resolve_campaign(args: argparse.Namespace, scene_override: Path | None = None):
     """The campaign file (or the default) with the command line's overrides."""
+    from harness.campaign import QUICK, CampaignError, default_campaign, load_campaign, parse_campaign
+
     base = load_campaign(args.campaign) if args.campaign else default_campaign()
     data = dict(base.raw)
     if scene_override is not None:
@@ -94,6 +110,7 @@ def resolve_campaign(args: argparse.Namespace, scene_override: Path | None = Non
     if args.quick:
         data.update({k: v for k, v in QUICK.items() if k != "name_suffix"})
         data["name"] = data.get("name", "campaign") + QUICK["name_suffix"]
+    before = dict(data)  # what the flags below override
     for flag, key in (("runs", "runs"), ("duration", "duration_s"), ("warmup", "warmup_s"),
                       ("timeout", "timeout_s"), ("name", "name")):
         if getattr(args, flag) is not None:
@@ -126,16 +143,52 @@ def resolve_campaign(args: argparse.Namespace, scene_override: Path | None = Non
         else:
             data.pop("load_scales")
     try:
-        return parse_campaign(data, base.source, base.base_dir)
+        campaign = parse_campaign(data, base.source, base.base_dir)
+        if args.name is None:
+            suffix = override_suffix(parse_campaign(before, base.source, base.base_dir), campaign)
+            if suffix:
+                data["name"] = f"{campaign.name}-{suffix}"
+                campaign = parse_campaign(data, base.source, base.base_dir)
+        return campaign
     except CampaignError as exc:
         if args.demands and "demands[0]" in str(exc):
             raise CampaignError(f"--demands {args.demands}: {exc}") from None
         raise
 
 
+def override_suffix(before, after) -> str:
+    """A readable, deterministic name suffix for what the command line changed in a
+    campaign (runs1-dur1.5, cases-A+C, mcs-00001111, pos-optimal+up): the results of
+    an override go to their own directory, never over the campaign's."""
+    from scenes.names import MAX_NAME_LENGTH
+
+    parts = []
+    for attr, tag in (("runs", "runs"), ("duration_s", "dur"), ("warmup_s", "warm")):
+        if getattr(after, attr) != getattr(before, attr):
+            parts.append(f"{tag}{getattr(after, attr):g}")
+    names = [w.name for w in after.workloads]
+    if names != [w.name for w in before.workloads]:
+        cases = list(dict.fromkeys(str(w.value) for w in after.workloads if w.kind == "case"))
+        if cases:
+            parts.append("cases-" + "+".join(cases))
+        # an MCS mix or demand list by its workload label, without a load-scale suffix
+        parts += dict.fromkeys(re.sub(r"-x[0-9.e+-]+$", "", w.name)
+                               for w in after.workloads if w.kind != "case")
+    positions = [p.name for p in after.positions]
+    if positions != [p.name for p in before.positions]:
+        parts.append("pos-" + "+".join(positions))
+    suffix = "-".join(parts)
+    limit = MAX_NAME_LENGTH - len(after.name) - 1
+    if len(suffix) > limit:  # a name is a file name: keep it short, and still unique
+        digest = hashlib.sha256(suffix.encode()).hexdigest()[:8]
+        suffix = suffix[:max(0, limit - 9)].rstrip("-+.") + "-" + digest
+    return suffix
+
+
 def parse_demands(text: str) -> list[float]:
     """--demands D1,D2,...: Mbit/s per UE in the scene's order; 0 or - sends nothing
     (the optimiser's parser, :func:`optimizer.cli.demand_list`)."""
+    from harness.campaign import CampaignError
     from optimizer.cli import demand_list
 
     try:
@@ -147,6 +200,8 @@ def parse_demands(text: str) -> list[float]:
 def headline_view(headline: pd.DataFrame) -> pd.DataFrame:
     """The headline table narrowed for the terminal: the gains, the position
     each is over with the UEs it serves, and the same-service gains."""
+    import pandas as pd
+
     def over(position, served) -> str:
         return "-" if position is None or pd.isna(position) else f"{position} ({served:g} UEs)"
 
@@ -173,6 +228,7 @@ def extract_scene(args: argparse.Namespace) -> Path:
     """Run the vision pipeline on --from-images and keep the scene in a file."""
     import tempfile
 
+    from harness.campaign import CampaignError
     from vision import scene_from_images
     from vision.errors import VisionError
 
@@ -187,6 +243,11 @@ def extract_scene(args: argparse.Namespace) -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    from harness import aggregate
+    from harness.campaign import CampaignError
+    from harness.executors import make_executor
+    from harness.runner import OtherCampaignError, check_same_campaign, run_campaign
+
     try:
         scene = extract_scene(args) if args.from_images else None
         campaign = resolve_campaign(args, scene)
@@ -194,7 +255,14 @@ def main(argv: list[str] | None = None) -> int:
     except (CampaignError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    out = Path(args.out) if args.out else ROOT / "results" / campaign.name
+    out = Path(args.out) if args.out else RESULTS / campaign.name
+    try:
+        if not args.force:  # before anything is written into it
+            check_same_campaign(campaign, out)
+    except OtherCampaignError as exc:
+        executor.close()
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     if scene is not None:
         out.mkdir(parents=True, exist_ok=True)
         kept = out / "scene-from-images.json"
@@ -205,7 +273,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         report = run_campaign(campaign, out, executor, show_progress=not args.no_progress,
                               log=lambda m: print(m, flush=True), command=[sys.argv[0], *(argv or sys.argv[1:])],
-                              prune=args.prune)
+                              prune=args.prune, force=args.force)
     except CampaignError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from .ns3_install import BuildError, ensure_ns3
 from .project_build import build_scripts
-from .simulate import SimulationError, format_result, run_simulation
+from .simulate import SimulationError, format_result, run_simulation, run_with_progress
 
 
 def _cmd_build(args: argparse.Namespace) -> int:
@@ -28,7 +28,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         return 2
     out = Path(args.output) if args.output else spec.with_name(spec.stem + ".result.json")
     try:
-        result = run_simulation(spec, out, timeout=args.timeout)
+        result = (run_simulation(spec, out, timeout=args.timeout) if args.no_progress
+                  else run_with_progress(spec, out, timeout=args.timeout))
     except SimulationError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2 if exc.bad_spec else 1
@@ -39,7 +40,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m harness", description="VTOPA co-simulation harness")
+    parser = argparse.ArgumentParser(prog="./vtopa", description="VTOPA co-simulation harness")
     sub = parser.add_subparsers(dest="command", required=True)
 
     build = sub.add_parser("build", help="build ns-3 (cached) and the project's ns-3 code")
@@ -55,6 +56,9 @@ def main(argv: list[str] | None = None) -> int:
     simulate.add_argument("-o", "--output", help="the result file (default: SPEC with .result.json)")
     simulate.add_argument("--timeout", type=float, default=None, help="wall-time limit in seconds")
     simulate.add_argument("-q", "--quiet", action="store_true", help="do not print the per-UE table")
+    simulate.add_argument("--no-progress", action="store_true",
+                          help="no progress lines on stderr (by default a line every 5 s once a run "
+                               "takes over 3 s)")
     simulate.set_defaults(func=_cmd_simulate)
 
     args = parser.parse_args(argv)

@@ -9,6 +9,7 @@ returns a :class:`Campaign`; errors name the file, the field and the fix.
 from __future__ import annotations
 
 import copy
+import hashlib
 import json
 import math
 import re
@@ -464,6 +465,31 @@ def parse_campaign(data: Mapping[str, Any], source: str = "<campaign>", base_dir
                     optimizer=opt, runs=int(runs), first_run=int(first_run), seed=int(seed),
                     duration_s=duration, warmup_s=warmup, radio=[dict(r) for r in radio],
                     timeout_s=timeout, load_scales=load_scales, raw=dict(data))
+
+
+#: Fields of a resolved campaign that do not change what it runs: two campaigns that
+#: differ only in these write the same runs (a name, a description, a time limit).
+NOT_IDENTITY = ("name", "description", "source", "timeout_s")
+
+
+def campaign_identity(resolved: Mapping[str, Any]) -> dict[str, Any]:
+    """What makes a resolved campaign (``Campaign.resolved()``, as stored in
+    ``campaign.json``) the campaign it is: everything that changes its runs.  Scenes
+    count by file name here (a clone elsewhere has other paths); their contents are
+    compared through :func:`scene_digests`."""
+    out = {k: v for k, v in resolved.items() if k not in NOT_IDENTITY}
+    out["scenes"] = [Path(str(p)).name for p in resolved.get("scenes", [])]
+    for key in ("cases_file", "optimizer"):  # paths inside: by file name too
+        if key == "cases_file" and out.get(key):
+            out[key] = Path(str(out[key])).name
+        if key == "optimizer" and isinstance(out.get(key), Mapping) and out[key].get("calibration"):
+            out[key] = dict(out[key], calibration=Path(str(out[key]["calibration"])).name)
+    return json.loads(json.dumps(out, sort_keys=True, default=str))
+
+
+def scene_digests(campaign: Campaign) -> list[str]:
+    """sha256 of each scene file's content: a scene edited in place is another campaign."""
+    return ["sha256:" + hashlib.sha256(p.read_bytes()).hexdigest() for p in campaign.scenes]
 
 
 def load_campaign(path: str | Path) -> Campaign:

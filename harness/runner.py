@@ -23,14 +23,19 @@ import pandas as pd
 from scenes.names import slug
 
 from . import aggregate, figures
-from .campaign import Campaign
+from .campaign import Campaign, CampaignError, campaign_identity, scene_digests
 from .executors import LocalExecutor, DaskExecutor, Outcome
+from .simulate import expected_cost
 from .ns3_install import POINTER_FILE, REPO_ROOT, installed_prefix
 from .plan import Plan, PlannedRun, canonical, make_plan, simulator_id
 from .report import after_campaign
 from .store import ResultStore, StoreError, inside, write_json_atomic
 
 MANIFEST = "manifest.json"
+
+
+class OtherCampaignError(CampaignError):
+    """The output directory holds another campaign's results (exit status 2)."""
 
 
 @dataclass
@@ -102,17 +107,61 @@ def _failure_record(run: PlannedRun, errors: list[dict[str, Any]]) -> dict[str, 
             "when": dt.datetime.now().isoformat(timespec="seconds")}
 
 
+def _rate(pairs: list[tuple[dict[str, Any], dict[str, Any]]]) -> float | None:
+    """Median wall seconds per unit of :func:`expected_cost` over (spec, result) pairs."""
+    rates = [float(res["wall_seconds"]) / expected_cost(spec) for spec, res in pairs
+             if isinstance(res.get("wall_seconds"), (int, float)) and expected_cost(spec) > 0]
+    return float(pd.Series(rates).median()) if rates else None
+
+
+def stored_rate(store: ResultStore, done: list[PlannedRun]) -> float | None:
+    """The rate of the runs already stored (their own wall times), or None."""
+    return _rate([(r.spec, store.load_result(r.key)) for r in done[:200]])
+
+
+def _workers(executor: LocalExecutor | DaskExecutor) -> int:
+    info = executor.describe()
+    return max(1, int(info.get("workers") or info.get("jobs") or getattr(executor, "jobs", 1) or 1))
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 5400:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"
+
+
+def estimate_message(runs: list[PlannedRun], rate: float | None, workers: int,
+                     source: str = "stored run times") -> str:
+    """The time the runs will take on ``workers``, or what the estimate will come from."""
+    if rate is None:
+        return (f"{len(runs)} runs to execute on {workers} workers; time estimate after the first "
+                "run (no stored run times)")
+    total = rate * sum(expected_cost(r.spec) for r in runs)
+    longest = rate * max(expected_cost(r.spec) for r in runs)
+    return (f"{len(runs)} runs to execute on {workers} workers: about "
+            f"{_duration(max(total / workers, longest))} (from {source})")
+
+
 def execute(plan: Plan, store: ResultStore, executor: LocalExecutor | DaskExecutor, timeout: float | None,
-            report: Report, show_progress: bool = True) -> None:
-    """Run every planned run without a result; retry each failure once."""
+            report: Report, show_progress: bool = True, log: Callable[[str], None] = print) -> None:
+    """Run every planned run without a result, longest first; retry each failure once."""
     unique: dict[str, PlannedRun] = {}
     for run in plan.runs:
         unique.setdefault(run.key, run)
     report.runs_total = len(unique)
     missing = [run for run in unique.values() if not store.has_result(run.key)]
     report.runs_reused = report.runs_total - len(missing)
+    # Longest first: the last runs to finish are short ones, so no worker idles for long.
+    missing.sort(key=lambda r: expected_cost(r.spec), reverse=True)
     for run in missing:
         store.save_spec(run.key, run.spec)
+    workers = _workers(executor)
+    todo = {r.key for r in missing}
+    rate = stored_rate(store, [r for r in unique.values() if r.key not in todo])
+    if missing:
+        log(estimate_message(missing, rate, workers))
     progress = _Progress(len(missing), show_progress)
     errors: dict[str, list[dict[str, Any]]] = {}
     try:
@@ -126,6 +175,11 @@ def execute(plan: Plan, store: ResultStore, executor: LocalExecutor | DaskExecut
                     store.save_result(key, result)
                     report.runs_executed += 1
                     progress.update(report.runs_failed)
+                    if rate is None and len(missing) > workers:
+                        rate = _rate([(run.spec, result)])
+                        left = [r for r in missing if not store.has_result(r.key)]
+                        if rate is not None and left:
+                            log(estimate_message(left, rate, workers, "the first run"))
                     continue
                 errors.setdefault(key, []).append(error)
                 if attempt == 1:
@@ -165,7 +219,13 @@ def _headline(plan: Plan, improvement: pd.DataFrame) -> pd.DataFrame:
                                       compared.get(ref) or None)
              for ref in improvement["reference"].unique()]
     parts = [p for p in parts if not p.empty]
-    return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
+    if not parts:
+        return pd.DataFrame()
+    # A column that is all-NA in one part (no paper number for RLTOPA in A) would set the
+    # dtype differently in future pandas: leave such columns out, then restore the order.
+    columns = list(dict.fromkeys(c for p in parts for c in p.columns))
+    return (pd.concat([p.dropna(axis=1, how="all") for p in parts], ignore_index=True)
+            .reindex(columns=columns))
 
 
 def write_outputs(plan: Plan, store: ResultStore, out_dir: Path, report: Report) -> None:
@@ -285,6 +345,7 @@ def write_manifest(campaign: Campaign, plan: Plan | None, out_dir: Path, report:
     manifest = {
         "format": "vtopa-manifest/1",
         "campaign": campaign.resolved(),
+        "scene_digests": scene_digests(campaign),
         "git": git_commit(out_dir),
         "ns3": _ns3_info(),
         "simulator_id": plan.simulator_id if plan else None,
@@ -303,19 +364,55 @@ def write_manifest(campaign: Campaign, plan: Plan | None, out_dir: Path, report:
     write_json_atomic(path, manifest)
 
 
+def stored_campaign(out_dir: Path) -> tuple[dict[str, Any], list[str] | None]:
+    """The campaign whose results ``out_dir`` holds (the manifest's, else campaign.json)
+    and its scene digests if the manifest has them; ({}, None) for a new directory."""
+    manifest = _previous_manifest(out_dir / MANIFEST) if (out_dir / MANIFEST).is_file() else {}
+    stored = manifest.get("campaign")
+    if not isinstance(stored, dict) and (out_dir / "campaign.json").is_file():
+        try:
+            stored = json.loads((out_dir / "campaign.json").read_text())
+        except (OSError, ValueError):
+            stored = None
+    return (stored if isinstance(stored, dict) else {}), manifest.get("scene_digests")
+
+
+def check_same_campaign(campaign: Campaign, out_dir: Path) -> None:
+    """An OtherCampaignError if ``out_dir`` holds another campaign's results: running
+    into it would mix two campaigns' runs and rewrite the other's tables and figures."""
+    stored, digests = stored_campaign(out_dir)
+    if not stored:
+        return
+    mine, theirs = campaign_identity(campaign.resolved()), campaign_identity(stored)
+    differ = sorted(k for k in set(mine) | set(theirs) if mine.get(k) != theirs.get(k))
+    if digests is not None and digests != scene_digests(campaign):
+        differ.append("scene contents")
+    if differ:
+        raise OtherCampaignError(
+            f"{out_dir}: holds the results of another campaign ({stored.get('name', '?')!r}; this one, "
+            f"{campaign.name!r}, differs in {', '.join(differ)}). Running here would mix the two "
+            "and rewrite its tables and figures: choose another directory with --out DIR, or "
+            "pass --force to run into it anyway")
+
+
 def run_campaign(campaign: Campaign, out_dir: Path, executor: LocalExecutor | DaskExecutor,
                  show_progress: bool = True, log: Callable[[str], None] = print,
-                 command: list[str] | None = None, prune: bool = False) -> Report:
+                 command: list[str] | None = None, prune: bool = False, force: bool = False) -> Report:
     """Plan, run what is missing, write the outputs and the manifest.
 
     prune: once every run is done, delete stored runs the plan does not name
     (an older simulator's or dropped parameters'); otherwise they are counted.
+    force: run even into a directory that holds another campaign's results.
     """
     started = time.time()
     report = Report(out_dir)
     store = ResultStore(out_dir, log=log)
+    if not force:  # before the lock: refusing must not create the directory
+        check_same_campaign(campaign, out_dir)
     store.lock()  # a clear error if the directory is read-only or another runner uses it
     try:
+        if not force:  # again under the lock: another runner may have written it meanwhile
+            check_same_campaign(campaign, out_dir)
         _run_locked(campaign, out_dir, executor, store, report, started, show_progress, log, command, prune)
         after_campaign(out_dir, report, log)  # the HTML report; a failure there only warns
     finally:
@@ -334,7 +431,7 @@ def _run_locked(campaign: Campaign, out_dir: Path, executor: LocalExecutor | Das
     try:
         log(f"{campaign.name}: {len(plan.runs)} runs planned "
             f"({len(plan.groups)} scene/workload groups x {len(campaign.positions)} positions x {campaign.runs} runs)")
-        execute(plan, store, executor, campaign.timeout_s, report, show_progress)
+        execute(plan, store, executor, campaign.timeout_s, report, show_progress, log)
         if not report.interrupted:
             write_outputs(plan, store, out_dir, report)
             keep = {r.key for r in plan.runs}

@@ -12,6 +12,7 @@ import os
 import re
 import subprocess
 import tempfile
+import time
 from pathlib import Path
 
 from .children import die_with_parent, work_dir
@@ -112,6 +113,19 @@ def _stage_spec(spec: Path, staged: Path | None, label: str) -> None:
         staged.write_bytes(raw)
 
 
+def _check_spec(spec: Path, label: str) -> None:
+    """Refuse a spec that breaks harness/run-schema.json or its scene's schema before
+    a process starts (harness/runspec.py); the scenario program checks it again."""
+    from scenes import SceneError
+
+    from .runspec import check_spec
+
+    try:
+        check_spec(spec, label=label)
+    except SceneError as exc:
+        raise SimulationError(str(exc), EXIT_BAD_SPEC) from None
+
+
 def _relabel(text: str, label: str) -> str:
     """The scenario program names the staged copy; name the user's spec instead."""
     pattern = r"(^|error: )" + re.escape(STAGED_SPEC) + r"(?=:)"
@@ -162,6 +176,7 @@ def run_simulation(spec: str | Path, result: str | Path, timeout: float | None =
             _stage_spec(spec, None if spec.resolve() == staged.resolve() else staged, label)
         except OSError as exc:
             raise SimulationError(f"{label}: cannot read the run spec: {exc.strerror or exc}") from exc
+        _check_spec(spec, label)
         try:
             proc = subprocess.run(
                 [str(binary), f"--spec={STAGED_SPEC}", f"--result={STAGED_RESULT}"],
@@ -190,6 +205,63 @@ def run_simulation(spec: str | Path, result: str | Path, timeout: float | None =
         except OSError as exc:
             raise SimulationError(f"{result}: cannot write the result: {exc.strerror or exc}") from exc
         return data
+
+
+#: Wall seconds per unit of :func:`expected_cost`: the median of the committed
+#: campaign's 122 runs (results/paper-porto, 2 runs at a time on 2 cores).
+DEFAULT_RATE_S = 0.24
+
+
+def expected_cost(spec: dict) -> float:
+    """A run's relative wall time: simulated seconds x sqrt(1 + offered Mbit/s).  The
+    square root because ns-3's work follows the frames sent, which saturate: on the
+    committed campaign it orders the runs' times better than the offered load does."""
+    offered = sum(float(v) for v in (spec.get("demands_mbps") or {}).values()
+                  if isinstance(v, (int, float)))
+    duration = spec.get("duration_s", 10.0)
+    return float(duration if isinstance(duration, (int, float)) else 10.0) * (1.0 + offered) ** 0.5
+
+
+def run_with_progress(spec: str | Path, result: str | Path, timeout: float | None = None,
+                      stream=None, every_s: float = 5.0, after_s: float = 3.0) -> dict:
+    """:func:`run_simulation`, with a line on ``stream`` (stderr) every ``every_s``
+    seconds once the run has taken ``after_s``: elapsed time against an estimate, so
+    that a long run does not look hung (the scenario program itself is silent)."""
+    import sys
+    import threading
+
+    stream = stream if stream is not None else sys.stderr
+    try:
+        doc = json.loads(Path(spec).read_text())
+        doc = doc if isinstance(doc, dict) else {}
+    except (OSError, ValueError, RecursionError):
+        doc = {}
+    expected = DEFAULT_RATE_S * expected_cost(doc)
+    about = (f"{doc.get('duration_s', 10.0):g} s simulated, {len(doc.get('demands_mbps') or {})} "
+             f"sending UEs")
+    done = threading.Event()
+    outcome: dict = {}
+
+    def work() -> None:
+        try:
+            outcome["result"] = run_simulation(spec, result, timeout=timeout)
+        except BaseException as exc:  # handed to the caller's thread below
+            outcome["error"] = exc
+        finally:
+            done.set()
+
+    start = time.monotonic()
+    threading.Thread(target=work, name="vtopa-simulate", daemon=True).start()
+    if not done.wait(after_s):
+        while not done.wait(every_s if time.monotonic() - start > after_s + 0.5 else 0):
+            elapsed = time.monotonic() - start
+            left = (f"about {expected - elapsed:.0f} s left" if expected > elapsed
+                    else "longer than estimated")
+            print(f"simulating ({about}): {elapsed:.0f} s elapsed of about {expected:.0f} s, {left}",
+                  file=stream, flush=True)
+    if "error" in outcome:
+        raise outcome["error"]
+    return outcome["result"]
 
 
 def _ms(value, width: int) -> str:

@@ -110,16 +110,17 @@ def test_rerun_reuses_everything(reference, tiny):
 
 
 def test_stale_runs_are_reported_and_pruned_only_on_request(reference, tiny, tmp_path):
-    """Dropping a position leaves its stored runs: counted, and removed with --prune."""
+    """Dropping a position leaves its stored runs: counted, and removed with --prune
+    (--force: the directory holds the campaign with every position)."""
     import shutil
 
     out = tmp_path / "copy"
     shutil.copytree(reference[0], out)
-    proc = run_cli(str(tiny("smoke")), "--out", str(out), "--positions", "optimal,left")
+    proc = run_cli(str(tiny("smoke")), "--out", str(out), "--positions", "optimal,left", "--force")
     assert proc.returncode == 0, proc.stderr
     assert "4 stored runs" in proc.stdout and "--prune removes them" in proc.stdout
     assert len(list((out / "runs").glob("*.json"))) == 12
-    proc = run_cli(str(tiny("smoke")), "--out", str(out), "--positions", "optimal,left", "--prune")
+    proc = run_cli(str(tiny("smoke")), "--out", str(out), "--positions", "optimal,left", "--prune", "--force")
     assert proc.returncode == 0, proc.stderr
     assert "pruned 4 stored runs" in proc.stdout and "8 reused, 0 executed" in proc.stdout
     assert len(list((out / "runs").glob("*.json"))) == 8

@@ -1,8 +1,8 @@
 """Command line of the vision stage.
 
-    python -m vision render SCENE -o DIR [--seed N] [--no-gsd] ...
-    python -m vision extract DIR -o scene.json [--annotated out.png] ...
-    python -m vision score EXTRACTED TRUTH [-o score.json]
+    ./vtopa vision render SCENE -o DIR [--seed N] [--no-gsd] ...
+    ./vtopa vision extract DIR -o scene.json [--annotated out.png] ...
+    ./vtopa vision score EXTRACTED TRUTH [-o score.json]
 
 Each prints a short summary and writes machine-readable files.
 """
@@ -91,7 +91,7 @@ def _score(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="python -m vision",
+    ap = argparse.ArgumentParser(prog="./vtopa vision",
                                  description="Aerial images to a vtopa-scene/1 scene, and back.")
     sub = ap.add_subparsers(dest="cmd", required=True)
 
@@ -101,7 +101,9 @@ def build_parser() -> argparse.ArgumentParser:
                                    "identical images.")
     r.add_argument("scene", help="vtopa-scene/1 file")
     r.add_argument("-o", "--out", required=True, help="output folder")
-    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--seed", type=int, default=0,
+                   help="the seed of every random choice of the rendering (default 0); the same "
+                        "seed gives identical images")
     r.add_argument("--gsd", type=float, default=0.2, help="metres per pixel (default 0.2)")
     r.add_argument("--elevation", type=float, default=45.0,
                    help="oblique views' elevation in degrees (default 45)")
@@ -140,8 +142,8 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("score", help="accuracy of an extracted scene against the truth",
                        description="Per-building footprint IoU, vertex and height errors; UE "
                                    "precision, recall and position error.")
-    s.add_argument("extracted")
-    s.add_argument("truth")
+    s.add_argument("extracted", help="the extracted scene (vtopa-scene/1, from vision extract)")
+    s.add_argument("truth", help="the true scene (vtopa-scene/1) it is compared with")
     s.add_argument("-o", "--out", help="score file (default: EXTRACTED.score.json)")
     s.add_argument("--ue-tol", type=float, default=1.0,
                    help="a UE counts as found within this distance (m)")
