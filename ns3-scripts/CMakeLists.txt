@@ -32,13 +32,25 @@ add_library(vtopa-models SHARED
 target_include_directories(vtopa-models PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/model)
 target_link_libraries(vtopa-models PUBLIC ns3::libpropagation ns3::libmobility ns3::libcore)
 
+# The input formats' schema files, which the Python readers load too, are
+# compiled into the scenario program: one source of truth for the fields,
+# types, ranges and limits. A change to either file reconfigures.
+set(VTOPA_SCENE_SCHEMA "${CMAKE_CURRENT_SOURCE_DIR}/../scenes/scene-schema.json")
+set(VTOPA_RUN_SCHEMA "${CMAKE_CURRENT_SOURCE_DIR}/../harness/run-schema.json")
+file(READ "${VTOPA_SCENE_SCHEMA}" VTOPA_SCENE_SCHEMA_TEXT)
+file(READ "${VTOPA_RUN_SCHEMA}" VTOPA_RUN_SCHEMA_TEXT)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${VTOPA_SCENE_SCHEMA}" "${VTOPA_RUN_SCHEMA}")
+configure_file(scenario/input-schemas.h.in "${CMAKE_CURRENT_BINARY_DIR}/generated/input-schemas.h" @ONLY)
+
 add_executable(vtopa-scenario
   scenario/vtopa-scenario.cc
   scenario/run-spec.cc
+  scenario/input-schema.cc
   scenario/itu-parameters.cc
   scenario/traffic-ledger.cc
 )
 target_compile_definitions(vtopa-scenario PRIVATE VTOPA_NS3_VERSION="${ns3_VERSION}")
+target_include_directories(vtopa-scenario PRIVATE "${CMAKE_CURRENT_BINARY_DIR}/generated")
 target_link_libraries(vtopa-scenario PRIVATE
   vtopa-models
   ns3::libwifi ns3::libinternet ns3::libapplications ns3::libtraffic-control

@@ -9,6 +9,9 @@ of an OSError, UnicodeDecodeError, JSONDecodeError or RecursionError.
 from __future__ import annotations
 
 import json
+import math
+import re
+import stat
 from pathlib import Path
 from typing import Any, Callable
 
@@ -33,15 +36,64 @@ def nesting_depth(data: Any, limit: int = MAX_NESTING) -> int:
     return deepest
 
 
+class _Refused(ValueError):
+    """Raised by the parser hooks: a document JSON allows but an input must not hold."""
+
+    def __init__(self, field: str | None, problem: str) -> None:
+        super().__init__(problem)
+        self.field, self.problem = field, problem
+
+
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """An object whose keys are all different: with a key twice, which value
+    counts is up to the reader (the C++ one refuses it too)."""
+    seen: set[str] = set()
+    for key, _ in pairs:
+        if key in seen:
+            raise _Refused(key[:60], "duplicated key; name each field once in an object")
+        seen.add(key)
+    return dict(pairs)
+
+
+def _no_constant(name: str) -> Any:
+    raise _Refused(None, f"{name} is not a JSON number; every value must be a finite number "
+                         "(NaN and Infinity are not allowed)")
+
+
+def _finite_float(text: str) -> float:
+    x = float(text)
+    if not math.isfinite(x):
+        raise _Refused(None, f"{text[:30]} is beyond the range of a double; give a finite number")
+    return x
+
+
+_LITERAL = re.compile(r'(?<![\w".])(NaN|-?Infinity|-?[0-9][0-9.]*[eE][+-]?[0-9]{3,})(?![\w"])')
+_KEY = re.compile(r'"((?:[^"\\]|\\.){0,60})"\s*:')
+
+
+def _field_of(text: str, exc: _Refused) -> str:
+    """The key an offending value follows (best effort), or "(top level)"."""
+    if exc.field is not None:
+        return exc.field
+    m = _LITERAL.search(text)
+    keys = _KEY.findall(text[: m.start()]) if m else []
+    return keys[-1] if keys else "(top level)"
+
+
 def decode_json(raw: bytes, label: str, fail: Callable[[str], Exception]) -> Any:
-    """Parse ``raw`` bytes as UTF-8 JSON; ``fail(message)`` builds the error raised."""
+    """Parse ``raw`` bytes as UTF-8 JSON (a byte-order mark is skipped, as the C++
+    reader skips it); ``fail(message)`` builds the error raised.  Duplicated keys,
+    NaN, Infinity and numbers beyond the double range are refused."""
     try:
-        text = raw.decode("utf-8")
+        text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         raise fail(f"{label}: byte {exc.start}: not UTF-8 text ({exc.reason}); save the file "
                    "as UTF-8") from None
     try:
-        data = json.loads(text)
+        data = json.loads(text, object_pairs_hook=_unique_keys, parse_constant=_no_constant,
+                          parse_float=_finite_float)
+    except _Refused as exc:
+        raise fail(f"{label}: {_field_of(text, exc)}: {exc.problem}") from None
     except json.JSONDecodeError as exc:
         raise fail(f"{label}: line {exc.lineno} column {exc.colno}: not valid JSON "
                    f"({exc.msg})") from None
@@ -61,7 +113,8 @@ def read_json(path: str | Path, what: str, fail: Callable[[str], Exception],
     label = label or str(path)
     p = Path(path)
     try:
-        is_dir, size = p.is_dir(), p.stat().st_size
+        st = p.stat()
+        is_dir, size = stat.S_ISDIR(st.st_mode), st.st_size
     except OSError as exc:
         raise fail(f"{label}: cannot read the {what} file: {exc.strerror or exc}") from None
     except ValueError:  # a NUL byte in the path
@@ -69,6 +122,8 @@ def read_json(path: str | Path, what: str, fail: Callable[[str], Exception],
                    f"{what} file") from None
     if is_dir:
         raise fail(f"{label}: is a directory; give the path of a {what} file")
+    if not stat.S_ISREG(st.st_mode):
+        raise fail(f"{label}: is not a regular file (a device or a pipe); give the path of a {what} file")
     if size > max_bytes:
         raise fail(f"{label}: {size} bytes is larger than the {max_bytes} bytes a {what} "
                    "file may have (docs/limits.md)")

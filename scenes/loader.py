@@ -8,7 +8,6 @@ person fixing it needs to find the line.
 
 from __future__ import annotations
 
-import difflib
 import json
 import math
 from collections.abc import Mapping
@@ -21,6 +20,7 @@ from .jsonfile import MAX_NESTING, nesting_depth, read_json
 from .model import FORMAT, UE, Building, Scene
 from .polygon import VERTEX_TOL, first_self_intersection, is_collinear, points_in_polygon, \
     points_on_boundary, signed_area
+from .schema import check_fields
 
 #: The fields and limits of vtopa-scene/1, shared with the C++ reader (run-spec.cc).
 SCHEMA_PATH = Path(__file__).with_name("scene-schema.json")
@@ -52,18 +52,7 @@ class _Ctx:
 def _check_fields(ctx: _Ctx, where: str, obj: Mapping[str, Any], level: str) -> None:
     """Unknown and missing fields as the C++ reader treats them (scene-schema.json):
     a typo must not silently drop a part of the scene."""
-    required, optional = FIELDS[level]["required"], FIELDS[level]["optional"]
-    known = required + optional
-    for key in obj:
-        if key not in known:
-            near = difflib.get_close_matches(str(key), known, n=1)
-            hint = f" (a typo of {near[0]!r}?)" if near else ""
-            raise ctx.fail(f"{where}{str(key)[:60]}", f"unknown field{hint}; known fields here: "
-                                           f"{', '.join(known)}; fix the name or remove it")
-    for key in required:
-        if key not in obj:
-            raise ctx.fail(f"{where}{key}", "missing; add this field (required: "
-                                           f"{', '.join(required)})")
+    check_fields(FIELDS, level, obj, where, ctx.fail)
 
 
 def _check_count(ctx: _Ctx, where: str, n: int, limit_name: str, what: str) -> None:
@@ -268,7 +257,7 @@ def _check_unique(ctx: _Ctx, kind: str, ids: list[str]) -> None:
     for i, x in enumerate(ids):
         if x in seen:
             raise ctx.fail(f"{kind}[{i}] (id {_short(x)})",
-                           f"duplicates the id of {kind}[{seen[x]}]; give each an unique id")
+                           f"duplicates the id of {kind}[{seen[x]}]; give each a unique id")
         seen[x] = i
 
 

@@ -152,9 +152,9 @@ def _bad_cases():
     bo = _set(bo, ("buildings", 1, "top_corners"), [[50, 50, 12], [170, 50, 12], [70, 70, 12]])
     yield "building outside the venue", bo, [r"buildings\[1\] \(id 'B2'\)", r"x = 170"]
     yield "NaN", _set(b, ("ues", 0, "position"), [math.nan, 20.0, 1.5]), \
-        [r"ues\[0\] \(id 'UE1'\): position\[0\]", r"not finite"]
+        [r"x\.json: position: NaN is not a JSON number"]  # in a file: refused as JSON, as the C++ reader does
     yield "infinity", _set(b, ("buildings", 0, "top_corners", 0, 2), math.inf), \
-        [r"top_corners\[0\]\[2\]", r"not finite"]
+        [r"x\.json: top_corners: Infinity is not a JSON number"]
     yield "string coordinate", _set(b, ("ues", 0, "position"), ["1", 2, 3]), \
         [r"position\[0\]", r"expected a number, got str"]
     yield "bool coordinate", _set(b, ("ues", 0, "position"), [True, 2, 3]), \

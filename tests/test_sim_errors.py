@@ -1,10 +1,14 @@
 """Every kind of bad run spec is rejected before simulating, with a message
-that names the file and the field."""
+that names the file and the field: by ``simulate`` (harness/runspec.py, before
+ns-3 starts) and by the scenario program itself (run-spec.cc, the second line
+of defence), both from the same schema files, so each case runs both ways."""
 
 from __future__ import annotations
 
 import copy
 import json
+import subprocess
+from pathlib import Path
 
 import pytest
 
@@ -31,16 +35,16 @@ def set_footprint(doc, footprint, height=18.0):
 
 CASES = {
     "missing-uav": (lambda d: d.pop("uav"), ["uav", "missing"]),
-    "missing-scene-ues": (lambda d: d["scene"].pop("ues"), ["scene.ues", "missing"]),
+    "missing-scene-ues": (lambda d: d["scene"].pop("ues"), ["ues: missing", "required: format, venue, buildings, ues"]),
     "mistyped-duration": (lambda d: d.update(duration_s="ten"), ["duration_s", "expected a number"]),
     "mistyped-uav": (lambda d: d.update(uav=[40, 40]), ["uav", "3 numbers"]),
     "unknown-format": (lambda d: d.update(format="vtopa-run/9"), ["format", "vtopa-run/9", "vtopa-run/1"]),
-    "unknown-scene-format": (lambda d: d["scene"].update(format="scene/0"), ["scene.format", "scene/0"]),
+    "unknown-scene-format": (lambda d: d["scene"].update(format="scene/0"), ["format: unknown format 'scene/0'"]),
     "unknown-field": (lambda d: d.update(warmup=1.0), ["warmup", "unknown field"]),
     "non-closed-footprint": (lambda d: set_footprint(d, [(10, 10), (30, 10), (30, 25), (10, 25), (10, 10)]),
-                             ["B1", "bottom_corners", "drop the last vertex"]),
+                             ["B1", "bottom_corners", "last vertex"]),
     "degenerate-footprint": (lambda d: set_footprint(d, [(10, 10), (20, 10), (30, 10)]),
-                             ["B1", "bottom_corners", "not a closed polygon"]),
+                             ["B1", "bottom_corners"]),
     "self-intersecting-footprint": (lambda d: set_footprint(d, [(10, 10), (30, 25), (30, 10), (10, 25)]),
                                     ["B1", "bottom_corners", "self-intersecting"]),
     "too-few-vertices": (lambda d: set_footprint(d, [(10, 10), (30, 10)]), ["B1", "at least 3"]),
@@ -51,16 +55,16 @@ CASES = {
                            ["ues[1]", "UE2", "inside building 'B1'"]),
     "uav-inside-building": (lambda d: d.update(uav=[20, 20, 10]), ["uav", "inside building 'B1'"]),
     "ue-height-zero": (lambda d: d["scene"]["ues"][0].update(position=[45, 12.5, 0]),
-                       ["ues[0]", "UE1", "z > 0"]),
+                       ["ues[0]", "UE1", "position[2]: z 0 is not above the ground; give the antenna height"]),
     "unknown-ue-in-demands": (lambda d: d["demands_mbps"].update(UE9=10), ["demands_mbps.UE9", "unknown UE", "UE1, UE2"]),
     "ue-outside-venue": (lambda d: d["scene"]["ues"][0].update(position=[145, 12.5, 1.5]), ["UE1", "outside the venue"]),
-    "duplicate-ue-id": (lambda d: d["scene"]["ues"][1].update(id="UE1"), ["ues[1]", "duplicated id"]),
-    "unknown-radio-key": (lambda d: d.update(radio={"tx_power": 10}), ["radio.tx_power", "known ones"]),
+    "duplicate-ue-id": (lambda d: d["scene"]["ues"][1].update(id="UE1"), ["ues[1]", "duplicates the id of", "ues[0]", "a unique id"]),
+    "unknown-radio-key": (lambda d: d.update(radio={"tx_power": 10}), ["radio.tx_power", "unknown field", "known fields here", "tx_power_dbm"]),
     "warmup-not-before-end": (lambda d: d.update(warmup_s=5.0), ["duration_s", "warmup_s"]),
     "tc-queue-zero": (lambda d: d.update(radio={"tc_queue_max_packets": 0}),
                       ["radio.tc_queue_max_packets", "integer in [1, 1000000]", "10240"]),
     "tc-queue-huge": (lambda d: d.update(radio={"tc_queue_max_packets": 1e30}),
-                      ["radio.tc_queue_max_packets", "out of range"]),
+                      ["radio.tc_queue_max_packets", "is 1e+30", "integer in [1, 1000000]"]),
     "mac-queue-fraction": (lambda d: d.update(radio={"mac_queue_max_packets": 2.5}),
                            ["radio.mac_queue_max_packets", "expected an integer"]),
     "mac-queue-wraps": (lambda d: d.update(radio={"mac_queue_max_packets": 4294967297}),
@@ -79,10 +83,10 @@ CASES = {
     "demand-too-small": (lambda d: d["demands_mbps"].update(UE1=1e-300), ["demands_mbps.UE1", "0.001"]),
     "duration-too-long": (lambda d: d.update(duration_s=7200), ["duration_s", "3600"]),
     "duration-negative": (lambda d: d.update(duration_s=-1, warmup_s=0), ["duration_s", "> 0"]),
-    "warmup-negative": (lambda d: d.update(warmup_s=-0.5), ["warmup_s", ">= 0"]),
+    "warmup-negative": (lambda d: d.update(warmup_s=-0.5), ["warmup_s", "in [0, 3600]"]),
     "channel-wraps-around": (lambda d: d.update(radio={"channel_number": 65536 + 50}),
                              ["radio.channel_number", "[1, 255]"]),
-    "channel-huge": (lambda d: d.update(radio={"channel_number": 1e300}), ["radio.channel_number", "out of range"]),
+    "channel-huge": (lambda d: d.update(radio={"channel_number": 1e300}), ["radio.channel_number", "is 1e+300", "integer in [1, 255]"]),
     "channel-not-of-the-width": (lambda d: d.update(radio={"channel_number": 42}),
                                  ["radio.channel_number", "not a 5 GHz 160 MHz channel", "50, 114, 163"]),
     "width-without-its-channel": (lambda d: d.update(radio={"channel_width_mhz": 80}),
@@ -98,11 +102,11 @@ CASES = {
     "frequency-of-another-channel": (lambda d: d.update(radio={"frequency_hz": 5.57e9}),
                                      ["radio.frequency_hz", "5250 MHz"]),
     "station-manager-unknown": (lambda d: d.update(radio={"station_manager": "ns3::NoSuchWifiManager"}),
-                                ["radio.station_manager", "no ns-3 type", "ns3::IdealWifiManager"]),
+                                ["radio.station_manager", "must be one of", "ns3::IdealWifiManager"]),
     "station-manager-not-a-manager": (lambda d: d.update(radio={"station_manager": "ns3::YansWifiPhy"}),
-                                      ["radio.station_manager", "not a WifiRemoteStationManager"]),
+                                      ["radio.station_manager", "must be one of"]),
     "station-manager-abstract": (lambda d: d.update(radio={"station_manager": "ns3::WifiRemoteStationManager"}),
-                                 ["radio.station_manager", "not a WifiRemoteStationManager"]),
+                                 ["radio.station_manager", "must be one of"]),
     "station-manager-without-vht": (lambda d: d.update(radio={"station_manager": "ns3::ArfWifiManager"}),
                                     ["radio.station_manager", "802.11ac"]),
     "rooftop-zero": (lambda d: d.update(radio={"rooftop_level_m": 0}), ["radio.rooftop_level_m", "> 0"]),
@@ -114,18 +118,31 @@ CASES = {
 }
 
 
+#: Cases only the scenario program can check (ns-3's channel table).
+NS3_ONLY = ("channel-not-of", "width-without", "channel-of-2.4", "frequency-")
+
+
+def run_program(scenario: Path, spec_path: Path, out: Path) -> subprocess.CompletedProcess:
+    """The scenario program on a spec, as harness/simulate.py invokes it (no Python check first)."""
+    return subprocess.run([str(scenario), f"--spec={spec_path}", f"--result={out}"],
+                          capture_output=True, text=True, cwd=spec_path.parent)
+
+
+@pytest.mark.parametrize("reader", ["simulate", "program"])
 @pytest.mark.parametrize("case", sorted(CASES))
-def test_bad_spec_is_rejected_with_file_and_field(tmp_path, case):
+def test_bad_spec_is_rejected_with_file_and_field(tmp_path, scenario, case, reader):
     fn, needles = CASES[case]
     spec_path = tmp_path / "bad.json"
     spec_path.write_text(json.dumps(mutate(fn)))
     out = tmp_path / "out.json"
-    proc = cli_simulate(spec_path, out)
+    proc = cli_simulate(spec_path, out) if reader == "simulate" else run_program(scenario, spec_path, out)
     assert proc.returncode == 2, proc.stderr
     assert str(spec_path) in proc.stderr
     for needle in needles:
         assert needle in proc.stderr, (needle, proc.stderr)
     assert not out.exists(), "a rejected spec must not leave a result"
+    if reader == "simulate" and not case.startswith(NS3_ONLY):
+        assert "vtopa-scenario" not in proc.stderr, "refused in Python, before ns-3 starts"
 
 
 @pytest.mark.parametrize("literal", ["NaN", "Infinity"])
@@ -164,7 +181,7 @@ def test_missing_scene_file_is_named(tmp_path):
     spec_path = tmp_path / "spec.json"
     spec_path.write_text(json.dumps(doc))
     proc = cli_simulate(spec_path, tmp_path / "out.json")
-    assert proc.returncode == 2 and "nowhere.json" in proc.stderr and "cannot open" in proc.stderr
+    assert proc.returncode == 2 and "nowhere.json: cannot read the scene file: No such file" in proc.stderr
 
 
 def test_a_valid_channel_moves_the_propagation_frequency_with_it(tmp_path):

@@ -3,23 +3,33 @@
  */
 #include "run-spec.h"
 
+#include "input-schema.h"
+
+#include "ns3/log.h"
 #include "ns3/type-id.h"
 #include "ns3/wifi-phy-operating-channel.h"
 #include "ns3/wifi-remote-station-manager.h"
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <limits>
-#include <algorithm>
+#include <map>
 #include <set>
 #include <sstream>
+#include <vector>
 
 namespace ns3
 {
+
+NS_LOG_COMPONENT_DEFINE("VtopaRunSpec");
+
 namespace vtopa
 {
 
@@ -28,13 +38,8 @@ using json = nlohmann::json;
 namespace
 {
 
-const char* kRunFormat = "vtopa-run/1";
 const char* kSceneFormat = "vtopa-scene/1";
-const int64_t kMaxQueuePackets = 1000000; //!< far above any useful queue; keeps memory bounded
-const double kMaxQueueDelayMs = 3.6e6;    //!< one hour, the longest run
-const double kMaxDurationS = 3600.0;      //!< a run of at most one hour of simulated time
-const double kMaxDemandMbps = 10000.0;    //!< well above any 802.11ac link
-const double kMinDemandMbps = 1e-3;       //!< 1 kbit/s: below it a run sends (almost) nothing
+const double kTolerance = 1e-6; //!< m: corners and positions that should agree may differ this much
 
 /// ns-3.37's rate controls that abort on HT/VHT rates ("does not support HT rates").
 const std::set<std::string> kNonVhtManagers = {
@@ -55,27 +60,7 @@ Num(double x)
 std::string
 TypeName(const json& v)
 {
-    if (v.is_null())
-    {
-        return "null";
-    }
-    if (v.is_boolean())
-    {
-        return "a boolean";
-    }
-    if (v.is_number())
-    {
-        return "a number";
-    }
-    if (v.is_string())
-    {
-        return "a string";
-    }
-    if (v.is_array())
-    {
-        return "a list";
-    }
-    return "an object";
+    return InputSchema::TypeName(v);
 }
 
 /// Reads typed fields of one JSON document, failing with "FILE: FIELD: problem".
@@ -195,6 +180,20 @@ class Reader
                       Number(v[2], field + "[2]"));
     }
 
+    /// Runs a schema check; its FieldError becomes this file's SpecError.
+    template <typename Check>
+    void Schema(Check check) const
+    {
+        try
+        {
+            check();
+        }
+        catch (const FieldError& e)
+        {
+            Fail(e.Field(), e.Problem());
+        }
+    }
+
     const std::string& File() const
     {
         return m_file;
@@ -214,8 +213,7 @@ class Reader
 
     static std::string Snippet(const json& v)
     {
-        std::string s = v.dump();
-        return s.size() > 60 ? s.substr(0, 57) + "..." : s;
+        return InputSchema::Snippet(v);
     }
 
   private:
@@ -247,24 +245,79 @@ NearestKey(const std::string& text, const std::string& message)
     return " (field '" + text.substr(keyStart + 1, keyEnd - keyStart - 1) + "')";
 }
 
+/**
+ * The JSON document in \p path (a \p what file): a regular file of at most
+ * the schema's file_bytes, nested at most json_nesting levels, each key once
+ * per object (as scenes/jsonfile.py reads it).
+ */
 json
 ParseFile(const std::string& path, const std::string& what)
 {
-    std::ifstream in(path);
+    const InputSchema& limits = InputSchema::Scene();
+    std::error_code ec;
+    const auto status = std::filesystem::status(path, ec);
+    if (ec || !std::filesystem::exists(status))
+    {
+        throw SpecError(path + ": cannot read the " + what + " file: " +
+                        (ec ? ec.message() : std::string("No such file or directory")));
+    }
+    if (std::filesystem::is_directory(status))
+    {
+        throw SpecError(path + ": is a directory; give the path of a " + what + " file");
+    }
+    if (!std::filesystem::is_regular_file(status))
+    {
+        throw SpecError(path + ": is not a regular file (a device or a pipe); give the path of a " +
+                        what + " file");
+    }
+    const auto size = std::filesystem::file_size(path, ec);
+    const auto maxBytes = static_cast<std::uintmax_t>(limits.Limit("file_bytes"));
+    if (!ec && size > maxBytes)
+    {
+        throw SpecError(path + ": " + std::to_string(size) + " bytes is larger than the " +
+                        std::to_string(maxBytes) + " bytes a " + what +
+                        " file may have (docs/limits.md)");
+    }
+    std::ifstream in(path, std::ios::binary);
     if (!in)
     {
-        throw SpecError(path + ": cannot open the " + what + " file (does it exist and is it readable?)");
+        throw SpecError(path + ": cannot read the " + what + " file: " + std::strerror(errno));
     }
     std::stringstream buffer;
     buffer << in.rdbuf();
+    const std::string text = buffer.str();
+    const int maxDepth = static_cast<int>(limits.Limit("json_nesting"));
+    std::vector<std::set<std::string>> keys; // of the objects being read, innermost last
+    auto check = [&](int depth, json::parse_event_t event, json& parsed) {
+        if ((event == json::parse_event_t::object_start || event == json::parse_event_t::array_start) &&
+            depth >= maxDepth)
+        {
+            throw SpecError(path + ": nested more than " + std::to_string(maxDepth) +
+                            " levels deep; a valid file needs a handful");
+        }
+        if (event == json::parse_event_t::object_start)
+        {
+            keys.emplace_back();
+        }
+        else if (event == json::parse_event_t::object_end && !keys.empty())
+        {
+            keys.pop_back();
+        }
+        else if (event == json::parse_event_t::key && !keys.empty() &&
+                 !keys.back().insert(parsed.get<std::string>()).second)
+        {
+            throw SpecError(path + ": " + parsed.get<std::string>().substr(0, 60) +
+                            ": duplicated key; name each field once in an object");
+        }
+        return true;
+    };
     try
     {
-        return json::parse(buffer.str());
+        return json::parse(text, check);
     }
     catch (const json::exception& e)
     {
         std::string hint;
-        const std::string& text = buffer.str();
         if (text.find("NaN") != std::string::npos || text.find("Infinity") != std::string::npos ||
             std::string(e.what()).find("overflow") != std::string::npos)
         {
@@ -287,13 +340,6 @@ CheckFormat(const Reader& r, const json& doc, const char* expected, const std::s
     }
 }
 
-bool
-InVenue(const RunSpec& spec, const Vector& p)
-{
-    return p.x >= spec.venue[0][0] && p.x <= spec.venue[0][1] && p.y >= spec.venue[1][0] &&
-           p.y <= spec.venue[1][1] && p.z >= spec.venue[2][0] && p.z <= spec.venue[2][1];
-}
-
 std::string
 Range(const double (&range)[2])
 {
@@ -307,16 +353,96 @@ Describe(const std::string& list, size_t index, const std::string& id)
     return id.empty() ? s : s + " (id '" + id + "')";
 }
 
+bool
+InVenue(const RunSpec& spec, const Vector& p, double tolerance = 0.0)
+{
+    return p.x >= spec.venue[0][0] - tolerance && p.x <= spec.venue[0][1] + tolerance &&
+           p.y >= spec.venue[1][0] - tolerance && p.y <= spec.venue[1][1] + tolerance &&
+           p.z >= spec.venue[2][0] - tolerance && p.z <= spec.venue[2][1] + tolerance;
+}
+
+/// Is (p.x, p.y) within kTolerance of an edge of \p b's footprint?
+bool
+OnWall(const BuildingPrism& b, const Vector& p)
+{
+    const auto& fp = b.GetFootprint();
+    for (size_t i = 0; i < fp.size(); ++i)
+    {
+        const Vector2D& a = fp[i];
+        const Vector2D& c = fp[(i + 1) % fp.size()];
+        const double dx = c.x - a.x;
+        const double dy = c.y - a.y;
+        const double len2 = dx * dx + dy * dy;
+        double t = len2 > 0 ? ((p.x - a.x) * dx + (p.y - a.y) * dy) / len2 : 0.0;
+        t = std::clamp(t, 0.0, 1.0);
+        if (std::hypot(p.x - (a.x + t * dx), p.y - (a.y + t * dy)) <= kTolerance)
+        {
+            return true;
+        }
+    }
+    return false;
+}
+
+/// At most \p limit items (docs/limits.md): time and memory grow with them.
+void
+CheckCount(const Reader& r, const std::string& field, size_t n, double limit, const std::string& what)
+{
+    if (n > static_cast<size_t>(limit))
+    {
+        r.Fail(field, "has " + std::to_string(n) + " " + what + "; at most " +
+                          std::to_string(static_cast<size_t>(limit)) +
+                          " are supported (docs/limits.md); split or simplify the scene");
+    }
+}
+
+/// The id of a building or UE: an object with a non-empty string "id".
+std::string
+EntryId(const Reader& r, const json& entry, const std::string& where)
+{
+    if (!entry.is_object())
+    {
+        r.Fail(where, "expected an object, got " + TypeName(entry));
+    }
+    auto it = entry.find("id");
+    if (it == entry.end() || !it->is_string() || it->get<std::string>().empty())
+    {
+        r.Fail(where, "\"id\" must be a non-empty string, got " +
+                          (it == entry.end() ? std::string("none") : Reader::Snippet(*it)));
+    }
+    return it->get<std::string>();
+}
+
+
 void
 ReadScene(const Reader& r, const json& scene, const std::string& where, RunSpec& spec)
 {
+    const InputSchema& schema = InputSchema::Scene();
+    const std::string prefix = where.empty() ? "" : where + ".";
+    if (!scene.is_object())
+    {
+        r.Fail(where.empty() ? "(top level)" : where,
+               "expected a JSON object (a vtopa-scene/1 scene), got " + TypeName(scene));
+    }
     CheckFormat(r, scene, kSceneFormat, where);
+    r.Schema([&] { schema.CheckFields(scene, "scene", prefix); });
     if (scene.contains("name"))
     {
         spec.sceneName = r.String(scene["name"], Reader::Join(where, "name"));
     }
+    if (scene.contains("note"))
+    {
+        r.String(scene["note"], Reader::Join(where, "note"));
+    }
     const std::string venueField = Reader::Join(where, "venue");
     const json& venue = r.Require(scene, "venue", where);
+    if (!venue.is_object())
+    {
+        r.Fail(venueField, "expected an object {\"x\": [lo, hi], \"y\": [lo, hi], \"z\": [lo, hi]}, got " +
+                               TypeName(venue));
+    }
+    r.Schema([&] { schema.CheckFields(venue, "venue", venueField + "."); });
+    const double maxAbs = schema.Limit("coordinate_abs_m");
+    const double maxSpan = schema.Limit("venue_span_m");
     const char* axes[3] = {"x", "y", "z"};
     for (int k = 0; k < 3; ++k)
     {
@@ -332,8 +458,18 @@ ReadScene(const Reader& r, const json& scene, const std::string& where, RunSpec&
         {
             r.Fail(field, "max must be greater than min");
         }
+        if (std::max(std::fabs(spec.venue[k][0]), std::fabs(spec.venue[k][1])) > maxAbs ||
+            spec.venue[k][1] - spec.venue[k][0] > maxSpan)
+        {
+            r.Fail(field, Range(spec.venue[k]) + " is too large: a venue spans at most " + Num(maxSpan) +
+                              " m per axis within +-" + Num(maxAbs) + " m (docs/limits.md)");
+        }
     }
-    auto inVenue = [&spec](const Vector& p) { return InVenue(spec, p); };
+    if (spec.venue[2][0] > 0)
+    {
+        r.Fail(venueField + ".z", "lo " + Num(spec.venue[2][0]) + " is above the ground z = 0; start it at 0");
+    }
+    auto inVenue = [&spec](const Vector& p) { return InVenue(spec, p, kTolerance); };
 
     const std::string bField = Reader::Join(where, "buildings");
     const json& buildings = r.Require(scene, "buildings", where);
@@ -341,20 +477,18 @@ ReadScene(const Reader& r, const json& scene, const std::string& where, RunSpec&
     {
         r.Fail(bField, "expected a list of buildings, got " + TypeName(buildings));
     }
-    std::set<std::string> ids;
+    CheckCount(r, bField, buildings.size(), schema.Limit("buildings"), "buildings");
+    std::map<std::string, size_t> ids; // id -> index
     for (size_t i = 0; i < buildings.size(); ++i)
     {
         const json& b = buildings[i];
-        std::string id;
-        if (b.is_object() && b.contains("id"))
-        {
-            id = r.String(b["id"], Describe(bField, i, "") + ".id");
-        }
+        std::string id = EntryId(r, b, Describe(bField, i, ""));
         std::string here = Describe(bField, i, id);
-        r.Require(b, "id", Describe(bField, i, ""));
-        if (!ids.insert(id).second)
+        r.Schema([&] { schema.CheckFields(b, "building", here + "."); });
+        if (!ids.emplace(id, i).second)
         {
-            r.Fail(here + ".id", "duplicated id '" + id + "'; give every building its own id");
+            r.Fail(here, "duplicates the id of " + bField + "[" + std::to_string(ids[id]) +
+                             "]; give each a unique id");
         }
         const json& bottom = r.Require(b, "bottom_corners", here);
         const json& top = r.Require(b, "top_corners", here);
@@ -366,6 +500,9 @@ ReadScene(const Reader& r, const json& scene, const std::string& where, RunSpec&
         {
             r.Fail(here + ".top_corners", "expected a list of [x, y, z] corners");
         }
+        CheckCount(r, here + ".bottom_corners", bottom.size(), schema.Limit("vertices_per_footprint"),
+                   "vertices");
+        CheckCount(r, here + ".top_corners", top.size(), schema.Limit("vertices_per_footprint"), "vertices");
         std::vector<Vector2D> footprint;
         for (size_t k = 0; k < bottom.size(); ++k)
         {
@@ -416,7 +553,7 @@ ReadScene(const Reader& r, const json& scene, const std::string& where, RunSpec&
         }
         for (const auto& p : footprint)
         {
-            if (!inVenue(Vector(p.x, p.y, 0)) || height > spec.venue[2][1])
+            if (!inVenue(Vector(p.x, p.y, 0)) || height > spec.venue[2][1] + kTolerance)
             {
                 r.Fail(here, "lies (partly) outside the venue; move it inside or enlarge the venue");
             }
@@ -426,26 +563,28 @@ ReadScene(const Reader& r, const json& scene, const std::string& where, RunSpec&
 
     const std::string uField = Reader::Join(where, "ues");
     const json& ues = r.Require(scene, "ues", where);
-    if (!ues.is_array())
+    if (!ues.is_array() || ues.empty())
     {
-        r.Fail(uField, "expected a list of UEs, got " + TypeName(ues));
+        r.Fail(uField, "expected a non-empty list of UEs, got " + Reader::Snippet(ues));
     }
-    std::set<std::string> ueIds;
+    CheckCount(r, uField, ues.size(), schema.Limit("ues"), "UEs");
+    std::map<std::string, size_t> ueIds; // id -> index
     for (size_t i = 0; i < ues.size(); ++i)
     {
         const json& u = ues[i];
-        r.Require(u, "id", Describe(uField, i, ""));
-        std::string id = r.String(u["id"], Describe(uField, i, "") + ".id");
+        std::string id = EntryId(r, u, Describe(uField, i, ""));
         std::string here = Describe(uField, i, id);
-        if (!ueIds.insert(id).second)
+        r.Schema([&] { schema.CheckFields(u, "ue", here + "."); });
+        if (!ueIds.emplace(id, i).second)
         {
-            r.Fail(here + ".id", "duplicated id '" + id + "'; give every UE its own id");
+            r.Fail(here, "duplicates the id of " + uField + "[" + std::to_string(ueIds[id]) +
+                             "]; give each a unique id");
         }
         Vector p = r.Point3(r.Require(u, "position", here), here + ".position");
         if (p.z <= 0)
         {
-            r.Fail(here + ".position[2]", "UE '" + id + "' has antenna height " + Num(p.z) +
-                                              "; the ITU-R P.1411 models need z > 0 (e.g. 1.5)");
+            r.Fail(here + ".position[2]", "z " + Num(p.z) + " is not above the ground; give the antenna "
+                                                              "height, e.g. 1.5 (the ITU-R P.1411 models need z > 0)");
         }
         if (!inVenue(p))
         {
@@ -453,10 +592,15 @@ ReadScene(const Reader& r, const json& scene, const std::string& where, RunSpec&
         }
         for (const auto& b : spec.buildings)
         {
-            if (b.IsInside(p))
+            if (p.z <= b.GetHeight() + kTolerance)
             {
-                r.Fail(here + ".position", "UE '" + id + "' is inside building '" + b.GetId() +
-                                              "'; move it outside the footprint or above the roof");
+                const bool wall = OnWall(b, p);
+                if (wall || b.FootprintContains(p.x, p.y))
+                {
+                    r.Fail(here + ".position", "UE '" + id + "' is " + (wall ? "on the wall of" : "inside") +
+                                                  " building '" + b.GetId() +
+                                                  "'; move it outside the footprint or above the roof");
+                }
             }
         }
         spec.ues.push_back(UeSpec{id, p, 0.0});
@@ -516,18 +660,6 @@ CheckStationManager(const Reader& r, const std::string& name, const std::string&
     }
 }
 
-/// A finite number > 0 and at most \p hi.
-double
-Positive(const Reader& r, const json& v, const std::string& f, double hi, const std::string& what)
-{
-    double x = r.Number(v, f);
-    if (x <= 0 || x > hi)
-    {
-        r.Fail(f, "is " + Num(x) + "; " + what + " must be > 0 and at most " + Num(hi));
-    }
-    return x;
-}
-
 /// The channel (number, width) must be one ns-3 knows; the propagation follows its centre.
 void
 ResolveChannel(const Reader& r, const json& radio, RadioSpec& o)
@@ -551,141 +683,38 @@ ResolveChannel(const Reader& r, const json& radio, RadioSpec& o)
     }
 }
 
+/// Every radio parameter: the spec's value (checked against the schema) or the schema's default.
 void
 ReadRadio(const Reader& r, const json& radio, RunSpec& spec)
 {
-    if (!radio.is_object())
-    {
-        r.Fail("radio", "expected an object of overrides, got " + TypeName(radio));
-    }
+    const InputSchema& schema = InputSchema::Run();
+    auto get = [&](const std::string& key) -> const json& { return schema.Get(radio, "radio", key); };
+    auto optional = [&](const std::string& key) -> std::optional<double> {
+        return radio.contains(key) ? std::optional<double>(radio[key].get<double>()) : std::nullopt;
+    };
     RadioSpec& o = spec.radio;
-    static const std::set<std::string> known = {
-        "channel_number", "channel_width_mhz", "guard_interval_ns", "tx_power_dbm", "tx_gain_dbi",
-        "rx_gain_dbi", "rx_noise_figure_db", "packet_size_bytes", "station_manager", "frequency_hz",
-        "rooftop_level_m", "street_width_m", "building_separation_m", "street_orientation_deg",
-        "buildings_extend_m", "environment", "city_size", "tc_queue_max_packets",
-        "mac_queue_max_packets", "mac_queue_max_delay_ms"};
-    for (auto it = radio.begin(); it != radio.end(); ++it)
-    {
-        const std::string key = it.key();
-        const std::string f = "radio." + key;
-        const json& v = it.value();
-        if (!known.count(key))
-        {
-            std::string list;
-            for (const auto& k : known)
-            {
-                list += (list.empty() ? "" : ", ") + k;
-            }
-            r.Fail(f, "unknown radio parameter; known ones: " + list);
-        }
-        if (key == "channel_number")
-        {
-            o.channelNumber = static_cast<uint16_t>(r.IntegerIn(v, f, 1, 255, "a channel number"));
-        }
-        else if (key == "channel_width_mhz")
-        {
-            int64_t w = r.Integer(v, f);
-            if (w != 20 && w != 40 && w != 80 && w != 160)
-            {
-                r.Fail(f, "802.11ac channels are 20, 40, 80 or 160 MHz wide");
-            }
-            o.channelWidthMhz = static_cast<uint16_t>(w);
-        }
-        else if (key == "guard_interval_ns")
-        {
-            int64_t gi = r.Integer(v, f);
-            if (gi != 800 && gi != 400)
-            {
-                r.Fail(f, "802.11ac guard intervals are 800 or 400 ns");
-            }
-            o.guardIntervalNs = static_cast<uint16_t>(gi);
-        }
-        else if (key == "tx_power_dbm")
-        {
-            o.txPowerDbm = r.NumberIn(v, f, -50, 50, "the transmit power (dBm)");
-        }
-        else if (key == "tx_gain_dbi")
-        {
-            o.txGainDbi = r.NumberIn(v, f, -50, 50, "the antenna gain (dBi)");
-        }
-        else if (key == "rx_gain_dbi")
-        {
-            o.rxGainDbi = r.NumberIn(v, f, -50, 50, "the antenna gain (dBi)");
-        }
-        else if (key == "rx_noise_figure_db")
-        {
-            o.rxNoiseFigureDb = r.NumberIn(v, f, 0, 50, "the noise figure (dB)");
-        }
-        else if (key == "packet_size_bytes")
-        {
-            o.packetSizeBytes = static_cast<uint32_t>(
-                r.IntegerIn(v, f, 12, 65000, "the UDP payload (bytes, SeqTsHeader included)"));
-        }
-        else if (key == "station_manager")
-        {
-            o.stationManager = r.String(v, f);
-            CheckStationManager(r, o.stationManager, f);
-        }
-        else if (key == "environment")
-        {
-            o.environment = r.String(v, f);
-            if (o.environment != "Urban" && o.environment != "SubUrban" && o.environment != "OpenAreas")
-            {
-                r.Fail(f, "must be Urban, SubUrban or OpenAreas");
-            }
-        }
-        else if (key == "city_size")
-        {
-            o.citySize = r.String(v, f);
-            if (o.citySize != "Small" && o.citySize != "Medium" && o.citySize != "Large")
-            {
-                r.Fail(f, "must be Small, Medium or Large");
-            }
-        }
-        else if (key == "tc_queue_max_packets")
-        {
-            o.tcQueueMaxPackets = static_cast<uint32_t>(
-                r.IntegerIn(v, f, 1, kMaxQueuePackets,
-                            "the queue disc's size in packets (ns-3's default 10240)"));
-        }
-        else if (key == "mac_queue_max_packets")
-        {
-            o.macQueueMaxPackets = static_cast<uint32_t>(
-                r.IntegerIn(v, f, 1, kMaxQueuePackets,
-                            "the Wi-Fi MAC queue's size in packets (ns-3's default 500)"));
-        }
-        else if (key == "mac_queue_max_delay_ms")
-        {
-            o.macQueueMaxDelayMs = Positive(r, v, f, kMaxQueueDelayMs,
-                                            "the Wi-Fi MAC queue's MaxDelay in ms (ns-3's default 500)");
-        }
-        else if (key == "frequency_hz")
-        {
-            o.frequencyHz = Positive(r, v, f, 1e11, "the frequency (Hz)"); // checked against the channel below
-        }
-        else if (key == "rooftop_level_m")
-        {
-            // ns-3's ItuR1411NlosOverRooftop accepts rooftop levels up to 90 m.
-            o.rooftopLevelM = Positive(r, v, f, 90, "the rooftop level (m) of ns-3's ITU-R P.1411 model");
-        }
-        else if (key == "street_width_m")
-        {
-            o.streetWidthM = Positive(r, v, f, 10000, "the street width (m)");
-        }
-        else if (key == "building_separation_m")
-        {
-            o.buildingSeparationM = Positive(r, v, f, 10000, "the building separation (m)");
-        }
-        else if (key == "street_orientation_deg")
-        {
-            o.streetOrientationDeg = r.NumberIn(v, f, 0, 90, "the street orientation (degrees)");
-        }
-        else if (key == "buildings_extend_m")
-        {
-            o.buildingsExtendM = Positive(r, v, f, 10000, "the buildings' extent (m)");
-        }
-    }
+    o.channelNumber = get("channel_number").get<uint16_t>();
+    o.channelWidthMhz = get("channel_width_mhz").get<uint16_t>();
+    o.guardIntervalNs = get("guard_interval_ns").get<uint16_t>();
+    o.txPowerDbm = get("tx_power_dbm").get<double>();
+    o.txGainDbi = get("tx_gain_dbi").get<double>();
+    o.rxGainDbi = get("rx_gain_dbi").get<double>();
+    o.rxNoiseFigureDb = get("rx_noise_figure_db").get<double>();
+    o.packetSizeBytes = get("packet_size_bytes").get<uint32_t>();
+    o.stationManager = get("station_manager").get<std::string>();
+    o.frequencyHz = optional("frequency_hz");
+    o.rooftopLevelM = optional("rooftop_level_m");
+    o.streetWidthM = optional("street_width_m");
+    o.buildingSeparationM = optional("building_separation_m");
+    o.streetOrientationDeg = optional("street_orientation_deg");
+    o.buildingsExtendM = optional("buildings_extend_m");
+    o.environment = get("environment").get<std::string>();
+    o.citySize = get("city_size").get<std::string>();
+    o.tcQueueMaxPackets = get("tc_queue_max_packets").get<uint32_t>();
+    o.macQueueMaxPackets = get("mac_queue_max_packets").get<uint32_t>();
+    o.macQueueMaxDelayMs = get("mac_queue_max_delay_ms").get<double>();
+    // The schema allows only VHT-capable managers; check the type with ns-3 all the same.
+    CheckStationManager(r, o.stationManager, "radio.station_manager");
     ResolveChannel(r, radio, o);
 }
 
@@ -694,6 +723,7 @@ ReadRadio(const Reader& r, const json& radio, RunSpec& spec)
 RunSpec
 LoadRunSpec(const std::string& path)
 {
+    const InputSchema& schema = InputSchema::Run();
     RunSpec spec;
     spec.specPath = path;
     Reader r(path);
@@ -702,20 +732,10 @@ LoadRunSpec(const std::string& path)
     {
         r.Fail("(top level)", "expected a JSON object, got " + TypeName(doc));
     }
-    static const std::set<std::string> known = {"format", "scene", "uav", "demands_mbps", "run",
-                                                "seed", "duration_s", "warmup_s", "radio",
-                                                "metadata", "name", "note"};
-    for (auto it = doc.begin(); it != doc.end(); ++it)
-    {
-        if (!known.count(it.key()))
-        {
-            r.Fail(it.key(), "unknown field (a typo?); known fields: format, scene, uav, "
-                             "demands_mbps, run, seed, duration_s, warmup_s, radio, metadata, name, note");
-        }
-    }
-    CheckFormat(r, doc, kRunFormat, "");
+    // Every field known, every required one present, each of its type and range.
+    r.Schema([&] { schema.CheckObject(doc, "spec", ""); });
 
-    const json& scene = r.Require(doc, "scene", "");
+    const json& scene = doc["scene"];
     if (scene.is_string())
     {
         std::filesystem::path p(scene.get<std::string>());
@@ -727,18 +747,13 @@ LoadRunSpec(const std::string& path)
         json sceneDoc = ParseFile(spec.sceneSource, "scene");
         ReadScene(Reader(spec.sceneSource), sceneDoc, "", spec);
     }
-    else if (scene.is_object())
+    else
     {
         spec.sceneSource = "<inline>";
         ReadScene(r, scene, "scene", spec);
     }
-    else
-    {
-        r.Fail("scene", "expected a path to a scene file or an inline scene object, got " +
-                            TypeName(scene));
-    }
 
-    spec.uav = r.Point3(r.Require(doc, "uav", ""), "uav");
+    spec.uav = r.Point3(doc["uav"], "uav");
     if (spec.uav.z <= 0)
     {
         r.Fail("uav[2]", "the UAV's height must be > 0");
@@ -756,78 +771,46 @@ LoadRunSpec(const std::string& path)
         }
     }
 
-    const json& demands = r.Require(doc, "demands_mbps", "");
-    if (!demands.is_object())
-    {
-        r.Fail("demands_mbps", "expected an object {\"UE id\": Mbit/s, ...}, got " + TypeName(demands));
-    }
+    ReadRadio(r, doc.contains("radio") ? doc["radio"] : json::object(), spec);
+
+    const double maxRate = schema.Limit("packets_per_second_per_ue");
+    const json& demands = doc["demands_mbps"];
     for (auto it = demands.begin(); it != demands.end(); ++it)
     {
-        const std::string f = "demands_mbps." + it.key();
+        const std::string f = "demands_mbps." + it.key().substr(0, 60);
         auto ue = std::find_if(spec.ues.begin(), spec.ues.end(),
                                [&it](const UeSpec& u) { return u.id == it.key(); });
         if (ue == spec.ues.end())
         {
             std::string list;
-            for (const auto& u : spec.ues)
+            for (size_t i = 0; i < spec.ues.size() && i < 20; ++i)
             {
-                list += (list.empty() ? "" : ", ") + u.id;
+                list += (list.empty() ? "" : ", ") + spec.ues[i].id;
             }
-            r.Fail(f, "unknown UE '" + it.key() + "'; the scene's UEs are: " + list);
+            r.Fail(f, "unknown UE '" + it.key().substr(0, 60) + "'; the scene's UEs are: " + list);
         }
-        double d = r.Number(it.value(), f);
-        if (d != 0 && (d < kMinDemandMbps || d > kMaxDemandMbps))
+        const double d = it.value().get<double>();
+        if (d * 1e6 / (8.0 * spec.radio.packetSizeBytes) > maxRate)
         {
-            r.Fail(f, "is " + Num(d) + "; a demand must be in [" + Num(kMinDemandMbps) + ", " +
-                          Num(kMaxDemandMbps) + "] Mbit/s, or 0 for a UE that sends nothing");
+            r.Fail(f, Num(d) + " Mbit/s in packets of " + std::to_string(spec.radio.packetSizeBytes) +
+                          " bytes is more than " + Num(maxRate) +
+                          " packets per second; lower the demand or raise radio.packet_size_bytes "
+                          "(docs/limits.md)");
         }
         ue->demandMbps = d;
     }
 
-    if (doc.contains("run"))
-    {
-        int64_t run = r.Integer(doc["run"], "run");
-        if (run < 1 || run > 4294967295LL)
-        {
-            r.Fail("run", "must be a positive integer");
-        }
-        spec.run = static_cast<uint32_t>(run);
-    }
-    if (doc.contains("seed"))
-    {
-        int64_t seed = r.Integer(doc["seed"], "seed");
-        if (seed < 1 || seed > 4294967295LL)
-        {
-            r.Fail("seed", "must be a positive integer");
-        }
-        spec.seed = static_cast<uint32_t>(seed);
-    }
-    if (doc.contains("duration_s"))
-    {
-        spec.durationS = r.Number(doc["duration_s"], "duration_s");
-        if (spec.durationS <= 0 || spec.durationS > kMaxDurationS)
-        {
-            r.Fail("duration_s", "is " + Num(spec.durationS) + "; it must be > 0 and at most " +
-                                     Num(kMaxDurationS) + " s");
-        }
-    }
-    if (doc.contains("warmup_s"))
-    {
-        spec.warmupS = r.Number(doc["warmup_s"], "warmup_s");
-    }
-    if (spec.warmupS < 0)
-    {
-        r.Fail("warmup_s", "must be >= 0");
-    }
+    spec.run = schema.Get(doc, "spec", "run").get<uint32_t>();
+    spec.seed = schema.Get(doc, "spec", "seed").get<uint32_t>();
+    spec.durationS = schema.Get(doc, "spec", "duration_s").get<double>();
+    spec.warmupS = schema.Get(doc, "spec", "warmup_s").get<double>();
     if (spec.durationS <= spec.warmupS)
     {
         r.Fail("duration_s", "must be greater than warmup_s (" + Num(spec.warmupS) +
                                  "): it is the total simulated time, warm-up included");
     }
-    if (doc.contains("radio"))
-    {
-        ReadRadio(r, doc["radio"], spec);
-    }
+    NS_LOG_INFO("read " << path << ": " << spec.buildings.size() << " buildings, " << spec.ues.size()
+                        << " UEs");
     return spec;
 }
 

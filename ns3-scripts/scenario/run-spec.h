@@ -37,19 +37,20 @@ struct UeSpec
     double demandMbps; //!< 0 when demands_mbps does not name it: it sends nothing
 };
 
-/// Radio settings: the paper's defaults, overridable by the spec's "radio" object.
+/// Radio settings: the spec's "radio" object, each unset one at its default in
+/// harness/run-schema.json (LoadRunSpec sets every field).
 struct RadioSpec
 {
-    uint16_t channelNumber = 50;
-    uint16_t channelWidthMhz = 160;
-    uint16_t guardIntervalNs = 800;
-    double txPowerDbm = 20.0;
-    double txGainDbi = 0.0;
-    double rxGainDbi = 0.0;
-    double rxNoiseFigureDb = 7.0;
-    uint32_t packetSizeBytes = 1400;
-    std::string stationManager = "ns3::IdealWifiManager";
-    uint16_t centreFrequencyMhz = 5250; //!< of the channel (number, width), from ns-3's table
+    uint16_t channelNumber{};
+    uint16_t channelWidthMhz{};
+    uint16_t guardIntervalNs{};
+    double txPowerDbm{};
+    double txGainDbi{};
+    double rxGainDbi{};
+    double rxNoiseFigureDb{};
+    uint32_t packetSizeBytes{};
+    std::string stationManager;
+    uint16_t centreFrequencyMhz{}; //!< of the channel (number, width), from ns-3's table
     std::optional<double> frequencyHz; //!< propagation frequency: only the channel's centre is accepted
     // ITU-R P.1411 over-rooftop parameters; unset ones are derived from the scene.
     std::optional<double> rooftopLevelM;
@@ -57,14 +58,14 @@ struct RadioSpec
     std::optional<double> buildingSeparationM;
     std::optional<double> streetOrientationDeg;
     std::optional<double> buildingsExtendM;
-    std::string environment = "Urban";
-    std::string citySize = "Large";
-    // Queues, ns-3.37's defaults: FqCoDelQueueDisc::MaxSize (one FqCoDel per
+    std::string environment;
+    std::string citySize;
+    // Queues (defaults: ns-3.37's): FqCoDelQueueDisc::MaxSize (one FqCoDel per
     // device queue under an mq root, as Ipv4AddressHelper installs),
     // WifiMacQueue::MaxSize and WifiMacQueue::MaxDelay.
-    uint32_t tcQueueMaxPackets = 10240;
-    uint32_t macQueueMaxPackets = 500;
-    double macQueueMaxDelayMs = 500.0;
+    uint32_t tcQueueMaxPackets{};
+    uint32_t macQueueMaxPackets{};
+    double macQueueMaxDelayMs{};
 };
 
 /// Everything one simulation run needs.
@@ -77,15 +78,17 @@ struct RunSpec
     std::vector<BuildingPrism> buildings;
     std::vector<UeSpec> ues; //!< in the scene's order
     Vector uav;
-    uint32_t run = 1;
-    uint32_t seed = 1;
-    double durationS = 10.0;
-    double warmupS = 1.0;
+    uint32_t run{}; //!< run, seed, durationS, warmupS: defaults in harness/run-schema.json
+    uint32_t seed{};
+    double durationS{};
+    double warmupS{};
     RadioSpec radio;
 };
 
 /**
- * \brief Read and validate a run spec.
+ * \brief Read and validate a run spec against harness/run-schema.json and its scene
+ *        against scenes/scene-schema.json (the files the Python readers use), then
+ *        check what spans fields (the scene's geometry, the UAV, the channel).
  * \param path the spec file
  * \return the spec
  * \throws SpecError naming the file and field of the first problem found
