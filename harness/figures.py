@@ -8,35 +8,22 @@ from __future__ import annotations
 
 import logging
 from pathlib import Path
+from typing import Any, Iterator
 
-import matplotlib
+import numpy as np
+import pandas as pd
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
+from . import plotstyle
+from .aggregate import SERVED_FRACTION
+from .plotstyle import LABELS, bar_style, plural
 
-from .aggregate import SERVED_FRACTION  # noqa: E402
-
+plt = plotstyle.pyplot()
 log = logging.getLogger(__name__)
 
-#: VTOPA's position (optimal) and RLTOPA's stand out from the offsets, as in the paper.
-STYLES = {"optimal": {"color": "black", "linewidth": 2.4, "zorder": 5},
-          "vtopa-airtime": {"color": "tab:green", "linewidth": 2.4, "linestyle": (0, (6, 2)),
-                            "zorder": 5},
-          "rltopa": {"color": "darkmagenta", "linewidth": 2.0, "linestyle": "--", "zorder": 4}}
-LABELS = {"optimal": "VTOPA", "vtopa-airtime": "VTOPA, airtime model", "rltopa": "RLTOPA"}
-#: Markers of the method positions in the load sweep figure.
-_METHOD_MARKERS = {"optimal": "o", "vtopa-airtime": "s", "rltopa": "^"}
-#: Other positions: a colour, a line style and a marker each, so that curves
-#: and bars stay apart in grey-scale print too.
-_COLOURS = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:cyan", "tab:brown", "tab:pink",
-            "tab:olive", "tab:gray"]
-_LINESTYLES = [":", "-.", (0, (5, 1)), (0, (3, 1, 1, 1, 1, 1)), (0, (1, 1)), (0, (8, 2)), "-"]
-_MARKERS = ["o", "s", "^", "v", "D", "P", "X", "<", ">"]
-_HATCHES = {"optimal": "", "vtopa-airtime": "\\\\", "rltopa": "//"}
-_OTHER_HATCHES = ["..", "xx", "\\\\", "--", "++", "oo", "||", "**", "OO"]
-_BAR_COLOURS = {"optimal": "0.15", "vtopa-airtime": "tab:green", "rltopa": "darkmagenta"}
+#: The methods' line styles (colour, dash, marker), from the project's one style module.
+STYLES = plotstyle.METHODS
+__all__ = ["LABELS", "STYLES", "bar_style", "campaign_figure_objects", "campaign_figures", "ecdf", "line_style",
+           "load_sweep_figure_objects", "load_sweep_figures"]
 
 
 def ecdf(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -51,17 +38,9 @@ def _others(positions: list[str]) -> dict[str, int]:
     return {p: i for i, p in enumerate(rest)}
 
 
-def line_style(position: str, index: int) -> dict:
-    if position in STYLES:
-        return STYLES[position]
-    return {"color": _COLOURS[index % len(_COLOURS)], "linewidth": 1.5,
-            "linestyle": _LINESTYLES[index % len(_LINESTYLES)]}
-
-
-def bar_style(position: str, index: int) -> dict:
-    return {"color": _BAR_COLOURS.get(position, _COLOURS[index % len(_COLOURS)]),
-            "hatch": _HATCHES.get(position, _OTHER_HATCHES[index % len(_OTHER_HATCHES)]),
-            "edgecolor": "white" if position == "optimal" else "black", "linewidth": 0.6}
+def line_style(position: str, index: int, marker_every=None) -> dict:
+    """A series' colour, line style and hollow marker (see :mod:`harness.plotstyle`)."""
+    return plotstyle.line_style(position, index, marker_every)
 
 
 def _label(position: str, g: pd.DataFrame) -> str:
@@ -70,17 +49,11 @@ def _label(position: str, g: pd.DataFrame) -> str:
 
 
 def _save(fig, out: Path) -> list[Path]:
-    paths = []
-    for suffix in (".png", ".pdf"):
-        path = out.with_name(out.name + suffix)   # names may hold dots (A-x0.25)
-        fig.savefig(path, dpi=150, bbox_inches="tight")
-        paths.append(path)
-    plt.close(fig)
-    return paths
+    return plotstyle.save(fig, out)
 
 
 def _plot(runs: pd.DataFrame, metric: str, complementary: bool, xlabel: str, title: str,
-          out: Path) -> list[Path]:
+          name: str):
     """One step curve per position; runs without a value (a delay when nothing
     was received) are left out, with a warning and a note under the axes."""
     fig, ax = plt.subplots(figsize=(7.6, 4.4))
@@ -96,28 +69,30 @@ def _plot(runs: pd.DataFrame, metric: str, complementary: bool, xlabel: str, tit
             continue
         x, p = ecdf(finite)
         y = 1.0 - p if complementary else p  # CCDF: P(X > x), right-continuous steps
+        # A hollow marker at every run's value: curves that coincide still show each other's.
         ax.step(np.r_[x[0], x], np.r_[1.0 if complementary else 0.0, y], where="post",
-                label=_label(position, g), **line_style(position, index.get(position, 0)))
+                label=_label(position, g),
+                **line_style(position, index.get(position, 0), marker_every=slice(1, None)))
+    measured = xlabel.split(" (")[0].replace(" per run", "")
     ax.set_xlabel(xlabel)
-    ax.set_ylabel("CCDF  P(X > x)" if complementary else "CDF  P(X \u2264 x)")
-    ax.set_ylim(-0.02, 1.02)
-    ax.set_title(title, fontsize=10)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), title="UAV position (x, y, z) m",
-              title_fontsize=7)
+    ax.set_ylabel(f"fraction of runs with {measured} > x   (CCDF)" if complementary
+                  else f"fraction of runs with {measured} \u2264 x   (CDF)")
+    ax.set_ylim(-0.03, 1.03)
+    ax.set_title(title)
+    plotstyle.legend_right(ax, title="UAV position (x, y, z) m")
     if left_out:
-        note = f"runs without a {xlabel.split(' (')[0]} (nothing received) left out: " + ", ".join(left_out)
-        log.warning("%s: %s", out.name, note)
+        note = f"runs without a {measured} (nothing received) left out: " + ", ".join(left_out)
+        log.warning("%s: %s", name, note)
         fig.text(0.01, -0.02, note, fontsize=7, color="firebrick", va="top")
     fig.tight_layout()
-    return _save(fig, out)
+    return fig
 
 
 def _position_order(runs: pd.DataFrame) -> list[str]:
     return list(dict.fromkeys(runs["position"]))
 
 
-def _service(runs: pd.DataFrame, title: str, out: Path) -> list[Path]:
+def _service(runs: pd.DataFrame, title: str):
     """Two panels of bars per position: served UEs and Jain's index, the bar
     the median over runs, the whisker the runs' range, a dot per run."""
     order = _position_order(runs)
@@ -160,14 +135,13 @@ def _service(runs: pd.DataFrame, title: str, out: Path) -> list[Path]:
                     plt.Line2D([], [], marker="o", markersize=4, markerfacecolor="white",
                                markeredgecolor="black", linestyle="none")]
         labels += ["median over runs", "range over runs", "one run"]
-        ax.legend(handles, labels, fontsize=7, loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=2,
-                  frameon=False)
-    fig.suptitle(title, fontsize=10)
+        ax.legend(handles, labels, loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=2, frameon=False)
+    fig.suptitle(title)
     fig.tight_layout()
-    return _save(fig, out)
+    return fig
 
 
-def _per_ue(runs: pd.DataFrame, ues: pd.DataFrame, title: str, out: Path) -> list[Path]:
+def _per_ue(runs: pd.DataFrame, ues: pd.DataFrame, title: str):
     """Grouped bars: per UE (x), the median throughput over runs at each
     position, its range as a whisker; the demand and 10 % of it marked."""
     order = _position_order(runs)
@@ -222,11 +196,32 @@ def _per_ue(runs: pd.DataFrame, ues: pd.DataFrame, title: str, out: Path) -> lis
     ax.set_xlabel("UE (with a demand)")
     ax.set_ylabel("throughput (Mbit/s), median over runs")
     ax.grid(True, axis="y", alpha=0.3)
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), title="UAV position (x, y, z) m",
-              title_fontsize=7)
-    ax.set_title(title, fontsize=10)
+    plotstyle.legend_right(ax, title="UAV position (x, y, z) m")
+    ax.set_title(title)
     fig.tight_layout()
-    return _save(fig, out)
+    return fig
+
+
+def campaign_figure_objects(runs: pd.DataFrame, ues: pd.DataFrame | None = None) -> Iterator[tuple[str, Any]]:
+    """(file stem, matplotlib figure) of :func:`campaign_figures`, one at a time
+    (the caller saves and closes each before the next is drawn)."""
+    several_radios = runs["radio"].nunique() > 1
+    for (scene, workload, radio), g in runs.groupby(["scene", "workload", "radio"], sort=False):
+        stem = f"{scene}-{workload}" + (f"-radio{radio}" if several_radios else "")
+        counts = g.groupby("position").size()
+        n = plural(int(counts.min()), "run") + (" or more" if counts.nunique() > 1 else "")
+        what = f"{scene}, use case {workload}" + (f", radio variant {radio}" if several_radios else "")
+        yield f"{stem}-throughput-ccdf", _plot(g, "throughput_mbps", True, "aggregate throughput per run (Mbit/s)",
+                                               f"{what}: aggregate throughput, {n} per position",
+                                               f"{stem}-throughput-ccdf")
+        yield f"{stem}-delay-cdf", _plot(g, "mean_delay_ms", False, "mean delay per run (ms)",
+                                         f"{what}: mean packet delay, {n} per position", f"{stem}-delay-cdf")
+        if {"served_ues", "jain_index", "demand_ues"} <= set(g.columns) and g["served_ues"].notna().any():
+            yield f"{stem}-service", _service(g, f"{what}: service and fairness, {n} per position")
+        if ues is not None and not ues.empty:
+            u = ues[(ues["scene"] == scene) & (ues["workload"] == workload) & (ues["radio"] == radio)]
+            if not u.empty:
+                yield f"{stem}-per-ue", _per_ue(g, u, f"{what}: throughput per UE, {n} per position")
 
 
 def campaign_figures(runs: pd.DataFrame, out_dir: Path, ues: pd.DataFrame | None = None) -> list[Path]:
@@ -235,24 +230,8 @@ def campaign_figures(runs: pd.DataFrame, out_dir: Path, ues: pd.DataFrame | None
     per-UE throughput (with ``ues``)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     paths: list[Path] = []
-    several_radios = runs["radio"].nunique() > 1
-    for (scene, workload, radio), g in runs.groupby(["scene", "workload", "radio"], sort=False):
-        stem = f"{scene}-{workload}" + (f"-radio{radio}" if several_radios else "")
-        n = g.groupby("position").size().min()
-        what = f"{scene}, use case {workload}" + (f", radio variant {radio}" if several_radios else "")
-        paths += _plot(g, "throughput_mbps", True, "aggregate throughput (Mbit/s)",
-                       f"{what}: aggregate throughput, {n} runs per position",
-                       out_dir / f"{stem}-throughput-ccdf")
-        paths += _plot(g, "mean_delay_ms", False, "mean delay (ms)",
-                       f"{what}: mean delay, {n} runs per position", out_dir / f"{stem}-delay-cdf")
-        if {"served_ues", "jain_index", "demand_ues"} <= set(g.columns) and g["served_ues"].notna().any():
-            paths += _service(g, f"{what}: service and fairness, {n} runs per position",
-                              out_dir / f"{stem}-service")
-        if ues is not None and not ues.empty:
-            u = ues[(ues["scene"] == scene) & (ues["workload"] == workload) & (ues["radio"] == radio)]
-            if not u.empty:
-                paths += _per_ue(g, u, f"{what}: throughput per UE, {n} runs per position",
-                                 out_dir / f"{stem}-per-ue")
+    for stem, fig in campaign_figure_objects(runs, ues):
+        paths += _save(fig, out_dir / stem)
     return paths
 
 
@@ -267,10 +246,17 @@ def load_sweep_figures(runs: pd.DataFrame, offsets_of: dict[str, list[str]],
     position's median throughput, and its gain over the best of its offsets,
     against the offered load.  ``offsets_of``: method position -> the offset
     positions it is compared with (its own, or all of them)."""
-    if runs.empty or runs["load_scale"].nunique() < 2:
-        return []
-    runs = runs.assign(base=[_base_workload(w, s) for w, s in zip(runs["workload"], runs["load_scale"])])
     paths: list[Path] = []
+    for stem, fig in load_sweep_figure_objects(runs, offsets_of):
+        paths += _save(fig, out_dir / stem)
+    return paths
+
+
+def load_sweep_figure_objects(runs: pd.DataFrame, offsets_of: dict[str, list[str]]) -> Iterator[tuple[str, Any]]:
+    """(file stem, figure) of :func:`load_sweep_figures`, one at a time."""
+    if runs.empty or runs["load_scale"].nunique() < 2:
+        return
+    runs = runs.assign(base=[_base_workload(w, s) for w, s in zip(runs["workload"], runs["load_scale"])])
     for (scene, base, radio), g in runs.groupby(["scene", "base", "radio"], sort=False):
         if g["load_scale"].nunique() < 2:
             continue
@@ -283,29 +269,29 @@ def load_sweep_figures(runs: pd.DataFrame, offsets_of: dict[str, list[str]],
             r = med[med["position"] == ref].sort_values("load_scale")
             if r.empty:
                 continue
-            style = {k: v for k, v in STYLES.get(ref, {}).items() if k != "zorder"}
+            style = {k: v for k, v in line_style(ref, len(offsets_of)).items() if k != "zorder"}
             best = (med[med["position"].isin(offs)].groupby("load_scale")["thr"].max()
                     .reindex(r["load_scale"]).to_numpy())
             gain = 100.0 * (r["thr"].to_numpy() - best) / best
-            kw = dict(marker=_METHOD_MARKERS.get(ref, "o"), label=LABELS.get(ref, ref), **style)
+            kw = dict(label=LABELS.get(ref, ref), **style)
             axes[0].plot(r["offered"], r["thr"], **kw)
             axes[1].plot(r["offered"], gain, **kw)
             if ref == "optimal":
-                axes[0].plot(r["offered"], best, color="0.5", linestyle=":", marker="x",
+                axes[0].plot(r["offered"], best, color="0.45", linestyle=":", marker="x",
                              label="best 10 m offset of VTOPA")
         axes[0].plot(med["offered"].sort_values().unique(), med["offered"].sort_values().unique(),
                      color="0.8", linewidth=1, label="offered = carried")
-        axes[0].set_ylabel("median aggregate throughput (Mbit/s)")
+        axes[0].set_ylabel("aggregate throughput, median over runs (Mbit/s)")
         axes[1].axhline(0.0, color="0.3", linewidth=0.8)
-        axes[1].set_ylabel("gain over the best offset (%)")
+        axes[1].set_ylabel("median throughput gain over the best offset (%)")
         for ax in axes:
             ax.set_xlabel("offered load, all UEs (Mbit/s)")
             ax.grid(True, alpha=0.3)
-        axes[0].legend(fontsize=7, loc="upper left")
         n = int(g.groupby(["load_scale", "position"]).size().min())
-        run_word = "run" if n == 1 else "runs"
-        fig.suptitle(f"{scene}, use case {base}: load sweep ({n} {run_word} per point); "
-                     "a gain > 0 means the method beats all five offsets", fontsize=9)
+        fig.suptitle(f"{scene}, use case {base}: load sweep ({plural(n, 'run')} per point); "
+                     "a gain > 0 means the method beats all five offsets")
         fig.tight_layout()
-        paths += _save(fig, out_dir / f"{scene}-{base}-load-sweep")
-    return paths
+        handles, labels = axes[0].get_legend_handles_labels()
+        fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=len(labels),
+                   frameon=False)
+        yield f"{scene}-{base}-load-sweep", fig

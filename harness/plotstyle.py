@@ -4,8 +4,8 @@ plurals and saving.
 
 Colours come from the Okabe-Ito palette (told apart by colour-blind readers);
 every series also has its own line style and marker, so that curves stay apart
-in grey-scale print, and markers are hollow so that coinciding curves still
-show each other's.  Legends go outside the axes (right or below), where they
+in grey-scale print, and markers are hollow and see-through so that coinciding
+curves still show each other's.  Legends go outside the axes (right or below), where they
 cover no data.  Importing this module does not import matplotlib.
 """
 
@@ -15,10 +15,13 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterator
 
-#: Okabe & Ito (2008), without yellow (too light on white): colour-blind safe.
-PALETTE = ["#0072B2", "#E69F00", "#009E73", "#D55E00", "#56B4E9", "#CC79A7", "#000000", "#999999"]
+#: Colour-blind safe colours (Okabe & Ito 2008, Tol 2021) for the series that are
+#: not a method: without yellow (too light on white) and without the methods'
+#: black, green and purple.
+PALETTE = ["#0072B2", "#E69F00", "#D55E00", "#56B4E9", "#882255", "#44AA99", "#332288", "#999999"]
 LINESTYLES = [":", "-.", (0, (5, 1.5)), (0, (3, 1, 1, 1, 1, 1)), (0, (1, 1)), (0, (8, 2)), "--", "-"]
-MARKERS = ["o", "s", "^", "v", "D", "P", "X", "<", ">"]
+#: The others' markers: none of the methods' (o, s, ^), so no offset looks like a method.
+MARKERS = ["v", "D", "P", "X", "<", ">", "h", "d", "p"]
 HATCHES = ["..", "xx", "\\\\\\", "--", "++", "oo", "||", "**", "OO"]
 
 #: The methods' positions stand out from the offsets, as in the paper.
@@ -80,7 +83,8 @@ def line_style(position: str, index: int, marker_every: Any = None) -> dict[str,
         style = {"color": PALETTE[index % len(PALETTE)], "linewidth": 1.5,
                  "linestyle": LINESTYLES[index % len(LINESTYLES)], "marker": MARKERS[index % len(MARKERS)],
                  "zorder": 3}
-    style.update(markerfacecolor="white", markeredgewidth=1.2, markersize=6)
+    # Hollow, see-through markers: one drawn over another of the same place shows both.
+    style.update(markerfacecolor="none", markeredgewidth=1.3, markersize=6)
     if marker_every is not None:
         style["markevery"] = marker_every
     return style

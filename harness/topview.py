@@ -10,11 +10,13 @@ import math
 from html import escape
 from typing import Any, Sequence
 
+from .plotstyle import LOS, NLOS
+
 #: Drawing area (px) of the longer venue side, and the margins around it.
 SIZE_PX = 360.0
 MARGIN = {"left": 44.0, "right": 14.0, "top": 30.0, "bottom": 86.0}
-LOS_COLOUR = "#1b7837"
-NLOS_COLOUR = "#b2182b"
+LOS_COLOUR = LOS["color"]
+NLOS_COLOUR = NLOS["color"]
 
 
 def _nice_step(span: float) -> float:

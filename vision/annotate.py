@@ -6,7 +6,8 @@
   segments (thin) and the corner edges that measured each building (thick,
   labelled with the view's estimate): the paper's Fig. 4.
 * ``map_2d``: a white canvas with the footprints, vertex coordinates and UE
-  positions in metres, origin at the top-left as in the paper (Fig. 3).
+  positions in metres (the paper's Fig. 3), y up as in the optimiser's top
+  view, with a scale bar.
 """
 from __future__ import annotations
 
@@ -85,11 +86,13 @@ def annotated_heights(ex: Extraction) -> np.ndarray:
     return np.hstack(tiles)
 
 
-def map_2d(ex: Extraction, path: str | Path) -> None:
-    """Fig. 3: the 2-D map on a white canvas, coordinates in metres, y down."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+def map_figure(ex: Extraction):
+    """Fig. 3 as a matplotlib figure: the footprints with their vertex coordinates
+    and heights and the UE positions, in metres, with a scale bar; y up as in
+    the optimiser's top view (the default top view shows +y downwards, so the
+    map is that photograph mirrored top to bottom)."""
+    from harness import plotstyle
+    plt = plotstyle.pyplot()
     venue = ex.scene["venue"]
     fig, ax = plt.subplots(figsize=(7, 7))
     for b in ex.scene["buildings"]:
@@ -102,20 +105,30 @@ def map_2d(ex: Extraction, path: str | Path) -> None:
             ax.plot(x, y, "o", color="#1f4e79", ms=3)
             ax.annotate(f"({x:.1f}, {y:.1f})", (x, y), fontsize=6, color="#444",
                         xytext=(2, 2), textcoords="offset points")
+    nlos = plotstyle.NLOS
     for u in ex.scene["ues"]:
         x, y = u["position"][:2]
-        ax.plot(x, y, "s", color="#c00000", ms=6)
-        ax.annotate(f"{u['id']} ({x:.1f}, {y:.1f})", (x, y), fontsize=7, color="#c00000",
+        ax.plot(x, y, nlos["marker"], color=nlos["color"], mec="black", mew=0.5, ms=6)
+        ax.annotate(f"{u['id']} ({x:.1f}, {y:.1f})", (x, y), fontsize=7, color=nlos["color"],
                     xytext=(4, -8), textcoords="offset points")
     ax.set_xlim(*venue["x"])
-    ax.set_ylim(venue["y"][1], venue["y"][0])      # origin top-left, as in the photo
+    ax.set_ylim(*venue["y"])                      # y up, as in the optimiser's top view
     ax.set_aspect("equal")
-    ax.xaxis.tick_top()
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    ax.grid(alpha=0.3)
-    ax.set_title(ex.scene["name"], fontsize=10)
-    fig.tight_layout()
+    plotstyle.scale_bar(ax)
+    ax.plot([], [], nlos["marker"], color=nlos["color"], mec="black", mew=0.5, label="UE")
+    ax.fill([], [], facecolor="#cfd8e3", edgecolor="#1f4e79", label="building, roof height")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=2, frameon=False)
+    ax.set_title(f"{ex.scene['name']}: the 2-D map (m)")
+    return fig
+
+
+def map_2d(ex: Extraction, path: str | Path) -> None:
+    """Write :func:`map_figure` as a PNG to ``path``."""
+    from harness import plotstyle
+    plt = plotstyle.pyplot()
+    fig = map_figure(ex)
     fig.savefig(path, dpi=130)
     plt.close(fig)
 
