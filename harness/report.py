@@ -537,12 +537,23 @@ def _table_page(c: Campaign, name: str) -> str:
     return _page(f"{c.name}: {name}", body, [("../index.html", "report"), ("../index.html#tables", "tables")])
 
 
+def _code_commit(root: Path) -> str:
+    """The commit of the code that writes the report, "+ changes" if tracked files
+    outside the campaign differ from it."""
+    from .runner import git_commit  # here: the runner imports this module
+
+    git = git_commit(root)
+    return f"{git['commit'] or 'unknown'}{' + changes' if git['dirty'] else ''}"
+
+
 def _index(c: Campaign, views: dict[tuple[tuple[str, str, str], str], str]) -> str:
     nav = [("#campaign", "campaign"), ("#headline", "headline"), ("#figures", "figures"),
            ("#tables", "tables"), ("#positions", "top views"), ("#runs", "runs")]
+    made = _code_commit(c.root)
     body = [f"<h1>Campaign {escape(c.name)}</h1>",
             f'<p class="muted">Made by <code>./vtopa report {escape(c.root.name)}</code> from the stored '
-            "specs, results, tables and figures; it reads nothing from a network.</p>",
+            f"specs, results, tables and figures, with the code of commit <code>{escape(made)}</code>; "
+            "it reads nothing from a network.</p>",
             *_manifest_section(c), *_headline_section(c), *_figures_section(c), *_tables_section(c),
             *_positions_section(c, views), *_runs_section(c)]
     return _page(f"Campaign {c.name}", body, nav)
