@@ -59,7 +59,8 @@ def test_quick_and_flags_override_the_file(tmp_path):
     path = write(tmp_path, "format: vtopa-campaign/1\nname: mine\nscenes: [%s]\ncases: [A, B]\nruns: 7\n"
                  % (json.dumps(str(default_campaign().scenes[0]))))
     c = resolve_campaign(parse_args([str(path), "--quick", "--cases", "C", "--positions", "optimal,up"]))
-    assert c.name == "mine-quick" and c.runs == 2 and [w.name for w in c.workloads] == ["C"]
+    # every override is in the name, so the results go to their own directory
+    assert c.name == "mine-quick-cases-C-pos-optimal+up" and c.runs == 2 and [w.name for w in c.workloads] == ["C"]
     assert [p.name for p in c.positions] == ["optimal", "up"]
     c = resolve_campaign(parse_args([str(path), "--runs", "3", "--duration", "2.5"]))
     assert c.runs == 3 and c.duration_s == 2.5
