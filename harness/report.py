@@ -58,7 +58,7 @@ table.sortable th[aria-sort=descending]::after{content:"\\25BC";position:absolut
 .grid{display:flex;flex-wrap:wrap;gap:1em}
 figure{margin:0;border:1px solid #ddd;padding:.4em;background:#fff}
 figure img{max-width:100%;height:auto}
-figure.fig img{width:560px}
+figure.fig img{width:560px}figure.fig.wide img{width:1140px}
 figcaption{font-size:.8em;color:#444;max-width:560px}
 code,pre{background:#f6f6f6;font-size:.85em}pre{padding:.5em;overflow-x:auto}
 .warn{color:#a00}.muted{color:#666;font-size:.85em}
@@ -388,6 +388,17 @@ def _figure_case(stem: str, cases: Iterable[tuple[str, str, str]]) -> str:
     return best[:-1] if best else "other"
 
 
+#: The order of a case's figures: the paper's two first, then this project's.
+FIGURE_KINDS = ("throughput-ccdf", "delay-cdf", "service", "per-ue", "load-sweep")
+
+
+def _figure_rank(path: Path) -> tuple[int, str]:
+    stem = path.name[:-len(".png")]
+    kind = next((i for i, k in enumerate(FIGURE_KINDS) if stem.endswith(k) or f"-{k}-" in stem),
+                len(FIGURE_KINDS))
+    return kind, stem
+
+
 def _figures_section(c: Campaign) -> list[str]:
     out = ['<h2 id="figures">Figures</h2>']
     if not c.figures:
@@ -397,11 +408,12 @@ def _figures_section(c: Campaign) -> list[str]:
         groups.setdefault(_figure_case(path.name[:-len(".png")], c.cases), []).append(path)
     for group, paths in groups.items():
         out.append(f"<h3>{escape(group)}</h3><div class=\"grid\">")
-        for p in paths:
+        for p in sorted(paths, key=_figure_rank):
             stem = p.name[:-len(".png")]
             pdf = p.with_name(stem + ".pdf")
             link = (f' · <a href="{_href("..", "figures", pdf.name)}">PDF</a>' if pdf.is_file() else "")
-            out.append(f'<figure class="fig"><a href="{_href("..", "figures", p.name)}">'
+            wide = " wide" if stem.endswith("-per-ue") else ""
+            out.append(f'<figure class="fig{wide}"><a href="{_href("..", "figures", p.name)}">'
                        f'<img src="{_href("..", "figures", p.name)}" alt="{escape(stem)}"></a>'
                        f"<figcaption>{escape(stem)}{link}</figcaption></figure>")
         out.append("</div>")
