@@ -20,6 +20,7 @@ import json
 import math
 import os
 import shutil
+import statistics
 import sys
 import tempfile
 from collections import defaultdict
@@ -34,7 +35,7 @@ from scenes.names import slug
 from .aggregate import PAPER_BY_REFERENCE
 from .campaign import CampaignError
 from .ns3_install import REPO_ROOT
-from .plotstyle import LABELS
+from .plotstyle import LABELS, plural
 from .store import CHECKSUM_FIELD, result_problem
 from .topview import top_view_svg
 
@@ -110,7 +111,7 @@ class Run:
 
 
 @dataclass
-class Campaign:
+class StoredCampaign:
     """What the report shows, read from a campaign directory."""
 
     root: Path
@@ -163,7 +164,7 @@ def _label_from_spec(spec: dict[str, Any]) -> dict[str, Any]:
             "position": str(meta.get("position", "?")), "run": str(spec.get("run", "?"))}
 
 
-def read_campaign(out_dir: str | Path) -> Campaign:
+def read_campaign(out_dir: str | Path) -> StoredCampaign:
     """Everything the report shows, from ``out_dir`` as a campaign left it; a
     ReportError if it is not a campaign directory."""
     root = Path(out_dir)
@@ -211,7 +212,7 @@ def read_campaign(out_dir: str | Path) -> Campaign:
                      [order.get((*kv[0], pos), math.inf) for pos in kv[1]] or [math.inf]))}
     figures = sorted((root / "figures").glob("*.png"))
     name = str(campaign.get("name") or manifest.get("campaign", {}).get("name") or root.name)
-    return Campaign(root, name, campaign, manifest, runs, tables, figures, cases)
+    return StoredCampaign(root, name, campaign, manifest, runs, tables, figures, cases)
 
 
 # -- HTML helpers --------------------------------------------------------------
@@ -283,15 +284,19 @@ def _view_file(case: tuple[str, str, str], position: str) -> str:
     return slug(f"{case[0]}-{case[1]}-radio{case[2]}-{position}") + ".svg"
 
 
-def rerun_command(root: Path, key: str) -> str:
-    """The command that runs this one spec again, from the clone's root (the
-    path relative to it when the campaign lies inside it)."""
-    spec = (root / "specs" / f"{key}.json").resolve()
+def shown_path(path: Path) -> str:
+    """A path as a command run from the clone's root takes it: relative to the
+    clone when inside it, else absolute."""
+    path = Path(path).resolve()
     try:
-        shown = spec.relative_to(REPO_ROOT.resolve()).as_posix()
+        return path.relative_to(REPO_ROOT.resolve()).as_posix()
     except ValueError:
-        shown = spec.as_posix()
-    return f"./vtopa simulate {shown} -o result.json"
+        return path.as_posix()
+
+
+def rerun_command(root: Path, key: str) -> str:
+    """The command that runs this one spec again, from the clone's root."""
+    return f"./vtopa simulate {shown_path(root / 'specs' / f'{key}.json')} -o result.json"
 
 
 # -- sections of the index -----------------------------------------------------
@@ -301,7 +306,7 @@ def _names(items: Any) -> list[str]:
     return [str(i.get("name", i)) if isinstance(i, dict) else str(i) for i in (items or [])]
 
 
-def _manifest_section(c: Campaign) -> list[str]:
+def _manifest_section(c: StoredCampaign) -> list[str]:
     m, camp = c.manifest, c.campaign or c.manifest.get("campaign", {})
     git, ns3 = m.get("git", {}), m.get("ns3", {})
     valid = sum(r.result is not None for r in c.runs.values())
@@ -341,7 +346,7 @@ def _manifest_section(c: Campaign) -> list[str]:
     return out
 
 
-def _headline_section(c: Campaign) -> list[str]:
+def _headline_section(c: StoredCampaign) -> list[str]:
     out = ['<h2 id="headline">The headline beside the paper</h2>',
            "<p>The largest gain (\"up to\") of each method's position over the positions it is "
            "compared with (its own 10 m offsets), by the median over runs, beside the numbers of the "
@@ -399,7 +404,7 @@ def _figure_rank(path: Path) -> tuple[int, str]:
     return kind, stem
 
 
-def _figures_section(c: Campaign) -> list[str]:
+def _figures_section(c: StoredCampaign) -> list[str]:
     out = ['<h2 id="figures">Figures</h2>']
     if not c.figures:
         return out + ["<p>No figures (the campaign's figures/ is empty or absent).</p>"]
@@ -420,7 +425,7 @@ def _figures_section(c: Campaign) -> list[str]:
     return out
 
 
-def _tables_section(c: Campaign) -> list[str]:
+def _tables_section(c: StoredCampaign) -> list[str]:
     out = ['<h2 id="tables">Tables</h2><ul>']
     for name, (header, rows) in c.tables.items():
         md = c.root / "tables" / f"{name}.md"
@@ -436,19 +441,18 @@ def _tables_section(c: Campaign) -> list[str]:
     return out
 
 
-def _position_summary(c: Campaign, keys: list[str]) -> tuple[dict[str, Any] | None, str]:
+def _position_summary(c: StoredCampaign, keys: list[str]) -> tuple[dict[str, Any] | None, str]:
     """The first valid result at a position, and a one-line summary of its runs."""
     results = [c.runs[k].result for k in keys if c.runs[k].result is not None]
     if not results:
         return None, "no valid result"
-    thr = sorted(r["aggregate"].get("throughput_mbps") or 0.0 for r in results)
+    thr = statistics.median(r["aggregate"].get("throughput_mbps") or 0.0 for r in results)
     los = sum(1 for u in results[0]["ues"] if u.get("los"))
-    return results[0], (f"{len(results)} run{'s' if len(results) != 1 else ''}, median throughput "
-                        f"{thr[len(thr) // 2] if len(thr) % 2 else (thr[len(thr) // 2 - 1] + thr[len(thr) // 2]) / 2:.1f} "
-                        f"Mbit/s, {los} of {len(results[0]['ues'])} UEs in line of sight")
+    return results[0], (f"{plural(len(results), 'run')}, median throughput {thr:.1f} Mbit/s, "
+                        f"{los} of {len(results[0]['ues'])} UEs in line of sight")
 
 
-def _positions_section(c: Campaign, views: dict[tuple[tuple[str, str, str], str], str]) -> list[str]:
+def _positions_section(c: StoredCampaign, views: dict[tuple[tuple[str, str, str], str], str]) -> list[str]:
     out = ['<h2 id="positions">Top views per case and position</h2>',
            "<p>Buildings with their roof height, the UEs, the UAV, and each UE's link to it: "
            "solid where ns-3 found a line of sight, dashed where it did not (from the runs' results).</p>"]
@@ -471,19 +475,20 @@ def _positions_section(c: Campaign, views: dict[tuple[tuple[str, str, str], str]
     return out
 
 
-def _runs_section(c: Campaign) -> list[str]:
+def _runs_section(c: StoredCampaign) -> list[str]:
     rows = []
     for run in c.runs.values():
-        agg = (run.result or {}).get("aggregate", {})
+        result = run.result or {}
+        agg = result.get("aggregate", {})
         status = ("ok" if run.result is not None else "failed" if run.failure else
                   f"invalid: {run.problem}" if run.problem else "missing")
+        uav = result.get("uav") or run.spec.get("uav") or []
         for lab in run.labels:
             rows.append((f'<a href="{_href("runs", run.key + ".html")}">{escape(run.key)}</a>',
                          lab["scene"], lab["workload"], lab["radio"], lab["position"], lab["run"],
-                         (run.result or {}).get("uav", run.spec.get("uav")) and
-                         escape(", ".join(f"{v:g}" for v in (run.result or run.spec)["uav"])),
+                         escape(", ".join(f"{float(v):g}" for v in uav)),
                          agg.get("throughput_mbps"), agg.get("offered_mbps"), agg.get("mean_delay_ms"),
-                         (run.result or {}).get("wall_seconds"), escape(status)))
+                         result.get("wall_seconds"), escape(status)))
     rows.sort(key=lambda r: tuple(str(v) for v in r[1:6]))
     return ['<h2 id="runs">Runs</h2>',
             f"<p>{len(c.runs)} stored runs; each links to its spec, its result and the command that "
@@ -495,7 +500,7 @@ def _runs_section(c: Campaign) -> list[str]:
 
 # -- pages ---------------------------------------------------------------------
 
-def _run_page(c: Campaign, run: Run, views: dict[tuple[tuple[str, str, str], str], str]) -> str:
+def _run_page(c: StoredCampaign, run: Run, views: dict[tuple[tuple[str, str, str], str], str]) -> str:
     nav = [("../index.html", "report"), ("../index.html#runs", "all runs")]
     body = [f"<h1>Run {escape(run.key)}</h1>",
             "<p>Re-run this spec alone (from the clone's root):</p>",
@@ -541,7 +546,7 @@ def _run_page(c: Campaign, run: Run, views: dict[tuple[tuple[str, str, str], str
     return _page(f"{c.name}: run {run.key}", body, nav)
 
 
-def _table_page(c: Campaign, name: str) -> str:
+def _table_page(c: StoredCampaign, name: str) -> str:
     header, rows = c.tables[name]
     body = [f"<h1>{escape(c.name)}: {escape(name)}</h1>",
             f'<p>{len(rows)} rows from <a href="{_href("..", "..", "tables", name + ".csv")}">'
@@ -558,12 +563,12 @@ def _code_commit(root: Path) -> str:
     return f"{git['commit'] or 'unknown'}{' + changes' if git['dirty'] else ''}"
 
 
-def _index(c: Campaign, views: dict[tuple[tuple[str, str, str], str], str]) -> str:
+def _index(c: StoredCampaign, views: dict[tuple[tuple[str, str, str], str], str]) -> str:
     nav = [("#campaign", "campaign"), ("#headline", "headline"), ("#figures", "figures"),
            ("#tables", "tables"), ("#positions", "top views"), ("#runs", "runs")]
     made = _code_commit(c.root)
     body = [f"<h1>Campaign {escape(c.name)}</h1>",
-            f'<p class="muted">Made by <code>./vtopa report {escape(c.root.name)}</code> from the stored '
+            f'<p class="muted">Made by <code>./vtopa report {escape(shown_path(c.root))}</code> from the stored '
             f"specs, results, tables and figures, with the code of commit <code>{escape(made)}</code>; "
             "it reads nothing from a network.</p>",
             *_manifest_section(c), *_headline_section(c), *_figures_section(c), *_tables_section(c),
@@ -571,7 +576,7 @@ def _index(c: Campaign, views: dict[tuple[tuple[str, str, str], str], str]) -> s
     return _page(f"Campaign {c.name}", body, nav)
 
 
-def _views(c: Campaign) -> dict[tuple[tuple[str, str, str], str], tuple[str, str]]:
+def _views(c: StoredCampaign) -> dict[tuple[tuple[str, str, str], str], tuple[str, str]]:
     """(case, position) -> (file name, SVG text) of its top view."""
     several = len({case[2] for case in c.cases}) > 1
     out = {}

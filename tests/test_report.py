@@ -179,3 +179,19 @@ def test_a_campaign_run_ends_with_its_report(tmp_path):
     assert "Campaign mini" in index
     assert len(list((out / "report" / "positions").glob("*.svg"))) == 2
     assert len(list((out / "report" / "runs").glob("*.html"))) == len(list((out / "specs").glob("*.json"))) == 2
+
+
+def test_a_failed_run_shows_its_message_and_stderr(porto, tmp_path):
+    copy = tmp_path / "failed"
+    shutil.copytree(porto, copy, ignore=shutil.ignore_patterns("report"))
+    key = sorted(p.stem for p in (copy / "runs").glob("*.json"))[0]
+    (copy / "runs" / f"{key}.json").unlink()
+    (copy / "failures").mkdir()
+    (copy / "failures" / f"{key}.json").write_text(json.dumps(
+        {"key": key, "message": "exit status 1 (scenario crashed)", "stderr": "assert failed in run-spec.cc"}))
+    write_report(copy)
+    page = (copy / "report" / "runs" / f"{key}.html").read_text()
+    assert "exit status 1 (scenario crashed)" in page and "assert failed in run-spec.cc" in page
+    index = (copy / "report" / "index.html").read_text()
+    row = next(r for r in index.split("<tr>") if f"runs/{key}.html" in r)
+    assert ">failed<" in row
