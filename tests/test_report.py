@@ -193,5 +193,6 @@ def test_a_failed_run_shows_its_message_and_stderr(porto, tmp_path):
     page = (copy / "report" / "runs" / f"{key}.html").read_text()
     assert "exit status 1 (scenario crashed)" in page and "assert failed in run-spec.cc" in page
     index = (copy / "report" / "index.html").read_text()
-    row = next(r for r in index.split("<tr>") if f"runs/{key}.html" in r)
+    table = index[index.index('<table class="sortable" id="runs">'):]
+    row = next(r for r in table.split("<tr>") if f"runs/{key}.html" in r)
     assert ">failed<" in row
