@@ -69,10 +69,10 @@ def network_events(driver) -> list[dict]:
     return events
 
 
-def page_problems(driver, url: str) -> list[str]:
+def page_problems(driver, url: str, requests: list[str] | None = None) -> list[str]:
     """Load ``url`` and list what is wrong: a broken image, a local link to
     nothing, a link or request that leaves the file system, a failed load,
-    a JavaScript error."""
+    a JavaScript error.  requests: if given, receives every requested URL."""
     network_events(driver)  # drop what came before
     driver.get(url)
     problems = []
@@ -96,6 +96,8 @@ def page_problems(driver, url: str) -> list[str]:
         params = event.get("params", {})
         if event["method"] == "Network.requestWillBeSent":
             req = params["request"]["url"]
+            if requests is not None:
+                requests.append(req)
             if not req.startswith(("file://", "data:")):
                 problems.append(f"request that leaves the file system: {req}")
         elif event["method"] == "Network.loadingFailed":
@@ -104,13 +106,12 @@ def page_problems(driver, url: str) -> list[str]:
     return problems
 
 
-def requested(driver) -> list[str]:
-    return [e["params"]["request"]["url"] for e in network_events(driver)
-            if e["method"] == "Network.requestWillBeSent"]
-
-
 def test_index_loads_offline_with_every_image_and_link(report, browser):
-    assert page_problems(browser, report.joinpath("index.html").as_uri()) == []
+    seen: list[str] = []
+    assert page_problems(browser, report.joinpath("index.html").as_uri(), seen) == []
+    # The log saw the page's own requests (so an empty log cannot pass for a clean one).
+    assert report.joinpath("index.html").as_uri() in seen
+    assert any(u.endswith(".svg") for u in seen) and any(u.endswith(".png") for u in seen)
     figures = browser.find_elements("css selector", "figure.fig img")
     assert len(figures) == len(list((PORTO / "figures").glob("*.png"))) > 0
     views = browser.find_elements("css selector", "#positions ~ div.grid img")
