@@ -21,7 +21,7 @@ from scenes import SceneError, load_scene
 from scenes.jsonfile import read_json
 from scenes.model import Scene
 from scenes.polygon import points_in_polygon, points_on_boundary
-from scenes.schema import check_object, default, load_schema
+from scenes.schema import check_object, default, load_schema, printable
 
 SCHEMA_PATH = Path(__file__).with_name("run-schema.json")
 SCHEMA: dict[str, Any] = load_schema(SCHEMA_PATH)
@@ -34,6 +34,10 @@ MAX_UINT32 = int(SCHEMA["values"]["spec"]["run"]["max"])
 MAX_DURATION_S = float(SCHEMA["values"]["spec"]["duration_s"]["max"])
 #: Highest packet rate of one UE (demand / packet size), packets per second.
 MAX_PACKET_RATE = float(SCHEMA["limits"]["packets_per_second_per_ue"])
+#: Most packets all UEs offer in one run: a run's time grows with them.
+MAX_PACKETS = float(SCHEMA["limits"]["packets_per_run"])
+#: Most bytes the sending UEs' queues can hold: a saturated run's memory.
+MAX_QUEUED_BYTES = float(SCHEMA["limits"]["queued_bytes_per_run"])
 #: BuildingPrism's tolerance (m): a point this close to a wall or the roof is outside.
 EPSILON = 1e-9
 
@@ -44,7 +48,12 @@ class SpecError(SceneError):
 
 def _scene(label: str, raw: Any, base: Path | None) -> Scene:
     if isinstance(raw, Mapping):
-        return load_scene(raw, source=f"{label}: scene")
+        try:
+            return load_scene(raw, source=f"{label}: scene")
+        except SpecError:
+            raise
+        except SceneError as exc:
+            raise SpecError(str(exc)) from None
     path = Path(raw)
     if not path.is_absolute() and base is not None:
         path = base / path
@@ -73,7 +82,7 @@ def _check_uav(fail, scene: Scene, uav: list) -> None:
         raise fail("uav", f"the UAV lies outside the scene's venue ({ranges}); move it inside")
     bid = _inside(scene, p)
     if bid is not None:
-        raise fail("uav", f"the UAV is inside building '{bid}'; move it outside or above the roof")
+        raise fail("uav", f"the UAV is inside building '{printable(bid)}'; move it outside or above the roof")
 
 
 def check_spec(spec: str | Path | Mapping[str, Any], label: str | None = None) -> dict[str, Any]:
@@ -99,10 +108,11 @@ def check_spec(spec: str | Path | Mapping[str, Any], label: str | None = None) -
     packet_bits = 8 * radio.get("packet_size_bytes", default(SCHEMA, "radio", "packet_size_bytes"))
     for uid, d in doc["demands_mbps"].items():
         if uid not in scene.ue_ids:
-            raise fail(f"demands_mbps.{str(uid)[:60]}", f"unknown UE '{str(uid)[:60]}'; the scene's UEs are: "
-                       f"{', '.join(scene.ue_ids[:20])}")
+            name = printable(str(uid)[:60])
+            raise fail(f"demands_mbps.{name}", f"unknown UE '{name}'; the scene's UEs are: "
+                       f"{printable(', '.join(scene.ue_ids[:20]))}")
         if d * 1e6 / packet_bits > MAX_PACKET_RATE:
-            raise fail(f"demands_mbps.{uid}", f"{d:g} Mbit/s in packets of {packet_bits // 8} bytes is more "
+            raise fail(f"demands_mbps.{printable(uid[:60])}", f"{d:g} Mbit/s in packets of {packet_bits // 8} bytes is more "
                        f"than {MAX_PACKET_RATE:g} packets per second; lower the demand or raise "
                        "radio.packet_size_bytes (docs/limits.md)")
     duration = float(doc.get("duration_s", default(SCHEMA, "spec", "duration_s")))
@@ -110,4 +120,23 @@ def check_spec(spec: str | Path | Mapping[str, Any], label: str | None = None) -
     if duration <= warmup:
         raise fail("duration_s", f"must be greater than warmup_s ({warmup:g}): it is the total simulated "
                                  "time, warm-up included")
+    _check_load(fail, doc["demands_mbps"], radio, duration)
     return dict(doc)
+
+
+def _check_load(fail, demands: Mapping[str, float], radio: Mapping[str, Any], duration: float) -> None:
+    """Bounded time and memory (docs/limits.md): the packets a run offers, and the
+    bytes its sending UEs' queues can hold when saturated."""
+    size = radio.get("packet_size_bytes", default(SCHEMA, "radio", "packet_size_bytes"))
+    rate = sum(float(d) for d in demands.values()) * 1e6 / (8 * size)
+    if rate * duration > MAX_PACKETS:
+        raise fail("duration_s", f"{duration:g} s at {rate:g} packets per second (all UEs) is more than "
+                                 f"{MAX_PACKETS:g} packets in a run; shorten the run, lower the demands or raise "
+                                 "radio.packet_size_bytes (docs/limits.md)")
+    queues = (radio.get("tc_queue_max_packets", default(SCHEMA, "radio", "tc_queue_max_packets"))
+              + radio.get("mac_queue_max_packets", default(SCHEMA, "radio", "mac_queue_max_packets")))
+    held = queues * size * sum(1 for d in demands.values() if d > 0)
+    if held > MAX_QUEUED_BYTES:
+        raise fail("radio.tc_queue_max_packets", f"the sending UEs' queues can hold {held:g} bytes "
+                   f"((tc_queue_max_packets + mac_queue_max_packets) x packet_size_bytes x sending UEs), more "
+                   f"than {MAX_QUEUED_BYTES:g}; lower the queue sizes or the packet size (docs/limits.md)")

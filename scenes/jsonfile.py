@@ -15,6 +15,8 @@ import stat
 from pathlib import Path
 from typing import Any, Callable
 
+from .schema import printable
+
 #: Largest input file read (bytes): a scene at the documented limits is far smaller.
 MAX_FILE_BYTES = 64 * 1024 * 1024
 #: Deepest nesting of lists and objects accepted (a scene needs 4).
@@ -50,7 +52,7 @@ def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     seen: set[str] = set()
     for key, _ in pairs:
         if key in seen:
-            raise _Refused(key[:60], "duplicated key; name each field once in an object")
+            raise _Refused(printable(key[:60]), "duplicated key; name each field once in an object")
         seen.add(key)
     return dict(pairs)
 
@@ -63,11 +65,12 @@ def _no_constant(name: str) -> Any:
 def _finite_float(text: str) -> float:
     x = float(text)
     if not math.isfinite(x):
-        raise _Refused(None, f"{text[:30]} is beyond the range of a double; give a finite number")
+        raise _Refused(None, f"{text[:30]} is beyond the double range; give a finite number")
     return x
 
 
 _LITERAL = re.compile(r'(?<![\w".])(NaN|-?Infinity|-?[0-9][0-9.]*[eE][+-]?[0-9]{3,})(?![\w"])')
+_SURROGATE = re.compile(r"\\u[dD][89a-fA-F]")
 _KEY = re.compile(r'"((?:[^"\\]|\\.){0,60})"\s*:')
 
 
@@ -103,6 +106,13 @@ def decode_json(raw: bytes, label: str, fail: Callable[[str], Exception]) -> Any
     if nesting_depth(data) > MAX_NESTING:
         raise fail(f"{label}: nested more than {MAX_NESTING} levels deep; a valid file "
                    "needs a handful")
+    if _SURROGATE.search(text):
+        try:
+            json.dumps(data, ensure_ascii=False).encode("utf-8")
+        except UnicodeEncodeError as exc:
+            raise fail(f"{label}: a string holds the lone surrogate "
+                       f"\\u{ord(exc.object[exc.start]):04x}, which is not a character; "
+                       "write the character itself or a surrogate pair") from None
     return data
 
 

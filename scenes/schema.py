@@ -13,6 +13,7 @@ from __future__ import annotations
 import difflib
 import json
 import math
+import re
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Callable
@@ -24,6 +25,18 @@ Fail = Callable[[str, str], Exception]
 def load_schema(path: Path) -> dict[str, Any]:
     """A schema file as a dict."""
     return json.loads(path.read_text())
+
+
+#: Characters a message shows escaped (as the C++ reader does): control characters,
+#: line and paragraph separators, bidirectional and byte-order marks, lone surrogates.
+_UNSAFE = re.compile("[\x00-\x1f\x7f-\x9f\u200e\u200f\u2028\u2029\u202a-\u202e\u2066-\u2069"
+                     "\ufeff\ud800-\udfff]")
+
+
+def printable(text: str) -> str:
+    """``text`` for a one-line message: what could break the line or reorder what a
+    terminal shows is written as a \\uXXXX escape."""
+    return _UNSAFE.sub(lambda m: f"\\u{ord(m.group()):04x}", text)
 
 
 def kind(v: Any) -> str:
@@ -47,7 +60,7 @@ def snippet(v: Any) -> str:
         text = json.dumps(v, ensure_ascii=False, separators=(",", ":"), allow_nan=True)
     except (TypeError, ValueError, RecursionError):
         text = repr(v)
-    return text if len(text) <= 60 else text[:57] + "..."
+    return printable(text if len(text) <= 60 else text[:57] + "...")
 
 
 def check_fields(fields: Mapping[str, Any], level: str, obj: Mapping[str, Any], where: str,
@@ -59,7 +72,7 @@ def check_fields(fields: Mapping[str, Any], level: str, obj: Mapping[str, Any], 
         if key not in known:
             near = difflib.get_close_matches(str(key), known, n=1)
             hint = f" (a typo of {near[0]!r}?)" if near else ""
-            raise fail(f"{where}{str(key)[:60]}", f"unknown field{hint}; known fields here: "
+            raise fail(f"{where}{printable(str(key)[:60])}", f"unknown field{hint}; known fields here: "
                                                   f"{', '.join(known)}; fix the name or remove it")
     for key in required:
         if key not in obj:
@@ -131,7 +144,7 @@ def check_value(schema: Mapping[str, Any], desc: Mapping[str, Any], v: Any, fiel
         if not isinstance(v, Mapping):
             raise fail(field, f"expected an object {{\"UE id\": value, ...}}, got {kind(v)} {snippet(v)}")
         for key, item in v.items():
-            check_value(schema, desc["values"], item, f"{field}.{str(key)[:60]}", fail)
+            check_value(schema, desc["values"], item, f"{field}.{printable(str(key)[:60])}", fail)
     elif t == "scene":
         if not (isinstance(v, str) and v) and not isinstance(v, Mapping):
             raise fail(field, f"expected a path to a scene file or an inline scene object, got {kind(v)} "

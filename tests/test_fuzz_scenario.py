@@ -37,6 +37,7 @@ from hypothesis import strategies as st
 
 from fuzzkit import draw_weird, mutate, to_bytes
 from harness.children import die_with_parent
+from harness.runspec import SCHEMA as RUN_SCHEMA
 from harness.runspec import SpecError, check_spec
 from scenes import SceneError
 from simkit import building, scene, spec
@@ -60,11 +61,7 @@ BASE = spec(SCENE, [30, 10, 30], {"UE1": 5.0, "UE2": 0}, duration=0.12, warmup=0
             radio={"tx_power_dbm": 20}, seed=1, metadata={"campaign": "fuzz"})
 #: Fields only the scenario program can check (ns-3's channel table).
 NS3_ONLY = ("radio.channel_number", "radio.channel_width_mhz", "radio.frequency_hz")
-RADIO_KEYS = ["channel_number", "channel_width_mhz", "guard_interval_ns", "tx_power_dbm", "tx_gain_dbi",
-              "rx_gain_dbi", "rx_noise_figure_db", "packet_size_bytes", "station_manager", "frequency_hz",
-              "rooftop_level_m", "street_width_m", "building_separation_m", "street_orientation_deg",
-              "buildings_extend_m", "environment", "city_size", "tc_queue_max_packets",
-              "mac_queue_max_packets", "mac_queue_max_delay_ms"]
+RADIO_KEYS = RUN_SCHEMA["fields"]["radio"]["optional"]
 PLAUSIBLE = [1, 12, 20, 36, 40, 42, 50, 80, 114, 160, 400, 800, 1400, 5.25e9, 5.57e9, 2.4e9, 0.001, 90, 91,
              1000000, 1000001, 10000, -50, 50, 1e-9, "Urban", "SubUrban", "Small", "ns3::IdealWifiManager",
              "ns3::MinstrelHtWifiManager", "ns3::ConstantRateWifiManager", "ns3::ArfWifiManager",

@@ -746,3 +746,63 @@ def test_a_symlinked_output_folder_does_not_lead_outside(tmp_path, folder):
     with pytest.raises(StoreError, match="outside the output directory"):
         run_fake(tmp_path, out)
     assert list(elsewhere.iterdir()) == []
+
+
+# -- defect 5: one schema for the Python readers and the scenario program -------------
+
+def test_the_run_schema_types_every_field_and_ranges_every_number():
+    from harness.runspec import SCHEMA
+
+    for level, fields in SCHEMA["fields"].items():
+        names = fields["required"] + fields["optional"]
+        assert sorted(names) == sorted(SCHEMA["values"][level]), level
+        for name in names:
+            desc = SCHEMA["values"][level][name]
+            if desc["type"] in ("number", "integer", "point3"):
+                assert "enum" in desc or ("max" in desc and ("min" in desc or "above" in desc)), name
+            if name in fields["optional"] and desc["type"] not in ("any", "object"):
+                assert "default" in desc or name in ("frequency_hz", "rooftop_level_m", "street_width_m",
+                                                     "building_separation_m", "street_orientation_deg",
+                                                     "buildings_extend_m"), f"{name}: no default"
+        for desc in SCHEMA["values"][level].values():
+            if desc["type"] == "map":
+                assert "max" in desc["values"]
+
+
+def test_the_scenario_program_compiles_in_the_same_schema_files():
+    """The generated header holds the schema files verbatim (CMake re-generates it
+    when they change), and the C++ reader lists no field names of its own."""
+    from harness.project_build import SCRIPTS_BUILD, SCRIPTS_SOURCE
+    from harness.runspec import SCHEMA_PATH
+    from scenes.loader import SCHEMA_PATH as SCENE_SCHEMA_PATH
+
+    header = SCRIPTS_BUILD / "generated" / "input-schemas.h"
+    if not header.is_file():
+        pytest.skip("the scenario program is not built")
+    text = header.read_text()
+    assert SCHEMA_PATH.read_text() in text and SCENE_SCHEMA_PATH.read_text() in text
+    cpp = (SCRIPTS_SOURCE / "scenario" / "run-spec.cc").read_text()
+    assert '"tx_gain_dbi", "rx_gain_dbi"' not in cpp and "known fields" not in cpp
+    assert "InputSchema::Run()" in cpp and "InputSchema::Scene()" in cpp
+
+
+@pytest.mark.parametrize("raw,message", [
+    (b'{"a": 1, "a": 2}', r"F: a: duplicated key"),
+    (b'{"x": {"y": [1, NaN]}}', r"F: y: NaN is not a JSON number"),
+    (b'{"d": -Infinity}', r"F: d: -Infinity is not a JSON number"),
+    (b'{"d": 1e999}', r"F: d: 1e999 is beyond the double range"),
+])
+def test_json_inputs_refuse_what_the_cpp_reader_refuses(raw, message):
+    from scenes.jsonfile import decode_json
+
+    with pytest.raises(ValueError, match=message):
+        decode_json(raw, "F", ValueError)
+    assert decode_json(b"\xef\xbb\xbf" + b'{"a": -0.0}', "F", ValueError) == {"a": 0.0}
+
+
+def test_a_scene_path_that_is_a_device_or_a_pipe_is_not_read(tmp_path):
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    for path in (Path("/dev/zero"), fifo):
+        with pytest.raises(SceneError, match=rf"{path}: is not a regular file"):
+            load_scene(path)

@@ -146,3 +146,151 @@ def test_simulate_refuses_a_scene_beyond_the_limits_before_starting(tmp_path):
     assert proc.returncode == 2
     assert f"{path}: scene.buildings: has 100000 buildings; at most 2000" in proc.stderr
     assert time.perf_counter() - t < 30
+
+
+# -- issue 14, item 4: the reproducers' classes with other inputs, in both readers --------------
+
+def _doc(**radio) -> dict:
+    return spec(json.loads(json.dumps(SCENE)), [30, 10, 30], {"UE1": 5.0}, duration=0.06, warmup=0.05,
+                **({"radio": radio} if radio else {}))
+
+
+def _text(doc) -> str:
+    return json.dumps(doc)
+
+
+def _with(path: tuple, value) -> str:
+    doc = _doc()
+    node = doc
+    for k in path[:-1]:
+        node = node[k]
+    node[path[-1]] = value
+    return _text(doc)
+
+
+def _deep(n: int) -> list:
+    out: list = []
+    for _ in range(n):
+        out = [out]
+    return out
+
+
+#: name -> (spec text, scene file text or None, what both messages must hold).
+VARIANTS = {
+    # duplicate keys: which value counts would be up to the reader
+    "duplicate-key-top": ('{"uav": [30, 10, 30], ' + _text(_doc())[1:], None, ["uav: duplicated key"]),
+    "duplicate-key-radio": (_text(_doc(tx_power_dbm=10)).replace('"tx_power_dbm": 10',
+                                                                  '"tx_power_dbm": 10, "tx_power_dbm": 20'),
+                            None, ["tx_power_dbm: duplicated key"]),
+    # NaN, Infinity and overflowing numbers, even where any value is allowed
+    "nan-in-metadata": (_text(dict(_doc(), metadata={"x": 1})).replace('"x": 1', '"x": NaN'), None, ["NaN"]),
+    "infinity-in-note": (_text(dict(_doc(), note=1)).replace('"note": 1', '"note": -Infinity'), None,
+                         ["Infinity"]),
+    "overflow-in-metadata": (_text(dict(_doc(), metadata={"x": 1})).replace('"x": 1', '"x": 1e999'), None,
+                             ["beyond the double range"]),
+    # booleans and strings as numbers
+    "boolean-run": (_with(("run",), True), None, ["run: expected a number, got a boolean true"]),
+    "boolean-coordinate": (_with(("uav",), [True, 10, 30]), None, ["uav[0]: expected a number, got a boolean"]),
+    "boolean-demand": (_with(("demands_mbps", "UE1"), False), None, ["demands_mbps.UE1: expected a number"]),
+    "string-guard-interval": (_text(_doc(guard_interval_ns="800")), None,
+                              ["radio.guard_interval_ns: expected a number, got a string"]),
+    "boolean-queue": (_text(_doc(mac_queue_max_packets=True)), None, ["radio.mac_queue_max_packets: expected a number"]),
+    # negative zero and huge numbers
+    "negative-zero-height": (_with(("uav",), [30, 10, -0.0]), None, ["uav[2]", "> 0"]),
+    "negative-zero-run": (_text(_doc()).replace('"run": 1', '"run": -0'), None,
+                          ["run: is 0; the ns-3 run number must be an integer in [1, 4294967295]"]),
+    "huge-run": (_text(_doc()).replace('"run": 1', '"run": 18446744073709551617'), None,
+                 ["run: is ", "must be an integer in [1, 4294967295]"]),
+    "huge-coordinate": (_with(("uav",), [1e308, 10, 30]), None, ["uav[0]: is 1e+308", "in [-1e+06, 1e+06]"]),
+    "huge-seed-fraction": (_with(("seed",), 4294967295.5), None, ["seed: expected an integer"]),
+    "huge-venue": (_with(("scene", "venue", "x"), [0, 1e308]), None, ["venue.x", "too large"]),
+    "venue-above-ground": (_with(("scene", "venue", "z"), [5, 100]), None, ["venue.z", "above the ground"]),
+    # empty lists and ids, duplicates, UEs on walls
+    "empty-ues": (_with(("scene", "ues"), []), None, ["ues", "non-empty list of UEs"]),
+    "empty-uav": (_with(("uav",), []), None, ["uav: expected a list of 3 numbers"]),
+    "empty-footprint": (_with(("scene", "buildings", 0), {"id": "B1", "bottom_corners": [], "top_corners": []}),
+                        None, ["B1", "at least 3"]),
+    "empty-ue-id": (_with(("scene", "ues", 0, "id"), ""), None, ["ues[0]", '"id" must be a non-empty string']),
+    "duplicate-building-id": (_with(("scene", "buildings"), [building("B1", [(20, 20), (35, 20), (35, 30)], 15.0),
+                                                             building("B1", [(40, 40), (50, 40), (50, 50)], 9.0)]),
+                              None, ["buildings[1]", "duplicates the id of", "buildings[0]"]),
+    "ue-on-a-wall": (_with(("scene", "ues", 1, "position"), [20, 25, 1.5]), None,
+                     ["UE2", "on the wall of building 'B1'"]),
+    "scene-name-number": (_with(("scene", "name"), 5), None, ["name: expected a string"]),
+    "scene-note-number": (_with(("scene", "note"), 5), None, ["note: expected a string"]),
+    # typos at every level of a scene file
+    "typo-in-a-scene-file": (_with(("scene",), "scene.json"), _text(dict(SCENE, buidlings=[])),
+                             ["scene.json", "buidlings: unknown field"]),
+    "typo-in-a-building": (_with(("scene", "buildings", 0, "heigth_m"), 3), None, ["heigth_m: unknown field"]),
+    "typo-in-the-venue": (_with(("scene", "venue", "zz"), [0, 1]), None, ["venue.zz: unknown field"]),
+    "scene-file-not-an-object": (_with(("scene",), "scene.json"), "[1, 2]",
+                                 ["scene.json", "top level", "expected a JSON object"]),
+    # paths: devices, directories, absolute and relative tricks, no file at all
+    "scene-is-a-device": (_with(("scene",), "/dev/zero"), None, ["/dev/zero", "is not a regular file"]),
+    "scene-is-a-directory": (_with(("scene",), "."), None, ["is a directory"]),
+    "scene-absolute-missing": (_with(("scene",), "/abs/dir/ABS"), None, ["/abs/dir/ABS", "cannot read the scene file"]),
+    "scene-relative-escape": (_with(("scene",), "x/../../../../elsewhere/CASE"), None,
+                              ["elsewhere/CASE", "cannot read the scene file"]),
+    # characters that would break the one-line message or reorder a terminal's text
+    "line-separator-in-a-value": (_text(_doc(city_size="A\u0085B")), None, ["radio.city_size", "A\\u0085B"]),
+    "bidi-mark-in-a-key": (_text(_doc(**{"x\u202e": 1})), None, ["radio.x\\u202e: unknown field"]),
+    "lone-surrogate-in-an-id": (_with(("scene", "ues", 0, "id"), "\ud800"), None, ["surrogate"]),
+    # nesting, and loads beyond the time and memory bounds
+    "deep-nesting": (_with(("metadata",), _deep(100)), None, ["nested more than 64 levels"]),
+    "packet-rate": (_text(dict(_doc(packet_size_bytes=12), demands_mbps={"UE1": 10000})), None,
+                    ["demands_mbps.UE1", "more than 1e+06 packets per second"]),
+    "packets-per-run": (_text(dict(_doc(), duration_s=3600, demands_mbps={"UE1": 10000})), None,
+                        ["duration_s", "more than 2e+08 packets in a run"]),
+    "queued-bytes": (_text(dict(_doc(tc_queue_max_packets=1000000, mac_queue_max_packets=1000000,
+                                     packet_size_bytes=65000), demands_mbps={"UE1": 5, "UE2": 5})), None,
+                     ["radio.tc_queue_max_packets", "queues can hold"]),
+}
+
+
+def _program(path: Path) -> subprocess.CompletedProcess:
+    from harness.simulate import find_scenario
+
+    return subprocess.run([str(find_scenario()), f"--spec={path.name}", "--result=result.json"], cwd=path.parent,
+                          capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL)
+
+
+@pytest.mark.parametrize("reader", ["python", "program"])
+@pytest.mark.parametrize("case", sorted(VARIANTS))
+def test_each_class_of_bad_input_is_refused_by_both_readers(tmp_path, case, reader):
+    from harness.runspec import SpecError, check_spec
+
+    text, scene_text, needles = VARIANTS[case]
+    path = tmp_path / "spec.json"
+    path.write_text(text)
+    if scene_text is not None:
+        (tmp_path / "scene.json").write_text(scene_text)
+    if reader == "python":
+        with pytest.raises(SpecError) as err:
+            check_spec(path)
+        message = str(err.value)
+        assert message.startswith(f"{path}: "), message
+    else:
+        proc = _program(path)
+        assert proc.returncode == 2, proc.stderr
+        message = proc.stderr.strip()
+        assert len(message.splitlines()) == 1 and message.startswith("vtopa-scenario: error: "), message
+        assert not (tmp_path / "result.json").exists()
+    for needle in needles:
+        assert needle in message, (needle, message)
+
+
+def test_the_same_inputs_are_valid_in_both_readers(tmp_path):
+    """A byte-order mark, negative zero where 0 is allowed (a warm-up, an idle UE)
+    and integers written as floats are accepted by both, with the same meaning."""
+    from harness.runspec import check_spec
+
+    doc = dict(_doc(packet_size_bytes=1.4e3, channel_number=50.0), run=2.0, warmup_s=-0.0,
+               demands_mbps={"UE1": 5.0, "UE2": -0.0})
+    path = tmp_path / "spec.json"
+    path.write_bytes(b"\xef\xbb\xbf" + json.dumps(doc).encode())
+    assert check_spec(path)["run"] == 2.0
+    proc = _program(path)
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads((tmp_path / "result.json").read_text())
+    assert result["run"] == 2 and result["warmup_s"] == 0 and result["idle_ues"] == ["UE2"]
+    assert [u["id"] for u in result["ues"]] == ["UE1"] and result["phy"]["channel_number"] == 50

@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <sstream>
 
 namespace ns3
@@ -93,6 +94,48 @@ InputSchema::Snippet(const json& v)
 {
     std::string s = v.dump(-1, ' ', false, json::error_handler_t::replace);
     return s.size() > 60 ? s.substr(0, 57) + "..." : s;
+}
+
+std::string
+InputSchema::Printable(const std::string& text)
+{
+    std::string out;
+    char escape[16];
+    for (size_t i = 0; i < text.size();)
+    {
+        const auto c = static_cast<unsigned char>(text[i]);
+        size_t n = c < 0x80 ? 1 : (c >> 5) == 0x6 ? 2 : (c >> 4) == 0xe ? 3 : (c >> 3) == 0x1e ? 4 : 0;
+        uint32_t cp = n == 1 ? c : n == 2 ? c & 0x1f : n == 3 ? c & 0x0f : c & 0x07;
+        bool valid = n > 0 && i + n <= text.size();
+        for (size_t k = 1; valid && k < n; ++k)
+        {
+            const auto cc = static_cast<unsigned char>(text[i + k]);
+            valid = (cc >> 6) == 0x2;
+            cp = (cp << 6) | (cc & 0x3f);
+        }
+        if (!valid)
+        {
+            std::snprintf(escape, sizeof(escape), "\\x%02x", c);
+            out += escape;
+            ++i;
+            continue;
+        }
+        const bool unsafe = cp < 0x20 || (cp >= 0x7f && cp <= 0x9f) || cp == 0x200e || cp == 0x200f ||
+                            cp == 0x2028 || cp == 0x2029 || (cp >= 0x202a && cp <= 0x202e) ||
+                            (cp >= 0x2066 && cp <= 0x2069) || cp == 0xfeff ||
+                            (cp >= 0xd800 && cp <= 0xdfff);
+        if (unsafe)
+        {
+            std::snprintf(escape, sizeof(escape), "\\u%04x", cp);
+            out += escape;
+        }
+        else
+        {
+            out.append(text, i, n);
+        }
+        i += n;
+    }
+    return out;
 }
 
 std::string

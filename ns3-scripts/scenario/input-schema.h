@@ -72,6 +72,9 @@ class InputSchema
 
     /// A value as JSON text, cut to 60 characters.
     static std::string Snippet(const nlohmann::json& v);
+    /// \p text for a one-line message: control characters, line separators,
+    /// bidirectional marks and invalid UTF-8 written as escapes (as scenes/schema.py).
+    static std::string Printable(const std::string& text);
     /// A value's type in words ("a number", "a list", ...).
     static std::string TypeName(const nlohmann::json& v);
 

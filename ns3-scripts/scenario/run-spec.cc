@@ -720,6 +720,45 @@ ReadRadio(const Reader& r, const json& radio, RunSpec& spec)
 
 } // namespace
 
+namespace
+{
+
+/// Bounded time and memory (docs/limits.md): the packets a run offers, and the
+/// bytes its sending UEs' queues can hold when saturated (as harness/runspec.py).
+void
+CheckLoad(const Reader& r, const RunSpec& spec, const InputSchema& schema)
+{
+    const double size = spec.radio.packetSizeBytes;
+    double rate = 0.0;
+    double sending = 0.0;
+    for (const auto& ue : spec.ues)
+    {
+        rate += ue.demandMbps * 1e6 / (8.0 * size);
+        sending += ue.demandMbps > 0 ? 1.0 : 0.0;
+    }
+    const double maxPackets = schema.Limit("packets_per_run");
+    if (rate * spec.durationS > maxPackets)
+    {
+        r.Fail("duration_s", Num(spec.durationS) + " s at " + Num(rate) +
+                                 " packets per second (all UEs) is more than " + Num(maxPackets) +
+                                 " packets in a run; shorten the run, lower the demands or raise "
+                                 "radio.packet_size_bytes (docs/limits.md)");
+    }
+    const double held =
+        (double(spec.radio.tcQueueMaxPackets) + spec.radio.macQueueMaxPackets) * size * sending;
+    const double maxHeld = schema.Limit("queued_bytes_per_run");
+    if (held > maxHeld)
+    {
+        r.Fail("radio.tc_queue_max_packets",
+               "the sending UEs' queues can hold " + Num(held) +
+                   " bytes ((tc_queue_max_packets + mac_queue_max_packets) x packet_size_bytes x "
+                   "sending UEs), more than " + Num(maxHeld) +
+                   "; lower the queue sizes or the packet size (docs/limits.md)");
+    }
+}
+
+} // namespace
+
 RunSpec
 LoadRunSpec(const std::string& path)
 {
@@ -809,6 +848,7 @@ LoadRunSpec(const std::string& path)
         r.Fail("duration_s", "must be greater than warmup_s (" + Num(spec.warmupS) +
                                  "): it is the total simulated time, warm-up included");
     }
+    CheckLoad(r, spec, schema);
     NS_LOG_INFO("read " << path << ": " << spec.buildings.size() << " buildings, " << spec.ues.size()
                         << " UEs");
     return spec;

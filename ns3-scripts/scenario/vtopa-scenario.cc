@@ -12,6 +12,7 @@
  * the file and the field), 1 on any other failure.
  */
 #include "../model/obstacle-aware-propagation-loss-model.h"
+#include "input-schema.h"
 #include "itu-parameters.h"
 #include "run-spec.h"
 #include "traffic-ledger.h"
@@ -530,7 +531,13 @@ main(int argc, char* argv[])
     }
     catch (const vtopa::SpecError& e)
     {
-        std::cerr << "vtopa-scenario: error: " << e.what() << "\n";
+        std::cerr << "vtopa-scenario: error: " << vtopa::InputSchema::Printable(e.what()) << "\n";
+        return 2;
+    }
+    catch (const std::bad_alloc&)
+    {
+        std::cerr << "vtopa-scenario: error: " << specPath
+                  << ": too large to read in the memory allowed (docs/limits.md)\n";
         return 2;
     }
     try
