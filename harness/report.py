@@ -153,13 +153,15 @@ def _labels_from_runs_csv(tables: dict[str, tuple[list[str], list[list[str]]]]) 
     i = {c: header.index(c) for c in ("key", *wanted)}
     out: dict[str, list[dict]] = defaultdict(list)
     for row in rows:
-        out[row[i["key"]]].append({c: row[i[c]] for c in wanted})
+        if len(row) >= len(header):  # a ragged (hand-edited) row names nothing
+            out[row[i["key"]]].append({c: row[i[c]] for c in wanted})
     return out
 
 
 def _label_from_spec(spec: dict[str, Any]) -> dict[str, Any]:
-    meta = spec.get("metadata") or {}
-    return {"scene": str(meta.get("scene", spec.get("scene", {}).get("name", "?"))),
+    meta = spec.get("metadata") if isinstance(spec.get("metadata"), dict) else {}
+    scene = spec.get("scene") if isinstance(spec.get("scene"), dict) else {}
+    return {"scene": str(meta.get("scene", scene.get("name", "?"))),
             "workload": str(meta.get("workload", "?")), "radio": str(meta.get("radio", 0)),
             "position": str(meta.get("position", "?")), "run": str(spec.get("run", "?"))}
 
@@ -181,7 +183,11 @@ def read_campaign(out_dir: str | Path) -> StoredCampaign:
     runs: dict[str, Run] = {}
     for path in sorted((root / "specs").glob("*.json")):
         key = path.stem
-        run = Run(key, _json(path))
+        spec = _json(path)
+        if not isinstance(spec, dict):
+            raise ReportError(f"{path}: not a run spec (a JSON object, vtopa-run/1); restore it from git "
+                              "or run the campaign again")
+        run = Run(key, spec)
         rpath = root / "runs" / f"{key}.json"
         if rpath.exists():
             run.problem = result_problem(key, rpath)

@@ -196,3 +196,13 @@ def test_a_failed_run_shows_its_message_and_stderr(porto, tmp_path):
     table = index[index.index('<table class="sortable" id="runs">'):]
     row = next(r for r in table.split("<tr>") if f"runs/{key}.html" in r)
     assert ">failed<" in row
+
+
+def test_a_spec_that_is_not_an_object_names_the_file(porto, tmp_path):
+    copy = tmp_path / "odd"
+    shutil.copytree(porto, copy, ignore=shutil.ignore_patterns("report"))
+    bad = next((copy / "specs").glob("*.json"))
+    bad.write_text("[1, 2, 3]\n")
+    proc = subprocess.run([sys.executable, "-m", "harness.report", str(copy)], cwd=REPO,
+                          capture_output=True, text=True)
+    assert proc.returncode == 2 and str(bad) in proc.stderr and "not a run spec" in proc.stderr
