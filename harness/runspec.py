@@ -121,7 +121,25 @@ def check_spec(spec: str | Path | Mapping[str, Any], label: str | None = None) -
         raise fail("duration_s", f"must be greater than warmup_s ({warmup:g}): it is the total simulated "
                                  "time, warm-up included")
     _check_load(fail, doc["demands_mbps"], radio, duration)
+    _check_street_width(fail, scene, radio)
     return dict(doc)
+
+
+def _check_street_width(fail, scene: Scene, radio: Mapping[str, Any]) -> None:
+    """The street width the simulator derives from the scene (when the spec sets none)
+    must lie in ns-3's range, else setting it aborts the run.  No gap between
+    footprints exceeds the venue's diagonal, so small venues skip the derivation."""
+    hi = float(SCHEMA["values"]["radio"]["street_width_m"]["max"])
+    if "street_width_m" in radio or len(scene.buildings) < 2 \
+            or np.hypot(*(scene.venue[a][1] - scene.venue[a][0] for a in "xy")) <= hi:
+        return
+    from optimizer.itu import derive_itu_params
+
+    derived = derive_itu_params(scene)["street_width_m"]
+    if derived > hi:
+        raise fail("radio.street_width_m", f"not set, and the scene's buildings give {derived:g} m (the mean "
+                   f"gap from each building to the nearest other one), beyond the {hi:g} m of ns-3's ITU-R "
+                   "P.1411 model; set radio.street_width_m")
 
 
 def _check_load(fail, demands: Mapping[str, float], radio: Mapping[str, Any], duration: float) -> None:

@@ -99,6 +99,31 @@ def _radio_mutation(doc: Any, data: st.DataObject) -> Any:
     return doc
 
 
+def _geometry(data: st.DataObject) -> dict:
+    """A random valid-looking scene (venue of 10 m to 10 km, 0-3 buildings, 1-3 UEs)
+    and UAV: ns-3's models (LoS, the ITU street parameters) on geometry the fixed
+    scene never has."""
+    size = data.draw(st.sampled_from([10.0, 60.0, 500.0, 3000.0, 10000.0]))
+    coord = st.floats(0, size, allow_nan=False)
+    blds = []
+    for i in range(data.draw(st.integers(0, 3))):
+        x, y = data.draw(coord), data.draw(coord)
+        w, d = data.draw(st.floats(0.01, 200)), data.draw(st.floats(0.01, 200))
+        x, y = min(x, size - w) if w < size else 0.0, min(y, size - d) if d < size else 0.0
+        w, d = min(w, size), min(d, size)
+        blds.append(building(f"B{i}", [(x, y), (x + w, y), (x + w, y + d), (x, y + d)],
+                             data.draw(st.floats(0.1, 99.0))))
+    ues = {f"UE{i + 1}": (data.draw(coord), data.draw(coord), data.draw(st.floats(0.01, 20)))
+           for i in range(data.draw(st.integers(1, 3)))}
+    doc = spec(scene(blds, ues, size=size, name="geometry"),
+               [data.draw(coord), data.draw(coord), data.draw(st.floats(0.01, 100))],
+               {uid: data.draw(st.sampled_from([0.0, 1.0, 58.5, 400.0])) for uid in ues},
+               duration=0.12, warmup=0.05)
+    if data.draw(st.booleans()):
+        doc = _radio_mutation(doc, data)
+    return doc
+
+
 def _text_damage(raw: bytes, data: st.DataObject) -> bytes:
     """Damage JSON can carry that a dict cannot: duplicate keys, NaN/Infinity literals, -0."""
     kind = data.draw(st.sampled_from(["none", "none", "dup", "literal"]))
@@ -187,12 +212,14 @@ def test_fuzz_the_scenario_program(scenario, sandbox, data):
     scene_file = data.draw(st.booleans())
     if scene_file:
         doc["scene"] = "scene.json"
-    target = data.draw(st.sampled_from(["spec", "radio", "scene"]))
+    target = data.draw(st.sampled_from(["spec", "radio", "scene", "geometry"]))
     scene_doc = copy.deepcopy(SCENE)
     if target == "spec":
         doc = mutate(doc, data)
     elif target == "radio":
         doc = _radio_mutation(doc, data)
+    elif target == "geometry":
+        doc, scene_file = _geometry(data), False
     elif scene_file:
         scene_doc = mutate(scene_doc, data)
     else:
@@ -200,7 +227,8 @@ def test_fuzz_the_scenario_program(scenario, sandbox, data):
     _counter[0] += 1
     work = sandbox / f"run{_counter[0]}"
     work.mkdir()
-    (work / "spec.json").write_bytes(_text_damage(to_bytes(doc, data), data))
+    raw = json.dumps(doc).encode() if target == "geometry" else _text_damage(to_bytes(doc, data), data)
+    (work / "spec.json").write_bytes(raw)
     files = {"spec.json"}
     if scene_file:
         (work / "scene.json").write_bytes(to_bytes(scene_doc, data) if target == "scene" else

@@ -235,6 +235,13 @@ VARIANTS = {
     "line-separator-in-a-value": (_text(_doc(city_size="A\u0085B")), None, ["radio.city_size", "A\\u0085B"]),
     "bidi-mark-in-a-key": (_text(_doc(**{"x\u202e": 1})), None, ["radio.x\\u202e: unknown field"]),
     "lone-surrogate-in-an-id": (_with(("scene", "ues", 0, "id"), "\ud800"), None, ["surrogate"]),
+    # ns-3 attributes out of their checkers' range (setting one aborts the program)
+    "street-width-beyond-ns3": (_text(_doc(street_width_m=1500)), None, ["radio.street_width_m", "at most 1000"]),
+    "derived-street-width-beyond-ns3": (
+        _with(("scene",), scene([building("B1", [(10, 10), (20, 10), (20, 20)], 15.0),
+                                 building("B2", [(2000, 10), (2010, 10), (2010, 20)], 15.0)],
+                                {"UE1": (30, 30, 1.5)}, size=3000.0)), None,
+        ["radio.street_width_m", "not set, and the scene's buildings give", "set radio.street_width_m"]),
     # nesting, and loads beyond the time and memory bounds
     "deep-nesting": (_with(("metadata",), _deep(100)), None, ["nested more than 64 levels"]),
     "packet-rate": (_text(dict(_doc(packet_size_bytes=12), demands_mbps={"UE1": 10000})), None,

@@ -4,6 +4,7 @@
 #include "run-spec.h"
 
 #include "input-schema.h"
+#include "itu-parameters.h"
 
 #include "ns3/log.h"
 #include "ns3/type-id.h"
@@ -723,6 +724,26 @@ ReadRadio(const Reader& r, const json& radio, RunSpec& spec)
 namespace
 {
 
+/// The street width derived from the scene (when the spec sets none) must lie in
+/// the range ns-3's ITU-R P.1411 model accepts, else setting it aborts the run.
+void
+CheckDerivedStreetWidth(const Reader& r, const RunSpec& spec, const InputSchema& schema)
+{
+    if (spec.radio.streetWidthM || spec.buildings.size() < 2)
+    {
+        return;
+    }
+    const double hi = schema.Describe("radio", "street_width_m").at("max").get<double>();
+    const double derived = DeriveItuParameters(spec.buildings).streetWidthM;
+    if (derived > hi)
+    {
+        r.Fail("radio.street_width_m",
+               "not set, and the scene's buildings give " + Num(derived) +
+                   " m (the mean gap from each building to the nearest other one), beyond the " +
+                   Num(hi) + " m of ns-3's ITU-R P.1411 model; set radio.street_width_m");
+    }
+}
+
 /// Bounded time and memory (docs/limits.md): the packets a run offers, and the
 /// bytes its sending UEs' queues can hold when saturated (as harness/runspec.py).
 void
@@ -811,6 +832,7 @@ LoadRunSpec(const std::string& path)
     }
 
     ReadRadio(r, doc.contains("radio") ? doc["radio"] : json::object(), spec);
+    CheckDerivedStreetWidth(r, spec, schema);
 
     const double maxRate = schema.Limit("packets_per_second_per_ue");
     const json& demands = doc["demands_mbps"];
