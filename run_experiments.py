@@ -135,13 +135,8 @@ def resolve_campaign(args: argparse.Namespace, scene_override: Path | None = Non
         data.pop("mcs", None)
     if args.positions:
         data["positions"] = [p.strip() for p in args.positions.split(",") if p.strip()]
-    if isinstance(data.get("load_scales"), dict):
-        # a per-workload sweep follows the workloads the command line keeps
-        kept = {k: v for k, v in data["load_scales"].items() if k in (data.get("cases") or [])}
-        if kept:
-            data["load_scales"] = kept
-        else:
-            data.pop("load_scales")
+    _follow_cases(data)
+    _follow_cases(before)  # --from-images replaced the cases before the flags
     try:
         campaign = parse_campaign(data, base.source, base.base_dir)
         if args.name is None:
@@ -154,6 +149,16 @@ def resolve_campaign(args: argparse.Namespace, scene_override: Path | None = Non
         if args.demands and "demands[0]" in str(exc):
             raise CampaignError(f"--demands {args.demands}: {exc}") from None
         raise
+
+
+def _follow_cases(data: dict) -> None:
+    """A per-workload load sweep ({A: [...]}) follows the cases the command line keeps."""
+    if isinstance(data.get("load_scales"), dict):
+        kept = {k: v for k, v in data["load_scales"].items() if k in (data.get("cases") or [])}
+        if kept:
+            data["load_scales"] = kept
+        else:
+            data.pop("load_scales")
 
 
 def override_suffix(before, after) -> str:

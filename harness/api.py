@@ -103,9 +103,10 @@ def load(results_dir: str | Path, per: str = "ue") -> pd.DataFrame:
     """A campaign's results as a DataFrame: one row per run and UE (``per="ue"``)
     or per run (``per="run"``).
 
-    Columns: the sweep's parameters (scene, workload, load_scale, radio and its
-    overrides ``radio.*``, position, uav_x/y/z, run, seed, duration_s,
-    warmup_s; per UE its demand_mbps and ue_x/y/z), every result field (per UE:
+    Columns: the sweep's parameters (scene, workload, its kind and case,
+    load_scale, radio and its overrides ``radio.*``, position, uav_x/y/z, run,
+    seed, duration_s, warmup_s; per UE its demand_mbps and ue_x/y/z), every
+    result field (per UE:
     throughput, delays, packets, drops, los, path loss, SNR, MCS; ``phy.*``:
     the radio as the simulator set it) and the metrics (per UE: satisfaction,
     served; per run: demand_ues, served_ues, jain_index, min_satisfaction).
@@ -121,7 +122,8 @@ def load(results_dir: str | Path, per: str = "ue") -> pd.DataFrame:
     manifest = _optional(root / "manifest.json")
     campaign = _optional(root / "campaign.json") or manifest.get("campaign", {})
     positions = {k: v.get("positions", {}) for k, v in (manifest.get("optimiser") or {}).items()}
-    scales = {w.get("name"): w.get("scale", 1.0) for w in campaign.get("workloads", [])}
+    workloads = {w.get("name"): w for w in campaign.get("workloads", [])}
+    scales = {name: w.get("scale", 1.0) for name, w in workloads.items()}
     labelled, params, ue_params = [], [], []
     for key, spec, result in _stored(root):
         for lab in _labels(spec, positions):
@@ -129,7 +131,10 @@ def load(results_dir: str | Path, per: str = "ue") -> pd.DataFrame:
                                  int(spec.get("run", result.get("run", 1))),
                                  float(scales.get(lab["workload"], 1.0)))
             labelled.append((planned, result))
-            params.append({"seed": spec.get("seed", result.get("seed")),
+            kind = workloads.get(lab["workload"], {}).get("kind")
+            params.append({"workload_kind": kind,
+                           "case": workloads[lab["workload"]].get("value") if kind == "case" else None,
+                           "seed": spec.get("seed", result.get("seed")),
                            "duration_s": spec.get("duration_s"), "warmup_s": spec.get("warmup_s"),
                            **_flat("radio", spec.get("radio") or {}),
                            **_flat("phy", result.get("phy") or {}),

@@ -29,7 +29,7 @@ from .simulate import expected_cost
 from .ns3_install import POINTER_FILE, REPO_ROOT, installed_prefix
 from .plan import Plan, PlannedRun, canonical, make_plan, simulator_id
 from .report import after_campaign
-from .store import ResultStore, StoreError, inside, write_json_atomic
+from .store import ResultStore, StoreError, inside, result_problem, write_json_atomic
 
 MANIFEST = "manifest.json"
 
@@ -114,9 +114,20 @@ def _rate(pairs: list[tuple[dict[str, Any], dict[str, Any]]]) -> float | None:
     return float(pd.Series(rates).median()) if rates else None
 
 
-def stored_rate(store: ResultStore, done: list[PlannedRun]) -> float | None:
-    """The rate of the runs already stored (their own wall times), or None."""
-    return _rate([(r.spec, store.load_result(r.key)) for r in done[:200]])
+def stored_rate(store: ResultStore, done: list[PlannedRun], most: int = 200) -> float | None:
+    """The rate of the runs already stored (their own wall times), or None: this
+    campaign's reused runs, else any run in the store (an older simulator build's
+    runs still time this machine)."""
+    pairs = [(r.spec, store.load_result(r.key)) for r in done[:most]]
+    if not pairs and store.runs.is_dir():
+        for path in sorted(store.runs.glob("*.json"))[:most]:
+            spec_path = store.specs / path.name
+            if spec_path.is_file() and result_problem(path.stem, path) is None:
+                try:
+                    pairs.append((json.loads(spec_path.read_text()), json.loads(path.read_text())))
+                except (OSError, ValueError):
+                    continue
+    return _rate(pairs)
 
 
 def _workers(executor: LocalExecutor | DaskExecutor) -> int:

@@ -51,7 +51,8 @@ def test_load_has_the_parameters_results_and_metrics_of_every_run_and_ue(tiny_ru
     ues = harness.load(out)
     # mcs workload: 3 UEs send; demands workload: 2 (UE2 idle is not in the result)
     assert len(ues) == 2 * 2 * 3 + 2 * 2 * 2
-    for col in ("scene", "workload", "load_scale", "radio", "radio.tx_power_dbm", "position", "run", "seed",
+    for col in ("scene", "workload", "workload_kind", "case", "load_scale", "radio", "radio.tx_power_dbm",
+                "position", "run", "seed",
                 "duration_s", "warmup_s", "uav_x", "uav_y", "uav_z", "ue", "demand_mbps", "ue_x",
                 "throughput_mbps", "mean_delay_ms", "p95_delay_ms", "lost_packets", "queue_drops", "mcs",
                 "snr_db", "los", "satisfaction", "served", "served_ues", "jain_index", "min_satisfaction",
@@ -59,6 +60,7 @@ def test_load_has_the_parameters_results_and_metrics_of_every_run_and_ue(tiny_ru
         assert col in ues.columns, col
     assert (ues["radio.tx_power_dbm"] == 18).all() and (ues["duration_s"] == 1.2).all()
     assert (ues["phy.tx_power_dbm"] == 18).all(), "phy.* is what the simulator set"
+    assert set(ues["workload_kind"]) == {"mcs", "demands"} and ues["case"].isna().all()
     demands = ues[ues.workload == "demands-1"].set_index(["position", "run", "ue"])["demand_mbps"]
     assert set(demands.xs("UE1", level="ue")) == {20.0} and set(demands.xs("UE3", level="ue")) == {10.0}
     np.testing.assert_allclose(ues["satisfaction"], ues["throughput_mbps"] / ues["demand_mbps"])
@@ -140,6 +142,7 @@ def test_load_of_the_committed_campaign_is_quick_and_matches_its_tables():
     ues = harness.load(PORTO)
     assert len(ues) == len(pd.read_csv(PORTO / "tables" / "ues.csv")) == 182 * 8
     assert list(runs["workload"].unique()) == ["A", "B", "C", "A-x0.1", "A-x0.25", "A-x0.5", "A-x0.75"]
+    assert set(runs.loc[runs.workload.str.startswith("A"), "case"]) == {"A"}
 
 
 def test_load_names_a_directory_that_is_not_a_campaigns(tmp_path):
