@@ -454,6 +454,11 @@ def parse_campaign(data: Mapping[str, Any], source: str = "<campaign>", base_dir
     for i, r in enumerate(radio):
         if not isinstance(r, Mapping):
             raise _fail(source, f"radio[{i}]", "expected an object of radio overrides (see docs/simulator.md)")
+    from .runspec import check_campaign_fields, timeout_problem  # the run schema (harness/run-schema.json)
+
+    check_campaign_fields(duration, warmup, radio, lambda f, p: _fail(source, f, p))
+    if timeout_problem(timeout):
+        raise _fail(source, "timeout_s", timeout_problem(timeout))
 
     total = len(scenes) * len(workloads) * len(radio) * len(positions) * int(runs)
     if total > MAX_TOTAL_RUNS:  # docs/limits.md

@@ -21,7 +21,7 @@ from scenes import SceneError, load_scene
 from scenes.jsonfile import read_json
 from scenes.model import Scene
 from scenes.polygon import points_in_polygon, points_on_boundary
-from scenes.schema import check_object, default, load_schema, printable
+from scenes.schema import check_object, check_value, default, load_schema, printable
 
 SCHEMA_PATH = Path(__file__).with_name("run-schema.json")
 SCHEMA: dict[str, Any] = load_schema(SCHEMA_PATH)
@@ -40,6 +40,29 @@ MAX_PACKETS = float(SCHEMA["limits"]["packets_per_run"])
 MAX_QUEUED_BYTES = float(SCHEMA["limits"]["queued_bytes_per_run"])
 #: BuildingPrism's tolerance (m): a point this close to a wall or the roof is outside.
 EPSILON = 1e-9
+
+
+#: Longest wall-time limit of one run (s): a week; beyond it (1e308) the OS timers overflow.
+MAX_TIMEOUT_S = 7 * 86400.0
+
+
+def timeout_problem(timeout: Any) -> str | None:
+    """Why ``timeout`` (seconds, or None for no limit) is not a usable wall-time limit."""
+    if timeout is None:
+        return None
+    if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) or not 0 < timeout <= MAX_TIMEOUT_S:
+        return f"{timeout!r} s is not a wall-time limit in (0, {MAX_TIMEOUT_S:g}] s (a week)"
+    return None
+
+
+def check_campaign_fields(duration: float, warmup: float, radios: list, fail) -> None:
+    """What a campaign puts into every spec (duration_s, warmup_s, each radio
+    variant) against the run schema, so that a bad value fails once, when the
+    campaign is read, not in every run."""
+    for key, v in (("duration_s", duration), ("warmup_s", warmup)):
+        check_value(SCHEMA, SCHEMA["values"]["spec"][key], v, key, fail)
+    for i, radio in enumerate(radios):
+        check_object(SCHEMA, "radio", radio, f"radio[{i}].", fail)
 
 
 class SpecError(SceneError):

@@ -169,6 +169,10 @@ def run_simulation(spec: str | Path, result: str | Path, timeout: float | None =
     spec = Path(spec)
     result = Path(result)
     label = label or str(spec)
+    from .runspec import timeout_problem
+
+    if timeout_problem(timeout):
+        raise SimulationError(f"timeout: {timeout_problem(timeout)}", EXIT_BAD_SPEC)
     with contextlib.ExitStack() as stack:
         work = workdir if workdir is not None else stack.enter_context(work_dir("run"))
         try:

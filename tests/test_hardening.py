@@ -806,3 +806,28 @@ def test_a_scene_path_that_is_a_device_or_a_pipe_is_not_read(tmp_path):
     for path in (Path("/dev/zero"), fifo):
         with pytest.raises(SceneError, match=rf"{path}: is not a regular file"):
             load_scene(path)
+
+
+@pytest.mark.parametrize("fields,message", [
+    ({"timeout_s": 1e308}, r"c\.yaml: timeout_s: 1e\+308 s is not a wall-time limit in \(0, 604800\]"),
+    ({"duration_s": 1e308}, r"c\.yaml: duration_s: is 1e\+308; .* at most 3600"),
+    ({"radio": [{"tx_power_dbm": 1e308}]}, r"c\.yaml: radio\[0\]\.tx_power_dbm: is 1e\+308; .* \[-50, 50\]"),
+    ({"radio": [{}, {"tx_powr_dbm": 10}]}, r"c\.yaml: radio\[1\]\.tx_powr_dbm: unknown field \(a typo of 'tx_power_dbm'\?\)"),
+    ({"radio": [{"station_manager": "ns3::NoSuchManager"}]}, r"radio\[0\]\.station_manager: .* must be one of"),
+    ({"radio": [{"channel_number": True}]}, r"radio\[0\]\.channel_number: expected a number, got a boolean"),
+])
+def test_a_campaigns_run_fields_are_checked_once_against_the_run_schema(tmp_path, fields, message):
+    """Huge numbers, typos and unknown TypeIds in what a campaign puts into every
+    spec fail when the campaign is read, not in each of its runs (or as an
+    OverflowError of the OS timer, for a timeout of 1e308 s)."""
+    with pytest.raises(CampaignError, match=message):
+        parse_campaign(campaign(tmp_path, **fields), "c.yaml", tmp_path)
+
+
+def test_simulate_refuses_an_unusable_timeout_before_starting():
+    from harness.simulate import SimulationError, run_simulation
+
+    for timeout in (1e308, float("inf"), 0, -1):
+        with pytest.raises(SimulationError, match=r"timeout: .* is not a wall-time limit") as err:
+            run_simulation(SCENES_DIR.parent / "examples" / "porto-run.json", "/nonexistent/out.json", timeout=timeout)
+        assert err.value.bad_spec
