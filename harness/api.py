@@ -16,7 +16,7 @@ import json
 import os
 import warnings
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 import numpy as np
 import pandas as pd
@@ -184,7 +184,8 @@ def to_xarray(df: pd.DataFrame):
 
 
 def run(campaign: str | Path | Mapping[str, Any], out: str | Path | None = None, jobs: int | None = None,
-        force: bool = False, progress: bool = False, log=None) -> pd.DataFrame:
+        force: bool = False, progress: bool = False,
+        log: Callable[[str], None] | None = None) -> pd.DataFrame:
     """Run a campaign (a file path or a ``vtopa-campaign/1`` dict) and return its
     summary table (``tables/summary.csv``).  ``out`` defaults to
     ``results/<name>/``; what is already stored there is reused.  A directory
@@ -203,7 +204,9 @@ def run(campaign: str | Path | Mapping[str, Any], out: str | Path | None = None,
     executor = LocalExecutor(jobs)
     try:
         report = run_campaign(camp, out_dir, executor, show_progress=progress,
-                              log=log or (lambda message: None), command=["harness.run", str(campaign)],
+                              log=log or (lambda message: None),
+                              command=["harness.run", "<campaign dict>" if isinstance(campaign, Mapping)
+                                       else str(campaign), "--out", str(out_dir)],
                               force=force)
     finally:
         executor.close()
