@@ -746,3 +746,88 @@ def test_a_symlinked_output_folder_does_not_lead_outside(tmp_path, folder):
     with pytest.raises(StoreError, match="outside the output directory"):
         run_fake(tmp_path, out)
     assert list(elsewhere.iterdir()) == []
+
+
+# -- defect 5: one schema for the Python readers and the scenario program -------------
+
+def test_the_run_schema_types_every_field_and_ranges_every_number():
+    from harness.runspec import SCHEMA
+
+    for level, fields in SCHEMA["fields"].items():
+        names = fields["required"] + fields["optional"]
+        assert sorted(names) == sorted(SCHEMA["values"][level]), level
+        for name in names:
+            desc = SCHEMA["values"][level][name]
+            if desc["type"] in ("number", "integer", "point3"):
+                assert "enum" in desc or ("max" in desc and ("min" in desc or "above" in desc)), name
+            if name in fields["optional"] and desc["type"] not in ("any", "object"):
+                assert "default" in desc or name in ("frequency_hz", "rooftop_level_m", "street_width_m",
+                                                     "building_separation_m", "street_orientation_deg",
+                                                     "buildings_extend_m"), f"{name}: no default"
+        for desc in SCHEMA["values"][level].values():
+            if desc["type"] == "map":
+                assert "max" in desc["values"]
+
+
+def test_the_scenario_program_compiles_in_the_same_schema_files():
+    """The generated header holds the schema files verbatim (CMake re-generates it
+    when they change), and the C++ reader lists no field names of its own."""
+    from harness.project_build import SCRIPTS_BUILD, SCRIPTS_SOURCE
+    from harness.runspec import SCHEMA_PATH
+    from scenes.loader import SCHEMA_PATH as SCENE_SCHEMA_PATH
+
+    header = SCRIPTS_BUILD / "generated" / "input-schemas.h"
+    if not header.is_file():
+        pytest.skip("the scenario program is not built")
+    text = header.read_text()
+    assert SCHEMA_PATH.read_text() in text and SCENE_SCHEMA_PATH.read_text() in text
+    cpp = (SCRIPTS_SOURCE / "scenario" / "run-spec.cc").read_text()
+    assert '"tx_gain_dbi", "rx_gain_dbi"' not in cpp and "known fields" not in cpp
+    assert "InputSchema::Run()" in cpp and "InputSchema::Scene()" in cpp
+
+
+@pytest.mark.parametrize("raw,message", [
+    (b'{"a": 1, "a": 2}', r"F: a: duplicated key"),
+    (b'{"x": {"y": [1, NaN]}}', r"F: y: NaN is not a JSON number"),
+    (b'{"d": -Infinity}', r"F: d: -Infinity is not a JSON number"),
+    (b'{"d": 1e999}', r"F: d: 1e999 is beyond the double range"),
+])
+def test_json_inputs_refuse_what_the_cpp_reader_refuses(raw, message):
+    from scenes.jsonfile import decode_json
+
+    with pytest.raises(ValueError, match=message):
+        decode_json(raw, "F", ValueError)
+    assert decode_json(b"\xef\xbb\xbf" + b'{"a": -0.0}', "F", ValueError) == {"a": 0.0}
+
+
+def test_a_scene_path_that_is_a_device_or_a_pipe_is_not_read(tmp_path):
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    for path in (Path("/dev/zero"), fifo):
+        with pytest.raises(SceneError, match=rf"{path}: is not a regular file"):
+            load_scene(path)
+
+
+@pytest.mark.parametrize("fields,message", [
+    ({"timeout_s": 1e308}, r"c\.yaml: timeout_s: 1e\+308 s is not a wall-time limit in \(0, 604800\]"),
+    ({"duration_s": 1e308}, r"c\.yaml: duration_s: is 1e\+308; .* at most 3600"),
+    ({"radio": [{"tx_power_dbm": 1e308}]}, r"c\.yaml: radio\[0\]\.tx_power_dbm: is 1e\+308; .* \[-50, 50\]"),
+    ({"radio": [{}, {"tx_powr_dbm": 10}]}, r"c\.yaml: radio\[1\]\.tx_powr_dbm: unknown field \(a typo of 'tx_power_dbm'\?\)"),
+    ({"radio": [{"station_manager": "ns3::NoSuchManager"}]}, r"radio\[0\]\.station_manager: .* must be one of"),
+    ({"radio": [{"channel_number": True}]}, r"radio\[0\]\.channel_number: expected a number, got a boolean"),
+])
+def test_a_campaigns_run_fields_are_checked_once_against_the_run_schema(tmp_path, fields, message):
+    """Huge numbers, typos and unknown TypeIds in what a campaign puts into every
+    spec fail when the campaign is read, not in each of its runs (or as an
+    OverflowError of the OS timer, for a timeout of 1e308 s)."""
+    with pytest.raises(CampaignError, match=message):
+        parse_campaign(campaign(tmp_path, **fields), "c.yaml", tmp_path)
+
+
+def test_simulate_refuses_an_unusable_timeout_before_starting():
+    from harness.simulate import SimulationError, run_simulation
+
+    for timeout in (1e308, float("inf"), 0, -1):
+        with pytest.raises(SimulationError, match=r"timeout: .* is not a wall-time limit") as err:
+            run_simulation(SCENES_DIR.parent / "examples" / "porto-run.json", "/nonexistent/out.json", timeout=timeout)
+        assert err.value.bad_spec
