@@ -3,7 +3,7 @@
 #   1. Debian build dependencies (apt-get),
 #   2. the Python virtual environment .venv/ with the pinned requirements
 #      (requirements.txt, every version fixed by constraints.txt); the
-#      packages pip must compile (cppyy-backend, CPyCppyy) are built once into
+#      packages pip must build from source (cppyy-backend, CPyCppyy, cppyy) are built once into
 #      $VTOPA_CACHE/wheels/<python>-<platform>/ and installed from there,
 #   3. ns-3 built from source into $VTOPA_CACHE (default ~/.cache/vtopa),
 #   4. the project's own ns-3 code (ns3-scripts/) built into build/ns3-scripts.
@@ -108,13 +108,13 @@ if [ ! -x .venv/bin/python ] || [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; th
   # then every clone installs the wheel (pip's own cache may be off or pruned).
   WHEELS="$CACHE/wheels/$(.venv/bin/python -c 'import sys, sysconfig; print(f"cp{sys.version_info[0]}{sys.version_info[1]}-{sysconfig.get_platform()}")')"
   mkdir -p "$WHEELS"
-  for name in cppyy-backend CPyCppyy; do
+  for name in cppyy-backend CPyCppyy cppyy; do
     pin="$(grep -iE "^${name}==" constraints.txt || true)"
     [ -n "$pin" ] || continue
     file="$(echo "${pin%%==*}" | tr '-' '_')-${pin##*==}-"
     shopt -s nocaseglob nullglob; built=("$WHEELS/$file"*.whl); shopt -u nocaseglob nullglob
     if [ ${#built[@]} -eq 0 ]; then
-      echo "setup: compiling $pin into a wheel, once for this machine (3-4 min for CPyCppyy)"
+      echo "setup: building $pin into a wheel, once for this machine (CPyCppyy: 2.2 CPU-min of compiling)"
       step_begin "pip wheel $pin (compile)"
       .venv/bin/python -m pip wheel -q --no-deps --find-links "$WHEELS" -w "$WHEELS" -c constraints.txt "$pin"
       step_end

@@ -62,7 +62,7 @@ class MachineSampler(threading.Thread):
     def __init__(self, path: Path, interval: float = 5.0) -> None:
         super().__init__(daemon=True)
         self.path, self.interval = path, interval
-        self._stop = threading.Event()
+        self._halt = threading.Event()
 
     def sample(self) -> None:
         counters = Path("/proc/stat").read_text().splitlines()[0].split()[1:]
@@ -71,12 +71,12 @@ class MachineSampler(threading.Thread):
             handle.write(f"{time.time():.3f} {' '.join(counters)} {load1}\n")
 
     def run(self) -> None:
-        while not self._stop.is_set():
+        while not self._halt.is_set():
             self.sample()
-            self._stop.wait(self.interval)
+            self._halt.wait(self.interval)
 
     def stop(self) -> None:
-        self._stop.set()
+        self._halt.set()
         self.join()
         self.sample()
 
@@ -182,14 +182,16 @@ def fmt_s(seconds: float) -> str:
 def second_clone(work: Path, env: dict, jobs: int) -> None:
     """A new clone on the same caches; records in second-clone.json what it compiled."""
     clone = work / "clone2"
-    copy_clone(clone)
+    # The same files as the cold clone (this clone may have moved on since).
+    shutil.copytree(work / "clone", clone, symlinks=True,
+                    ignore=shutil.ignore_patterns(".venv", "build", "__pycache__", ".pytest_cache", ".hypothesis"))
     before = ccache_stats(env)
     output = setup_once("second clone", clone, env, work, jobs, False)
     after = ccache_stats(env)
     facts = {
         "ccache_misses": after["cache_miss"] - before["cache_miss"],
         "ccache_hits": sum(after[k] - before[k] for k in ("direct_cache_hit", "preprocessed_cache_hit")),
-        "wheels_built": len(re.findall(r"compiling .* into a wheel|Building wheel", output)),
+        "wheels_built": len(re.findall(r"(compiling|building) .* into a wheel|Building wheel", output)),
         "ns3_built": "building into" in output,
     }
     (work / "second-clone.json").write_text(json.dumps(facts, indent=2) + "\n")
@@ -199,7 +201,7 @@ def second_clone(work: Path, env: dict, jobs: int) -> None:
 TOP_LEVEL = ("Debian", "venv", "pip ", "ns-3 and")
 
 
-def report(work: Path, jobs: int, command: str) -> None:
+def report(work: Path, jobs: int, command: str, notes: list[str] | None = None) -> None:
     """bench/results/setup.md and setup.csv from what WORKDIR holds."""
     samples = read_samples(work / "machine.tsv")
     steps = []
@@ -245,10 +247,18 @@ def report(work: Path, jobs: int, command: str) -> None:
         "| phase | step | wall | CPU (user+sys) | CPU / wall | machine busy (cores) | load avg (1 min) |",
         "|---|---|---|---|---|---|---|",
     ]
+    def num(value: float) -> str:
+        return "n/a" if value != value else f"{value:.2f}"
+
     for s in steps:
         indent = "" if s.name.startswith(("./", *TOP_LEVEL)) else "&nbsp;&nbsp;"
         lines.append(f"| {s.phase} | {indent}{s.name} | {fmt_s(s.wall_s)} | {fmt_s(s.cpu_s)} | "
-                     f"{s.cpu_s / s.wall_s:.2f} | {s.busy_cores:.2f} | {s.load1:.2f} |")
+                     f"{num(s.cpu_s / s.wall_s if s.wall_s else float('nan'))} | {num(s.busy_cores)} | {num(s.load1)} |")
+    if samples:
+        first, last = (time.strftime("%H:%M", time.gmtime(samples[i][0])) for i in (0, -1))
+        lines += ["", f"Machine samples cover {first}-{last} UTC; a step entirely outside shows n/a, "
+                  "one partly inside is given the load of the covered part."]
+    lines += [f"\nNote: {note}" for note in notes or []]
     test_log = work / "cold-test.log"
     if test_log.is_file():
         summary = [line.strip("= ") for line in test_log.read_text(errors="replace").splitlines()
@@ -276,6 +286,7 @@ def main() -> int:
     parser.add_argument("--jobs", type=int, default=os.cpu_count(), help="compile jobs (default: all cores)")
     parser.add_argument("--report-only", action="store_true",
                         help="only write the table from what an earlier (perhaps interrupted) run left in --workdir")
+    parser.add_argument("--note", action="append", default=[], help="a note for the report (with --report-only)")
     parser.add_argument("--second-clone-only", action="store_true",
                         help="only the second-clone step, on the caches an earlier run left in --workdir")
     args = parser.parse_args()
@@ -287,7 +298,7 @@ def main() -> int:
         env.pop(key, None)
     env["PATH"] = os.pathsep.join(p for p in env.get("PATH", "").split(os.pathsep) if "/.venv/" not in p)
     if args.report_only:
-        report(work, args.jobs, command)
+        report(work, args.jobs, command, args.note)
         return 0
     if not args.second_clone_only:
         if work.exists() and any(work.iterdir()):

@@ -56,8 +56,11 @@ UNITY_BATCH = 8
 RECIPE_VERSION = 3
 MARKER = "vtopa-ns3.json"
 LOCK_NAME = ".ns3-build.lock"
-#: The measured cold build (bench/results/setup.md), for the progress message.
-MEASURED_BUILD = "about 12 min on 2 idle cores from an empty ccache"
+#: The measured cold build (bench/results/setup.md, 2026-12-16), for the
+#: progress message: 21.9 CPU-min of compiling, 44.9 min of wall time on 2
+#: cores that other work kept busy.
+MEASURED_BUILD = ("22 CPU-minutes from an empty ccache: about 11 min if it gets 2 idle cores "
+                  "(measured: 45 min on 2 cores shared with other work)")
 REPO_ROOT = Path(__file__).resolve().parent.parent
 #: Where the clone records which ns-3 install it was set up against.
 POINTER_FILE = REPO_ROOT / "build" / "ns3.json"
@@ -485,7 +488,7 @@ def build_ns3(source: Source, options: dict, jobs: int) -> Path:
     started = time.time()
     steps_done: dict[str, float] = {}
     print(f"ns-3 {source.version}: building into {prefix} with {jobs} jobs "
-          f"(log: {log_path}); {MEASURED_BUILD}, longer on a loaded machine", flush=True)
+          f"(log: {log_path}); {MEASURED_BUILD}", flush=True)
     with open(log_path, "w") as log:
         wall, cpu = time.monotonic(), cpu_seconds()
         tree = _unpack(source, work / "src")
