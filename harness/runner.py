@@ -378,14 +378,19 @@ def write_manifest(campaign: Campaign, plan: Plan | None, out_dir: Path, report:
 def stored_campaign(out_dir: Path) -> tuple[dict[str, Any], list[str] | None]:
     """The campaign whose results ``out_dir`` holds (the manifest's, else campaign.json)
     and its scene digests if the manifest has them; ({}, None) for a new directory."""
-    manifest = _previous_manifest(out_dir / MANIFEST) if (out_dir / MANIFEST).is_file() else {}
-    stored = manifest.get("campaign")
-    if not isinstance(stored, dict) and (out_dir / "campaign.json").is_file():
+    def read(path: Path) -> dict[str, Any]:  # only reads: a corrupt file is record_start's to move
         try:
-            stored = json.loads((out_dir / "campaign.json").read_text())
-        except (OSError, ValueError):
-            stored = None
-    return (stored if isinstance(stored, dict) else {}), manifest.get("scene_digests")
+            data = json.loads(path.read_bytes().decode("utf-8")) if path.is_file() else {}
+        except (OSError, ValueError, RecursionError):
+            return {}
+        return data if isinstance(data, dict) else {}
+
+    manifest = read(out_dir / MANIFEST)
+    stored = manifest.get("campaign")
+    if not isinstance(stored, dict):
+        stored = read(out_dir / "campaign.json")
+    digests = manifest.get("scene_digests")
+    return stored, digests if isinstance(digests, list) else None
 
 
 def check_same_campaign(campaign: Campaign, out_dir: Path) -> None:
