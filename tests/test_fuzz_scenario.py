@@ -26,6 +26,7 @@ import datetime as dt
 import json
 import os
 import resource
+import shutil
 import subprocess
 import time
 from pathlib import Path
@@ -138,6 +139,14 @@ def _text_damage(raw: bytes, data: st.DataObject) -> bytes:
     return raw
 
 
+def _dumps(doc: Any) -> bytes:
+    """The document as JSON bytes (a value too deep for Python's encoder as deep brackets)."""
+    try:
+        return json.dumps(doc, allow_nan=True).encode()
+    except (ValueError, RecursionError):
+        return b"[" * 5000
+
+
 def _python_verdict(path: Path) -> str | None:
     """None if harness.runspec accepts the spec, else its message."""
     try:
@@ -202,12 +211,21 @@ def sandbox(tmp_path_factory) -> Path:
     return tmp_path_factory.mktemp("fuzz-scenario")
 
 
+@pytest.fixture(scope="module")
+def program(scenario, sandbox) -> Path:
+    """A copy of the scenario program: a rebuild of build/ns3-scripts during a long
+    fuzz run (another ./vtopa call) must not pull it away mid-run."""
+    copy = sandbox / "vtopa-scenario"
+    shutil.copy2(scenario, copy)
+    return copy
+
+
 _counter = [0]
 
 
 @FUZZ
 @given(data=st.data())
-def test_fuzz_the_scenario_program(scenario, sandbox, data):
+def test_fuzz_the_scenario_program(program, sandbox, data):
     doc = copy.deepcopy(BASE)
     scene_file = data.draw(st.booleans())
     if scene_file:
@@ -227,7 +245,7 @@ def test_fuzz_the_scenario_program(scenario, sandbox, data):
     _counter[0] += 1
     work = sandbox / f"run{_counter[0]}"
     work.mkdir()
-    raw = json.dumps(doc).encode() if target == "geometry" else _text_damage(to_bytes(doc, data), data)
+    raw = _dumps(doc) if target == "geometry" else _text_damage(to_bytes(doc, data), data)
     (work / "spec.json").write_bytes(raw)
     files = {"spec.json"}
     if scene_file:
@@ -242,7 +260,7 @@ def test_fuzz_the_scenario_program(scenario, sandbox, data):
     before = _tree(sandbox) - {work.name} - {f"{work.name}/{f}" for f in files}
     start = time.perf_counter()
     try:
-        proc = subprocess.run([str(scenario), "--spec=spec.json", "--result=result.json"], cwd=work,
+        proc = subprocess.run([str(program), "--spec=spec.json", "--result=result.json"], cwd=work,
                               capture_output=True, text=True, errors="replace", timeout=TIMEOUT_S,
                               preexec_fn=_preexec(), stdin=subprocess.DEVNULL)
     except subprocess.TimeoutExpired:

@@ -301,3 +301,13 @@ def test_the_same_inputs_are_valid_in_both_readers(tmp_path):
     result = json.loads((tmp_path / "result.json").read_text())
     assert result["run"] == 2 and result["warmup_s"] == 0 and result["idle_ues"] == ["UE2"]
     assert [u["id"] for u in result["ues"]] == ["UE1"] and result["phy"]["channel_number"] == 50
+
+
+def test_a_parse_error_near_a_huge_token_gives_a_short_message(tmp_path):
+    """Found by the scenario fuzz: nlohmann quotes the token it last read, and a
+    10 000-character key made a 6 000-character message."""
+    path = tmp_path / "spec.json"
+    path.write_bytes(b'{"' + b"x" * 10000 + b'\xff": 1}')
+    proc = _program(path)
+    assert proc.returncode == 2 and "not valid JSON" in proc.stderr
+    assert len(proc.stderr) < 1000

@@ -115,62 +115,6 @@ class Reader
         return v.get<std::string>();
     }
 
-    int64_t Integer(const json& v, const std::string& field) const
-    {
-        double x = Number(v, field);
-        if (std::floor(x) != x)
-        {
-            Fail(field, "expected an integer, got " + Snippet(v));
-        }
-        // Read integers as integers and range-check doubles before the cast:
-        // a huge value must fail, not wrap around.
-        if (v.is_number_unsigned() && v.get<uint64_t>() > uint64_t(std::numeric_limits<int64_t>::max()))
-        {
-            Fail(field, "the integer " + Snippet(v) + " is out of range");
-        }
-        if (v.is_number_integer())
-        {
-            return v.get<int64_t>();
-        }
-        if (std::fabs(x) > 9007199254740992.0) // 2^53: beyond it doubles skip integers
-        {
-            Fail(field, "the integer " + Snippet(v) + " is out of range");
-        }
-        return static_cast<int64_t>(x);
-    }
-
-    /// An integer in [lo, hi]; the message says which range and why.
-    int64_t IntegerIn(const json& v,
-                      const std::string& field,
-                      int64_t lo,
-                      int64_t hi,
-                      const std::string& what) const
-    {
-        int64_t n = Integer(v, field);
-        if (n < lo || n > hi)
-        {
-            Fail(field, "is " + Snippet(v) + "; " + what + " must be an integer in [" +
-                            std::to_string(lo) + ", " + std::to_string(hi) + "]");
-        }
-        return n;
-    }
-
-    /// A finite number in [lo, hi]; the message says which range and why.
-    double NumberIn(const json& v,
-                    const std::string& field,
-                    double lo,
-                    double hi,
-                    const std::string& what) const
-    {
-        double x = Number(v, field);
-        if (x < lo || x > hi)
-        {
-            Fail(field, "is " + Snippet(v) + "; " + what + " must be in [" + NumText(lo) + ", " +
-                            NumText(hi) + "]");
-        }
-        return x;
-    }
-
     Vector Point3(const json& v, const std::string& field) const
     {
         if (!v.is_array() || v.size() != 3)
@@ -203,13 +147,6 @@ class Reader
     static std::string Join(const std::string& where, const std::string& key)
     {
         return where.empty() ? key : where + "." + key;
-    }
-
-    static std::string NumText(double x)
-    {
-        std::ostringstream os;
-        os << x;
-        return os.str();
     }
 
     static std::string Snippet(const json& v)
@@ -325,7 +262,18 @@ ParseFile(const std::string& path, const std::string& what)
             hint = " (NaN, Infinity and numbers beyond the double range are not allowed: every "
                    "value must be a finite number)";
         }
-        throw SpecError(path + ": not valid JSON: " + e.what() + NearestKey(text, e.what()) + hint);
+        // nlohmann's message quotes what it last read, which may be a huge token.
+        std::string what = e.what();
+        if (what.size() > 300)
+        {
+            what = what.substr(0, 297) + "...";
+        }
+        std::string near = NearestKey(text, what);
+        if (near.size() > 80)
+        {
+            near = near.substr(0, 77) + "...')";
+        }
+        throw SpecError(path + ": not valid JSON: " + what + near + hint);
     }
 }
 
