@@ -37,6 +37,7 @@ CASES = {
     "missing-uav": (lambda d: d.pop("uav"), ["uav", "missing"]),
     "missing-scene-ues": (lambda d: d["scene"].pop("ues"), ["ues: missing", "required: format, venue, buildings, ues"]),
     "mistyped-duration": (lambda d: d.update(duration_s="ten"), ["duration_s", "expected a number"]),
+    "demands-a-list": (lambda d: d.update(demands_mbps=[58.5, 58.5]), ["demands_mbps", "expected an object"]),
     "mistyped-uav": (lambda d: d.update(uav=[40, 40]), ["uav", "3 numbers"]),
     "unknown-format": (lambda d: d.update(format="vtopa-run/9"), ["format", "vtopa-run/9", "vtopa-run/1"]),
     "unknown-scene-format": (lambda d: d["scene"].update(format="scene/0"), ["format: unknown format 'scene/0'"]),
