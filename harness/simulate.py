@@ -220,8 +220,9 @@ def expected_cost(spec: dict) -> float:
     """A run's relative wall time: simulated seconds x sqrt(1 + offered Mbit/s).  The
     square root because ns-3's work follows the frames sent, which saturate: on the
     committed campaign it orders the runs' times better than the offered load does."""
-    offered = sum(float(v) for v in (spec.get("demands_mbps") or {}).values()
-                  if isinstance(v, (int, float)))
+    demands = spec.get("demands_mbps")
+    offered = sum(float(v) for v in (demands.values() if isinstance(demands, dict) else [])
+                  if isinstance(v, (int, float)) and v > 0)
     duration = spec.get("duration_s", 10.0)
     return float(duration if isinstance(duration, (int, float)) else 10.0) * (1.0 + offered) ** 0.5
 
