@@ -172,8 +172,13 @@ def make_plan(campaign: Campaign, sim_id: str,
             for radio_index, radio in enumerate(campaign.radio):
                 group = Group(scene_label, workload.name, radio_index, demands, {},
                               load_scale=workload.scale)
+                # one airtime model per scene and radio, with the campaign's window and
+                # queues: the placements' predicted delays are those of these runs
+                predictor = _predictor(campaign, scene_obj, radio, progress)
                 for key, (method, options, model, objective) in _methods_needed(campaign).items():
                     progress(f"optimising {scene_label} {workload.name} with {key}")
+                    if model == "airtime" and not isinstance(predictor, str):
+                        model = predictor
                     try:
                         placement = place(scene_obj, demands, method=method, model=model,
                                           objective=objective, seed=int(opt.get("seed", 0)),
@@ -195,7 +200,6 @@ def make_plan(campaign: Campaign, sim_id: str,
                                                 f"from {pos.base!r}, which must come before it in the list")
                         xyz = [b + o for b, o in zip(base, pos.offset)]
                     group.positions[pos.name] = [float(v) for v in xyz]
-                predictor = _predictor(campaign, scene_obj, radio, progress)
                 for name, xyz in group.positions.items():
                     try:
                         group.predictions[name] = evaluate_at(scene_obj, demands, xyz, model=predictor,

@@ -435,6 +435,26 @@ class AirtimeModel(ItuModel):
         return d
 
 
+def hidden_ue_pairs(model: AirtimeModel, ue_pos: np.ndarray, triangles: np.ndarray,
+                    active: np.ndarray) -> list[tuple[int, int]]:
+    """Pairs (i, j), i < j, of active UEs that do not hear each other: the received
+    power of one at the other (ITU loss, LoS by the buildings, as ns-3 computes every
+    link) is below the preamble floor.  The model assumes every contender senses
+    every other (DCF without hidden stations); such pairs collide more in ns-3 than
+    it predicts, so the placement reports them."""
+    from .los import line_of_sight
+    p = np.asarray(ue_pos, float).reshape(-1, 3)
+    idx = np.flatnonzero(np.asarray(active, bool))
+    if len(idx) < 2:
+        return []
+    q = p[idx]
+    los = line_of_sight(q, q, triangles)
+    # a tiny shift keeps the distance of a UE to itself away from 0 (the diagonal is unused)
+    rx = model.radio.tx_power_dbm - model.path_loss_db(q, q + np.array([1e-3, 0.0, 0.0]), los)
+    hidden = rx < model.calibration.min_rx_dbm
+    return [(int(idx[a]), int(idx[b])) for a, b in zip(*np.nonzero(np.triu(hidden | hidden.T, 1)))]
+
+
 def jain_index(x: np.ndarray, axis: int = -1) -> np.ndarray:
     """Jain's index (sum x)^2 / (n sum x^2) along ``axis``; 0 where every x is 0."""
     x = np.asarray(x, float)

@@ -11,6 +11,7 @@ from scenes import Scene, load_scene
 
 from . import mcs
 from .geometry import inside_buildings
+from .airtime import hidden_ue_pairs
 from .links import LinkModel, Radio, make_model
 from .methods import METHODS, MethodResult
 from .placement import Placement
@@ -83,6 +84,8 @@ def _placement(problem: Problem, point: np.ndarray, method: str, res: MethodResu
             "contenders": int(a.contenders[0]),
             "access_rate_hz": round(rate, 3) if np.isfinite(rate) else None,
             "calibration": problem.model.calibration.describe(),
+            "hidden_pairs": [[problem.ue_ids[i], problem.ue_ids[j]] for i, j in hidden_ue_pairs(
+                problem.model, problem.ue_pos, problem.triangles, a.served[0])],
         }
     if res is not None and res.info:
         extra[method] = dict(res.info)

@@ -151,6 +151,10 @@ def _nonzero(d: np.ndarray) -> np.ndarray:
     return np.where(np.abs(d) < TINY, np.where(d < 0, -TINY, TINY), d)
 
 
+#: Below this many UAV-UE pairs, :func:`line_of_sight` tests all pairs in one pass
+#: (measured on porto: 3-6x faster for 30-100 positions, slower from about 300).
+SMALL_BATCH_PAIRS = 2048
+
 #: Stand-in for a (near) zero direction component in the slab test: 1 / TINY times
 #: any coordinate difference stays finite.
 TINY = 1e-200
@@ -358,6 +362,12 @@ def line_of_sight(uav_positions: np.ndarray, ue_positions: np.ndarray,
     out = np.ones((m, n), bool)
     if m == 0 or n == 0 or len(triangles) == 0:
         return out
+    if m * n <= SMALL_BATCH_PAIRS:
+        # a few positions (a PSO iteration): one pass over all pairs beats the
+        # per-origin passes, whose set-up per origin and prism dominates here
+        a = np.repeat(uav, n, axis=0)
+        b = np.tile(ue, (m, 1))
+        return ~segments_blocked(a, b, triangles).reshape(m, n)
     # LoS is symmetric: put the shared origin on the shorter side.
     if n <= m:
         for j in range(n):

@@ -59,6 +59,12 @@ def exhaustive(problem: Problem, seed: int = 0, **_: object) -> MethodResult:
 #: PSO's start rule per link model: "random" (Table 1: stratified random valid positions)
 #: or "coarse" (the best of a scan of every COARSE_STRIDE-th valid position per axis).
 PSO_INIT = {"paper": "random", "itu": "random", "airtime": "coarse"}
+#: Stop after this many iterations without a better global best, even when the best
+#: is not perfect (Table 1 stops early only on a perfect one), per link model.  The
+#: airtime fitness is a step function whose plateaus the coarse start already finds:
+#: on porto A-C and 12 random scene-loads the longest run of iterations without an
+#: improvement that was followed by one was 22 (``info["improved_at"]`` lists them).
+PSO_STALL = {"airtime": 30}
 COARSE_STRIDE = 4
 
 
@@ -93,15 +99,18 @@ def pso(problem: Problem, seed: int = 0, **options: object) -> MethodResult:
 
     starts, scanned = (coarse_starts(problem, int(opts["particles"])) if init == "coarse"
                        else (None, np.zeros(0, np.int64)))
+    stall = options.get("stall", PSO_STALL.get(problem.model.name))
     res = pso_mod.optimise(problem.valid_idx, problem.grid.points, score,
-                           problem.snapper.snap, rng, starts=starts, **opts)
+                           problem.snapper.snap, rng, starts=starts,
+                           stall=int(stall) if stall else None, **opts)
     vidx = np.array(sorted(res.visited), dtype=np.int64)
     vkeys = np.array([res.visited[i] for i in vidx.tolist()])
     ties = _tied(vkeys, vidx, res.best_key)
     return MethodResult(best=res.best_idx, ties=ties,
                         evaluations=len(set(res.visited) | set(scanned.tolist())),
                         info={"iterations": res.iterations, "stopped_early": res.stopped_early,
-                              "init": init, "options": opts})
+                              "init": init, "stall": stall, "improved_at": res.improved_at,
+                              "options": opts})
 
 
 def centroid(problem: Problem, seed: int = 0, **_: object) -> MethodResult:

@@ -95,6 +95,10 @@ class Placement:
             sat = ", ".join(air["saturated_ues"]) or "none"
             lines.append(f"airtime       load {air['load']:.2f} of the channel (full A-MPDUs), "
                          f"saturated UEs: {sat}")
+            if air.get("hidden_pairs"):
+                lines.append("warning       UEs hidden from each other (the airtime model assumes "
+                             "every UE hears every other; ns-3 will collide more): "
+                             + ", ".join("-".join(p) for p in air["hidden_pairs"]))
         lines.append("")
         head = (f"{'UE':<6} {'demand':>7} {'MCS':>3} {'in P_a':>6} {'LoS':>4} {'dist m':>7} "
                 f"{'SNR dB':>7} {'cap Mb/s':>9} {'rate':>7}")

@@ -51,6 +51,7 @@ class PsoResult:
     perfect: dict[int, bool]
     iterations: int
     stopped_early: bool
+    improved_at: list[int] = field(default_factory=list)
 
 
 def _lex_less(a: np.ndarray, b: np.ndarray) -> bool:
@@ -83,7 +84,8 @@ def optimise(valid_idx: np.ndarray, points_of: Callable[[np.ndarray], np.ndarray
              score: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
              snap: Callable[[np.ndarray], np.ndarray], rng: np.random.Generator,
              particles: int = 30, iterations: int = 100, w: float = 0.7, c1: float = 1.5,
-             c2: float = 1.5, patience: int = 10, starts: np.ndarray | None = None) -> PsoResult:
+             c2: float = 1.5, patience: int = 10, starts: np.ndarray | None = None,
+             stall: int | None = None) -> PsoResult:
     """Run the PSO of Algorithm 1 (lines 10-37) over the valid grid indices ``valid_idx``.
 
     points_of(idx) -> (m, 3) positions.  Particles start on distinct valid
@@ -127,8 +129,9 @@ def optimise(valid_idx: np.ndarray, points_of: Callable[[np.ndarray], np.ndarray
     unchanged = 0
     it = 1
     stopped = False
+    improved: list[int] = []
     while it < iterations:
-        if sw.gbest_perfect and unchanged >= patience:
+        if (sw.gbest_perfect and unchanged >= patience) or (stall and unchanged >= stall):
             stopped = True
             break
         gpos = points_of(np.array([sw.gbest_idx]))[0]
@@ -147,8 +150,10 @@ def optimise(valid_idx: np.ndarray, points_of: Callable[[np.ndarray], np.ndarray
             sw.gbest_idx, sw.gbest_key = int(sw.pbest_idx[g]), sw.pbest_key[g].copy()
             sw.gbest_perfect = perfect[sw.gbest_idx]
             unchanged = 0
+            improved.append(it)
         else:
             unchanged += 1
         it += 1
     return PsoResult(best_idx=sw.gbest_idx, best_key=sw.gbest_key, visited=visited,
-                     perfect=perfect, iterations=it, stopped_early=stopped)
+                     perfect=perfect, iterations=it, stopped_early=stopped,
+                     improved_at=improved)

@@ -254,3 +254,28 @@ def test_the_issue_command_prints_the_airtime_fields():
     assert [u["id"] for u in doc["ues"]] == ["UE1", "UE2", "UE3", "UE4", "UE6", "UE7", "UE8"]
     bad = subprocess.run(base + ["--demands", "10,10"], cwd=repo, capture_output=True, text=True)
     assert bad.returncode == 2 and "--demands" in bad.stderr and "8 UEs" in bad.stderr
+
+
+def test_hidden_ue_pairs_are_reported_for_ues_that_do_not_hear_each_other():
+    """Two UEs 350 m apart (ITU LoS beyond its breakpoint: below ns-3's preamble floor)
+    do not hear each other, while both reach a UAV between them; two UEs 20 m apart
+    do.  The placement lists the hidden pairs (the model assumes none)."""
+    from optimizer import evaluate_at
+    from optimizer.airtime import hidden_ue_pairs
+    from optimizer.geometry import scene_triangles
+    from scenes import load_scene
+    doc = {"format": "vtopa-scene/1", "name": "hidden",
+           "venue": {"x": [0, 600], "y": [0, 600], "z": [0, 200]}, "buildings": [],
+           "ues": [{"id": "A", "position": [100, 300, 1.5]},
+                   {"id": "B", "position": [450, 300, 1.5]},
+                   {"id": "C", "position": [120, 300, 1.5]}]}
+    sc = load_scene(doc)
+    model = AirtimeModel.for_scene(sc)
+    pos = np.array([u.position for u in sc.ues])
+    pairs = hidden_ue_pairs(model, pos, scene_triangles(sc), np.ones(3, bool))
+    assert pairs == [(0, 1), (1, 2)]
+    assert hidden_ue_pairs(model, pos, scene_triangles(sc), np.array([True, False, True])) == []
+    placed = evaluate_at(sc, {"A": 5.0, "B": 5.0, "C": 5.0}, [275, 300, 90], model=model)
+    assert all(u["served"] for u in placed.ues)
+    assert placed.extra["airtime"]["hidden_pairs"] == [["A", "B"], ["B", "C"]]
+    assert "hidden from each other" in placed.to_table()
