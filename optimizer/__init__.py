@@ -2,12 +2,15 @@
 
 ``place(scene, demands_mbps, method="pso", model="paper", seed=0)`` returns a
 :class:`Placement` whose ``to_dict()`` is ``vtopa-placement/1``;
-``evaluate_at`` scores a given position.  ``python -m optimizer --help`` is
-the command line.  See docs/optimizer.md.
+``evaluate_at`` scores a given position; ``place_many(..., uavs=K or "auto")``
+places several UAVs, each on its own channel (:mod:`optimizer.multi`).
+``python -m optimizer --help`` is the command line.  See docs/optimizer.md.
 """
 
 from .api import build_problem, evaluate_at, place
 from .methods import METHODS
+from .multi import place_many
 from .placement import FORMAT, Placement
 
-__all__ = ["place", "evaluate_at", "build_problem", "Placement", "METHODS", "FORMAT"]
+__all__ = ["place", "place_many", "evaluate_at", "build_problem", "Placement", "METHODS",
+           "FORMAT"]

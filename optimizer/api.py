@@ -118,7 +118,7 @@ def build_problem(scene: Scene | str | Mapping, demands_mbps: Mapping[str, float
 def place(scene: Scene | str | Mapping, demands_mbps: Mapping[str, float],
           method: str = "pso", model: str | LinkModel = "paper", seed: int = 0,
           count_ties: bool = False, radio: Radio | None = None, nlos_loss_db: float = 20.0,
-          objective: str = "paper", calibration: object = None,
+          objective: str = "paper", calibration: object = None, uavs: int | str = 1,
           **options: object) -> Placement:
     """Where VTOPA puts the UAV for ``demands_mbps`` (UE id -> Mbit/s).
 
@@ -129,8 +129,16 @@ def place(scene: Scene | str | Mapping, demands_mbps: Mapping[str, float],
     seed seeds the method's numpy Generator; count_ties also counts the whole tied
     set for methods that do not score every position (costs one exhaustive
     evaluation); options go to the method (e.g. PSO's particles, iterations, w,
-    c1, c2, patience).
+    c1, c2, patience).  uavs : K > 1 or "auto" places several UAVs
+    (:func:`optimizer.multi.place_many`, which also takes min_separation_m, max_uavs,
+    co_channel); 1 (the default) is the single-UAV search, unchanged.
     """
+    if uavs != 1:
+        from .multi import place_many
+        return place_many(scene, demands_mbps, uavs=uavs, method=method, model=model,
+                          seed=seed, count_ties=count_ties, radio=radio,
+                          nlos_loss_db=nlos_loss_db, objective=objective,
+                          calibration=calibration, **options)
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
     t0 = time.perf_counter()

@@ -18,6 +18,8 @@ from . import rltopa
 from .airtime import CalibrationError
 from .methods import METHODS
 from .problem import OBJECTIVES
+from .channels import CHANNELS
+from .multi import MAX_UAVS, MIN_SEPARATION_M
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -27,7 +29,8 @@ def _parser() -> argparse.ArgumentParser:
                     "the UEs' demands; print a table, or vtopa-placement/1 JSON with --json.",
         epilog="examples: ./vtopa optimize scenes/porto.json --case A --method exhaustive;  "
                "./vtopa optimize scenes/porto.json --case A --model airtime "
-               "--objective served-throughput --json")
+               "--objective served-throughput --json;  "
+               "./vtopa optimize scenes/porto.json --case C --uavs auto --json")
     ap.add_argument("scene", type=Path, help="scene file (vtopa-scene/1)")
     demand = ap.add_mutually_exclusive_group(required=True)
     demand.add_argument("--case", help="use case name from the cases file (e.g. A, B, C)")
@@ -64,6 +67,24 @@ def _parser() -> argparse.ArgumentParser:
                                               "--method rltopa also the training curve, "
                                               "as <name>-training.png")
     ap.add_argument("--json", action="store_true", help="print vtopa-placement/1 JSON")
+    mu = ap.add_argument_group("several UAVs (docs/optimizer.md, 'Several UAVs')")
+    mu.add_argument("--uavs", default=None, metavar="K|auto",
+                    help="place K UAVs, each on its own channel, or 'auto': the fewest (up to "
+                         "--max-uavs) that satisfy every UE (LoS and demand met; airtime "
+                         "model: served); default: one UAV, as without this option")
+    mu.add_argument("--max-uavs", type=int, default=None,
+                    help=f"with --uavs auto: the most UAVs tried (default {MAX_UAVS}, at most "
+                         "the channel count of the width)")
+    mu.add_argument("--min-separation", type=float, default=MIN_SEPARATION_M, metavar="M",
+                    help=f"least distance between two UAVs in metres (default "
+                         f"{MIN_SEPARATION_M:g})")
+    mu.add_argument("--channel-width", type=int, choices=sorted(CHANNELS), default=None,
+                    help="channel width in MHz of every UAV (default 160, the paper's); "
+                         "sets the link model's bandwidth and noise too; narrower widths "
+                         "have more non-overlapping channels (20: 25, 40: 12, 80: 6, 160: 2)")
+    mu.add_argument("--co-channel", action="store_true",
+                    help="let UAVs share a channel when K exceeds the channel count "
+                         "(co-channel interference is neither modelled nor simulated yet)")
     rl = ap.add_argument_group("RLTOPA options (--method rltopa; defaults in "
                                "optimizer/rltopa.py)")
     for flag, key, kind, text in RLTOPA_FLAGS:
@@ -98,6 +119,57 @@ def _method_options(args: argparse.Namespace) -> dict[str, object]:
     if "start" in opts:
         opts["start"] = _xyz("--start", str(opts["start"]))
     return opts
+
+
+def _multi_options(args: argparse.Namespace) -> dict[str, object]:
+    """--uavs and its options as place()'s keywords ({} without --uavs)."""
+    if args.uavs is None:
+        for flag, v in (("--max-uavs", args.max_uavs), ("--co-channel", args.co_channel or None),
+                        ("--min-separation", None if args.min_separation == MIN_SEPARATION_M
+                         else args.min_separation)):
+            if v is not None:
+                raise ValueError(f"{flag}: only with --uavs K or --uavs auto")
+        return {}
+    text = args.uavs.strip().lower()
+    if text == "auto":
+        uavs: int | str = "auto"
+    else:
+        try:
+            uavs = int(text)
+        except ValueError:
+            raise ValueError(f"--uavs {args.uavs}: expected a number of UAVs (1, 2, ...) or "
+                             "auto") from None
+        if uavs < 1:
+            raise ValueError(f"--uavs {args.uavs}: expected at least 1 UAV, or auto")
+        if args.max_uavs is not None:
+            raise ValueError("--max-uavs: only with --uavs auto (--uavs K asks for K)")
+    if args.max_uavs is not None and args.max_uavs < 1:
+        raise ValueError(f"--max-uavs {args.max_uavs}: expected at least 1")
+    if not math.isfinite(args.min_separation) or args.min_separation < 0:
+        raise ValueError(f"--min-separation {args.min_separation:g}: expected a distance "
+                         ">= 0 m")
+    out: dict[str, object] = {"uavs": uavs, "min_separation_m": args.min_separation,
+                              "co_channel": args.co_channel}
+    if args.max_uavs is not None:
+        out["max_uavs"] = args.max_uavs
+    return out
+
+
+def width_model(args: argparse.Namespace, scene) -> dict[str, object]:
+    """--channel-width W as place()'s model or radio: the bandwidth W, the noise scaled
+    with it (paper, itu: -85 dBm at 160 MHz), the airtime model's MAC at W."""
+    w = int(args.channel_width)
+    if args.model == "airtime":
+        from .airtime import AirtimeModel, load_calibration
+        from .mac80211ac import MacConfig
+        cal = load_calibration(args.calibration)
+        return {"model": AirtimeModel.for_scene(scene, None, calibration=cal,
+                                                mac=MacConfig(channel_width_mhz=w)),
+                "calibration": None}
+    from .links import Radio
+    base = Radio()
+    return {"radio": Radio(bandwidth_hz=w * 1e6,
+                           noise_dbm=base.noise_dbm + 10 * math.log10(w * 1e6 / base.bandwidth_hz))}
 
 
 def _xyz(flag: str, text: str) -> list[float]:
@@ -184,9 +256,17 @@ def main(argv: list[str] | None = None) -> int:
                              "(add --model airtime)")
         common = dict(model=args.model, nlos_loss_db=args.nlos_loss_db,
                       objective=args.objective, calibration=args.calibration)
+        multi = _multi_options(args)
+        if args.channel_width is not None:
+            common.update(width_model(args, scene))
         if args.at is not None:
+            if multi:
+                raise ValueError("--at scores one UAV position; it takes no --uavs")
             pos = _xyz("--at", args.at)
             result = evaluate_at(scene, demands, pos, **common)
+        elif multi:
+            result = place(scene, demands, method=args.method, seed=args.seed,
+                           count_ties=args.count_ties, **common, **options, **multi)
         else:
             result = place(scene, demands, method=args.method, seed=args.seed,
                            count_ties=args.count_ties, **common, **options)

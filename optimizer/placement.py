@@ -85,6 +85,15 @@ class Placement:
             lines.append("other intersections: " + "; ".join(
                 f"{{{', '.join(i['ues'])}}} ({i['points']} pts)" for i in others[:4])
                 + (" ..." if len(others) > 4 else ""))
+        uavs = self.extra.get("uavs") or []
+        for k, u in enumerate(uavs):      # several UAVs (optimizer.multi): one line each
+            q = u["position"]
+            lines.append(f"UAV {k:<9} ({q[0]:g}, {q[1]:g}, {q[2]:g}) m, channel {u['channel']}, "
+                         f"{u['aggregate_mbps']:.1f} Mbit/s to {', '.join(u['ues'])}")
+        if "multi_uav" in self.extra:
+            mu = self.extra["multi_uav"]
+            lines.append(f"satisfied     {mu['satisfied_count']} of {len(self.ues)} UEs: "
+                         f"{mu['service_rule']}")
         lines.append(f"LoS           {self.los_count} of {len(self.ues)} links")
         if "served_count" in self.extra:
             lines.append(f"served        {self.extra['served_count']} of {len(self.ues)} UEs "
@@ -102,7 +111,8 @@ class Placement:
         lines.append("")
         head = (f"{'UE':<6} {'demand':>7} {'MCS':>3} {'in P_a':>6} {'LoS':>4} {'dist m':>7} "
                 f"{'SNR dB':>7} {'cap Mb/s':>9} {'rate':>7}")
-        lines.append(head + (f" {'link MCS':>8} {'delay ms':>9}" if air else ""))
+        lines.append(head + (f" {'link MCS':>8} {'delay ms':>9}" if air else "")
+                     + (f" {'UAV':>3}" if uavs else ""))
         for u in self.ues:
             row = (f"{u['id']:<6} {u['demand_mbps']:>7.1f} {u['mcs']:>3d} "
                    f"{'yes' if u['in_pa'] else 'no':>6} {'yes' if u['los'] else 'NO':>4} "
@@ -112,13 +122,20 @@ class Placement:
                 lm = "-" if u.get("link_mcs") is None else str(u["link_mcs"])
                 dl = u.get("predicted_delay_ms")
                 row += f" {lm:>8} {('-' if dl is None else f'{dl:.2f}'):>9}"
+            if uavs:
+                row += f" {u['uav']:>3}"
             lines.append(row)
         lines.append("")
+        if len(uavs) > 1:
+            c = self.extra["multi_uav"]["cost"]
+            lines.append(f"{len(uavs)} UAVs: {c['single_uav_searches']} single-UAV searches, "
+                         f"{c['assignment_evaluations']} assignments scored")
         tv = "-" if self.tied_visited is None else str(self.tied_visited)
         tt = "not counted (--count-ties)" if self.tied_total is None else str(self.tied_total)
-        lines.append(f"tied optimal positions: {tv} found by the method, {tt} in the whole "
-                     f"search space (same first two criteria of the objective: for paper, R and LoS count)")
-        for q in self.optimal_positions[:5]:
+        if len(uavs) < 2:
+            lines.append(f"tied optimal positions: {tv} found by the method, {tt} in the whole "
+                         f"search space (same first two criteria of the objective: for paper, R and LoS count)")
+        for q in self.optimal_positions[:5 if len(uavs) < 2 else 0]:
             lines.append(f"  ({q[0]:g}, {q[1]:g}, {q[2]:g})")
         rl = self.extra.get("rltopa")
         if rl:
