@@ -151,7 +151,9 @@ def test_killed_campaign_resumes_without_redoing_finished_runs(reference, tiny, 
 def test_a_failing_run_is_recorded_and_the_others_finish(tiny, tmp_path):
     out = tmp_path / "failing"
     path = tiny("failing", cases=["T"], positions=["optimal"],
-                radio=[{}, {"channel_width_mhz": 33}])  # the scenario rejects the second variant
+                radio=[{}, {"channel_number": 42}])  # the scenario rejects the second variant (ns-3's
+    # channel table: 42 is an 80 MHz channel, not 160 MHz); a variant outside the run schema
+    # (channel_width_mhz 33) is refused when the campaign is read (test_hardening.py)
     proc = run_cli(str(path), "--out", str(out))
     assert proc.returncode == 1
     manifest = json.loads((out / "manifest.json").read_text())
@@ -160,7 +162,7 @@ def test_a_failing_run_is_recorded_and_the_others_finish(tiny, tmp_path):
     failures = [json.loads(p.read_text()) for p in (out / "failures").glob("*.json")]
     assert len(failures) == 2
     for failure in failures:
-        assert failure["attempts"] == 2 and "channel_width_mhz" in failure["stderr"]
+        assert failure["attempts"] == 2 and "radio.channel_number" in failure["stderr"]
     assert "FAILED T/optimal/run" in proc.stdout
 
 
