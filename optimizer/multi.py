@@ -46,7 +46,7 @@ from scenes import Scene
 
 from . import channels as chplan
 from . import mcs
-from .airtime import SERVED_SHARE, AirtimeModel, jain_index
+from .airtime import SERVED_SHARE, AirtimeModel, hidden_ue_pairs, jain_index
 from .api import _scene, build_problem, place
 from .links import LinkModel, Radio, capacity_mbps, distances
 from .los import line_of_sight
@@ -515,7 +515,10 @@ def _uav_entries(ctx: Context, cfg: Config, chans: list[int]) -> list[dict[str, 
                             "headroom": round(float(1.0 - a.load[0]), 6),
                             "saturated_ues": [f.ue_ids[j] for j in mine if a.saturated[0, j]],
                             "contenders": int(a.contenders[0]),
-                            "access_rate_hz": round(rate, 3) if np.isfinite(rate) else None}
+                            "access_rate_hz": round(rate, 3) if np.isfinite(rate) else None,
+                            "hidden_pairs": [[f.ue_ids[i], f.ue_ids[j]] for i, j in
+                                             hidden_ue_pairs(f.model, f.ue_pos, f.triangles,
+                                                             (cfg.assign == q) & a.served[0])]}
         out.append(e)
     return out
 
@@ -603,6 +606,9 @@ def _placement(ctx: Context, cfg: Config, chans: list[int], width: int, co: bool
             "access_rate_hz": None, "calibration": f.model.calibration.describe(),
             "per_uav": "load and headroom of the busiest UAV; each UAV's in uavs[].airtime"}
     extra["uavs"] = _uav_entries(ctx, cfg, chans)
+    if "airtime" in extra:    # only UEs of one UAV share a channel and can collide
+        extra["airtime"]["hidden_pairs"] = sum((u["airtime"]["hidden_pairs"]
+                                                for u in extra["uavs"]), [])
     extra["channel_plan"] = chplan.describe(chans, width, co)
     extra["multi_uav"] = _multi_info(ctx, cfg, requested, width, co, seconds, tried, max_uavs)
     names = f.ue_ids

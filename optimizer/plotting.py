@@ -106,15 +106,42 @@ def placement_figure(scene: Scene, placement: Placement):
         ax.plot(opt[1:, 0], opt[1:, 1], "x", color="#D55E00", ms=5, zorder=5)
         handles.insert(1, Line2D([], [], marker="x", color="#D55E00", ls="none"))
         labels.insert(1, f"tied optimal positions ({len(opt)} listed)")
-    ax.plot(*placement.position[:2], "*", color="#f1a340", mec="k", ms=16, zorder=6)
+    uavs = placement.extra.get("uavs") or []
+    if len(uavs) > 1:       # several UAVs: each its colour, channel and links (K = 1 as before)
+        del handles[0], labels[0]
+        for k, c in enumerate(uavs):
+            col = UAV_COLOURS[k % len(UAV_COLOURS)]
+            q = c["position"]
+            for u in placement.ues:
+                if u.get("uav") == k:
+                    p = ues[u["id"]].position
+                    ax.plot([q[0], p[0]], [q[1], p[1]], color=col, lw=1.3, alpha=0.85,
+                            ls=plotstyle.LOS["linestyle"] if u["los"] else plotstyle.NLOS["linestyle"],
+                            zorder=3)
+            ax.plot(q[0], q[1], "*", color=col, mec="k", ms=16, zorder=6)
+            ax.annotate(f"UAV {k}, ch {c['channel']}", q[:2], xytext=(6, -10),
+                        textcoords="offset points", fontsize=8, color=col, zorder=6)
+            handles.insert(k, Line2D([], [], marker="*", color=col, mec="black", ms=14))
+            labels.insert(k, f"UAV {k} on channel {c['channel']} at ({', '.join(f'{v:g}' for v in q)}) "
+                             f"m: {', '.join(c['ues'])}")
+        handles.append(Line2D([], [], color="0.3", ls=plotstyle.NLOS["linestyle"]))
+        labels.append("link to its UAV: solid LoS, dashed NLoS")
+    else:
+        ax.plot(*placement.position[:2], "*", color="#f1a340", mec="k", ms=16, zorder=6)
     ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=2, fontsize=7.5,
               frameon=False)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     case = placement.extra.get("case")
     ax.set_title(f"{scene.name}{' case ' + case if case else ''}: {placement.method}, "
-                 f"{placement.model['name']} model, R = {placement.aggregate_mbps:.1f} Mbit/s")
+                 + (f"{len(uavs)} UAVs, " if len(uavs) > 1 else "")
+                 + f"{placement.model['name']} model, R = {placement.aggregate_mbps:.1f} Mbit/s")
     return fig
+
+
+#: Colours of UAV 0, 1, ... in a multi-UAV top view (harness.plotstyle's palette,
+#: without the P_a blue and the grey of the other footprints).
+UAV_COLOURS = ["#E69F00", "#882255", "#56B4E9", "#44AA99", "#332288", "#D55E00"]
 
 
 def matplotlib_rgb(colour: str) -> tuple[float, float, float]:

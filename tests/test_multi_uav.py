@@ -250,3 +250,24 @@ def test_auto_says_why_a_ue_cannot_be_served():
 def test_place_forwards_uavs():
     d = optimizer.place(TWO_CLUSTERS, TWO_DEMANDS, uavs="auto", radio=RADIO).to_dict()
     assert len(d["uavs"]) == 2 and d["multi_uav"]["uavs_requested"] == "auto"
+
+
+# ------------------------------------------------------------------ figure
+def test_top_view_draws_every_uav_and_keeps_one_uav_as_before():
+    from optimizer.plotting import placement_figure
+
+    sc = load_scene(TWO_CLUSTERS)
+    many = place_many(sc, TWO_DEMANDS, uavs=2, radio=RADIO)
+    fig = placement_figure(sc, many)
+    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert labels[0].startswith("UAV 0 on channel 50") and labels[1].startswith("UAV 1 on channel 114")
+    assert "link to its UAV: solid LoS, dashed NLoS" in labels
+    assert "2 UAVs" in fig.axes[0].get_title()
+    # one link per UE, in its UAV's colour
+    cols = {tuple(ln.get_xdata()): ln.get_color() for ln in fig.axes[0].get_lines()
+            if len(ln.get_xdata()) == 2}
+    assert len(cols) == len(sc.ues) and len(set(cols.values())) == 2
+    one = placement_figure(sc, optimizer.place(sc, TWO_DEMANDS, radio=RADIO))
+    labels1 = [t.get_text() for t in one.axes[0].get_legend().get_texts()]
+    assert labels1[0].startswith("UAV (") and not any("channel" in t for t in labels1)
+    assert "UAVs" not in one.axes[0].get_title()
