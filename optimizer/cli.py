@@ -82,6 +82,10 @@ def _parser() -> argparse.ArgumentParser:
                     help="channel width in MHz of every UAV (default 160, the paper's); "
                          "sets the link model's bandwidth and noise too; narrower widths "
                          "have more non-overlapping channels (20: 25, 40: 12, 80: 6, 160: 2)")
+    mu.add_argument("--polish", action="store_true",
+                    help="after the search, try every single-UE move with the two UAVs "
+                         "concerned placed again (slower; reaches assignments the search "
+                         "alone can miss)")
     mu.add_argument("--co-channel", action="store_true",
                     help="let UAVs share a channel when K exceeds the channel count "
                          "(co-channel interference is neither modelled nor simulated yet)")
@@ -125,6 +129,7 @@ def _multi_options(args: argparse.Namespace) -> dict[str, object]:
     """--uavs and its options as place()'s keywords ({} without --uavs)."""
     if args.uavs is None:
         for flag, v in (("--max-uavs", args.max_uavs), ("--co-channel", args.co_channel or None),
+                        ("--polish", args.polish or None),
                         ("--min-separation", None if args.min_separation == MIN_SEPARATION_M
                          else args.min_separation)):
             if v is not None:
@@ -149,7 +154,7 @@ def _multi_options(args: argparse.Namespace) -> dict[str, object]:
         raise ValueError(f"--min-separation {args.min_separation:g}: expected a distance "
                          ">= 0 m")
     out: dict[str, object] = {"uavs": uavs, "min_separation_m": args.min_separation,
-                              "co_channel": args.co_channel}
+                              "co_channel": args.co_channel, "polished": args.polish}
     if args.max_uavs is not None:
         out["max_uavs"] = args.max_uavs
     return out

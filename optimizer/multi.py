@@ -20,7 +20,9 @@ channel (:mod:`optimizer.channels`), are placed by alternating two steps:
    UAV's airtime with that UAV's other UEs.
 
 Steps 2 and 3 repeat until the assignment is stable; the best configuration
-seen is kept.  A UE is **satisfied** (the service rule that ``--uavs auto``
+seen is kept.  The whole alternation runs twice, from the intersection groups
+and from k-means groups of the UEs' ground positions, and the better is kept
+(:func:`best_search`): one start alone can end in a local optimum.  A UE is **satisfied** (the service rule that ``--uavs auto``
 asks of every UE) when its link is LoS and meets its demand (paper and itu
 models), or when the airtime model serves it (at least 10 % of its demand).
 The joint key, smaller first: satisfied UEs, then the objective's columns
@@ -181,6 +183,7 @@ class Context:
         self.position_evaluations = 0
         self.assignment_evaluations = 0
         self.searches = 0
+        self.polished = False
 
     # per-UAV ------------------------------------------------------------------
     def base(self, group: tuple[int, ...]) -> Problem:
@@ -351,6 +354,83 @@ def split_two(xy: np.ndarray, group: tuple[int, ...]) -> tuple[tuple[int, ...], 
     return tuple(sorted(g[lab == 0].tolist())), tuple(sorted(g[lab == 1].tolist()))
 
 
+def kmeans_groups(ctx: Context, k: int) -> list[tuple[int, ...]]:
+    """k groups by k-means on the ground plane (farthest-point seeds, deterministic): a
+    second start that does not depend on the spheres, for when the intersections' greedy
+    groups lead the alternation to a local optimum."""
+    xy = ctx.full.ue_pos[:, :2]
+    seeds = [int(np.argmax(np.linalg.norm(xy - xy.mean(axis=0), axis=1)))]
+    while len(seeds) < min(k, ctx.n):
+        d = np.min(np.linalg.norm(xy[:, None] - xy[seeds][None], axis=2), axis=1)
+        seeds.append(int(np.argmax(d)))
+    c = xy[seeds].copy()
+    lab = np.zeros(ctx.n, int)
+    for _ in range(50):
+        lab = np.argmin(np.linalg.norm(xy[:, None] - c[None], axis=2), axis=1)
+        for q in range(len(c)):            # an empty cluster takes the farthest UE
+            if not (lab == q).any():
+                far = np.linalg.norm(xy - c[lab], axis=1)
+                lab[int(np.argmax(far))] = q
+        new = np.stack([xy[lab == q].mean(axis=0) for q in range(len(c))])
+        if np.allclose(new, c):
+            break
+        c = new
+    return [tuple(np.flatnonzero(lab == q).tolist()) for q in range(len(c))]
+
+
+def polish(ctx: Context, cfg: Config, max_moves: int = 50) -> Config:
+    """Single-UE moves with the two UAVs concerned placed again (cached per group): the
+    best improving move while one improves.  Reaches assignments that moves at fixed
+    positions cannot, at two single-UAV searches per new move."""
+    k = len(cfg.positions)
+    best = cfg
+    for _ in range(max_moves):
+        a0 = best.assign
+        cands = []
+        for j in range(ctx.n):
+            for q in range(k):
+                if q == a0[j] or (a0 == a0[j]).sum() == 1:
+                    continue                  # a UAV keeps at least one UE
+                a = a0.copy()
+                a[j] = q
+                groups = _groups_of(a, k)
+                pos = best.positions.copy()
+                for r in (int(a0[j]), q):
+                    others = np.delete(pos, r, axis=0)
+                    pos[r] = ctx.place_one(groups[r], others)
+                if min_pairwise(pos) is not None and min_pairwise(pos) < ctx.min_sep - 1e-9:
+                    continue
+                ev = ctx.joint(ctx.links(pos), a)
+                cands.append(Config(positions=pos, joint=ev))
+        better = [c for c in cands if c.key < best.key]
+        if not better:
+            break
+        nxt = min(better, key=lambda c: c.key)
+        nxt.rounds, nxt.stable, nxt.history = best.rounds, best.stable, best.history
+        nxt.history = best.history + [{"polish": True,
+                                       "satisfied": int(nxt.joint.satisfied[0].sum()),
+                                       "aggregate_mbps": round(float(nxt.joint.R[0]), 6),
+                                       "los": int(nxt.joint.los[0].sum())}]
+        best = nxt
+    return best
+
+
+def best_search(ctx: Context, k: int, start: list[tuple[int, ...]] | None = None,
+                polished: bool = False) -> Config:
+    """:func:`search` from the intersection groups (or ``start``) and from k-means groups;
+    the better result (the two starts are listed in its ``starts``)."""
+    runs = [("intersections" if start is None else "previous K", search(ctx, k, start))]
+    km = kmeans_groups(ctx, k)
+    runs.append(("k-means", search(ctx, k, km)))
+    if polished:
+        runs = [(n, polish(ctx, c)) for n, c in runs]
+    name, best = min(runs, key=lambda r: r[1].key)
+    best.starts = [{"start": n, "satisfied": int(c.joint.satisfied[0].sum()),
+                    "aggregate_mbps": round(float(c.joint.R[0]), 6), "chosen": n == name}
+                   for n, c in runs]
+    return best
+
+
 def _groups_of(assign: np.ndarray, k: int) -> list[tuple[int, ...]]:
     return [tuple(np.flatnonzero(assign == q).tolist()) for q in range(k)]
 
@@ -407,6 +487,7 @@ class Config:
     rounds: int = 0
     stable: bool = False
     history: list[dict] = field(default_factory=list)
+    starts: list[dict] = field(default_factory=list)
 
     @property
     def key(self) -> tuple:
@@ -553,14 +634,15 @@ def _ue_entries(ctx: Context, cfg: Config, lk: Links) -> list[dict[str, Any]]:
 
 def _multi_info(ctx: Context, cfg: Config, requested: int | str, width: int, co: bool,
                 seconds: float, tried: list[dict] | None, max_uavs: int) -> dict[str, Any]:
+    polished = ctx.polished
     info = {"uavs_requested": requested, "uavs": int(len(cfg.positions)),
             "service_rule": service_rule(ctx.model),
             "satisfied_count": int(cfg.joint.satisfied[0].sum()),
             "all_satisfied": bool(cfg.joint.satisfied[0].all()),
             "min_separation_m": ctx.min_sep, "separation_m": min_pairwise(cfg.positions),
             "association": "optimiser",
-            "per_uav_method": ctx.method, "rounds": cfg.rounds, "stable": cfg.stable,
-            "history": cfg.history,
+            "per_uav_method": ctx.method, "polished": bool(polished), "rounds": cfg.rounds, "stable": cfg.stable,
+            "history": cfg.history, "starts": cfg.starts,
             "cost": {"position_evaluations": ctx.position_evaluations,
                      "assignment_evaluations": ctx.assignment_evaluations,
                      "single_uav_searches": ctx.searches, "seconds": round(seconds, 4)}}
@@ -671,14 +753,15 @@ def place_many(scene: Scene | str | Mapping, demands_mbps: Mapping[str, float],
                seed: int = 0, radio: Radio | None = None, nlos_loss_db: float = 20.0,
                objective: str = "paper", calibration: object = None,
                min_separation_m: float = MIN_SEPARATION_M, max_uavs: int = MAX_UAVS,
-               co_channel: bool = False, count_ties: bool = False,
+               co_channel: bool = False, count_ties: bool = False, polished: bool = False,
                **options: object) -> Placement:
     """K UAVs for ``demands_mbps``: ``uavs`` an int K >= 1 or ``"auto"`` (the fewest up to
     ``max_uavs`` that satisfy every UE).  Each UAV gets its own channel of the model's
     width (:mod:`optimizer.channels`).  The result is ``vtopa-placement/1`` with
     ``uavs``, ``channel_plan``, ``multi_uav`` and per UE ``uav``; for K = 1 it is
-    :func:`optimizer.place`'s result with those fields added.  Other arguments as
-    :func:`optimizer.place`; options go to the per-UAV method."""
+    :func:`optimizer.place`'s result with those fields added.  ``polished`` adds
+    :func:`polish` (moves with re-placement: slower, closer to the optimum).  Other
+    arguments as :func:`optimizer.place`; options go to the per-UAV method."""
     t0 = time.perf_counter()
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
@@ -695,6 +778,7 @@ def place_many(scene: Scene | str | Mapping, demands_mbps: Mapping[str, float],
     sc = _scene(scene)
     ctx = Context(sc, demands_mbps, model, radio, nlos_loss_db, objective, calibration,
                   method, seed, min_separation_m, options)
+    ctx.polished = bool(polished)
     width = channel_width_mhz(ctx.model)
     if auto:
         limit = int(max_uavs) if co_channel else min(int(max_uavs), chplan.channel_count(width))
@@ -727,7 +811,7 @@ def place_many(scene: Scene | str | Mapping, demands_mbps: Mapping[str, float],
         start = [tuple(range(ctx.n))]
         cfg = None
         for k in range(2, limit + 1):
-            cfg = search(ctx, k, start)
+            cfg = best_search(ctx, k, start, polished)
             tried.append({"uavs": k, "satisfied": int(cfg.joint.satisfied[0].sum())})
             if cfg.joint.satisfied[0].all():
                 break
@@ -740,7 +824,7 @@ def place_many(scene: Scene | str | Mapping, demands_mbps: Mapping[str, float],
         return _from_single(single(), ctx, chans, width, co_channel, requested,
                             time.perf_counter() - t0, None, int(max_uavs))
     else:
-        cfg = search(ctx, limit)
+        cfg = best_search(ctx, limit, polished=polished)
     k = len(cfg.positions)
     chans = chplan.assign_channels(k, width, co_channel)
     return _placement(ctx, cfg, chans, width, co_channel, requested,

@@ -17,7 +17,8 @@ from optimizer import channels
 from optimizer.links import Radio
 from optimizer.geometry import inside_buildings, scene_triangles
 from optimizer.los import line_of_sight
-from optimizer.multi import (Context, MultiUavError, exhaustive_assignments, partitions,
+from optimizer.multi import (Context, MultiUavError, best_search, exhaustive_assignments,
+                             partitions,
                              place_many, search)
 from scenes import SCENES_DIR, load_cases, load_scene
 
@@ -271,3 +272,40 @@ def test_top_view_draws_every_uav_and_keeps_one_uav_as_before():
     labels1 = [t.get_text() for t in one.axes[0].get_legend().get_texts()]
     assert labels1[0].startswith("UAV (") and not any("channel" in t for t in labels1)
     assert "UAVs" not in one.axes[0].get_title()
+
+
+def test_cli_narrower_width_gives_more_channels(tmp_path):
+    f = tmp_path / "two.json"
+    f.write_text(json.dumps(TWO_CLUSTERS))
+    r = run_cli(str(f), "--demands", "780,780,780,780,780", "--uavs", "3",
+                "--channel-width", "80", "--json")
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    assert [c["channel"] for c in d["uavs"]] == [42, 58, 106]
+    assert d["channel_plan"]["width_mhz"] == 80 and d["model"]["bandwidth_hz"] == 80e6
+    assert d["model"]["noise_dbm"] == pytest.approx(-85.0 - 10 * np.log10(2))
+    assert sorted(u["uav"] for u in d["ues"]) == sorted(
+        q for q, c in enumerate(d["uavs"]) for _ in c["ues"])
+    r = run_cli(str(f), "--demands", "780,780,780,780,780")
+    assert r.returncode == 0 and "UAV 0" not in r.stdout and "channel" not in r.stdout
+
+
+#: A tiny scene (bench_multi_uav's tiny-0) where the alternation from both starts ends in
+#: a local optimum (R 1722.9 of 1868.4 Mbit/s) and polishing reaches every-assignment's.
+LOCAL = scene([(11.6, 10.7), (17.9, 20.2), (22.0, 38.8), (31.1, 24.6), (38.6, 9.2)],
+              [box("B1", 24.149848, 21.962342, 28.275884, 26.463174, 18.5),
+               box("B2", 8.094775, 22.782112, 15.080123, 28.121786, 11.6)], size=(40, 40, 40))
+LOCAL_DEMANDS = {"U1": 526.5, "U2": 702.0, "U3": 117.0, "U4": 702.0, "U5": 526.5}
+
+
+def test_polish_reaches_every_assignments_optimum():
+    radio = Radio(tx_power_dbm=-5.0)
+    args = (load_scene(LOCAL), LOCAL_DEMANDS, "paper", radio, 20.0, "paper", None)
+    ref, _ = exhaustive_assignments(Context(*args, "exhaustive", 0, 5.0, {}), 2)
+    plain = best_search(Context(*args, "pso", 0, 5.0, {}), 2)
+    polished = best_search(Context(*args, "pso", 0, 5.0, {}), 2, polished=True)
+    assert plain.key[:3] > ref.key[:3]           # the case polishing is for
+    assert polished.key[:3] == ref.key[:3]
+    d = place_many(LOCAL, LOCAL_DEMANDS, uavs=2, radio=radio, polished=True).to_dict()
+    assert d["multi_uav"]["polished"] and d["aggregate_mbps"] == pytest.approx(
+        float(ref.joint.R[0]), abs=1e-6)
