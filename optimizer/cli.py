@@ -280,6 +280,10 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if args.case:
         result.extra["case"] = args.case
+    if result.extra.get("channel_plan", {}).get("co_channel"):
+        print("warning: --co-channel: UAVs share channels "
+              f"{result.extra['channel_plan']['channels']}; co-channel interference is neither "
+              "modelled here nor simulated by ns-3 yet", file=sys.stderr)
     if args.plot is not None:
         from .plotting import plot_placement
         plot_placement(scene, result, args.plot)

@@ -273,7 +273,10 @@ class Context:
         ok = self.alone(lk)
         alone = np.lexsort((-np.arange(k_uavs)[:, None] * np.ones((1, n)), lk.snr_db,
                             lk.los, ok), axis=0)[-1]
-        cand = [alone] + ([np.asarray(start, np.int64)] if start is not None else [])
+        cand = [c for c in [alone] + ([np.asarray(start, np.int64)] if start is not None else [])
+                if _every_uav_used(c[None, :], k_uavs)[0]]
+        if not cand:
+            raise MultiUavError(f"{k_uavs} UAVs: no assignment gives every UAV a UE")
         ev = self.joint(lk, np.array(cand))
         cur = np.asarray(cand[_argbest(ev.keys)]).copy()
         cur_key = tuple(self.joint(lk, cur).keys[0])
@@ -284,6 +287,9 @@ class Context:
             rows = np.repeat(cur[None, :], len(moves), axis=0)
             for i, (j, k) in enumerate(moves):
                 rows[i, j] = k
+            rows = rows[_every_uav_used(rows, k_uavs)]     # a UAV keeps at least one UE
+            if not len(rows):
+                break
             mv = self.joint(lk, rows)
             b = _argbest(mv.keys)
             if tuple(mv.keys[b]) < cur_key:
@@ -305,6 +311,11 @@ class Context:
             thr = np.diag(f.model.predict(snr, f.demands).throughput_mbps)
             out[k] = thr >= SERVED_SHARE * f.demands - 1e-12
         return out
+
+
+def _every_uav_used(rows: np.ndarray, k: int) -> np.ndarray:
+    """(m,) bool: assignment row gives each of the k UAVs at least one UE."""
+    return np.all(np.stack([(rows == q).any(axis=1) for q in range(k)]), axis=0)
 
 
 def _argbest(keys: np.ndarray) -> int:
@@ -511,7 +522,10 @@ def search(ctx: Context, k: int, start: list[tuple[int, ...]] | None = None,
     for rnd in range(1, max_rounds + 1):
         pos = _place_groups(ctx, groups, pos_prev)
         lk = ctx.links(pos)
-        ev = ctx.best_assignment(lk, assign_prev)
+        of_groups = np.zeros(ctx.n, np.int64)
+        for q, g in enumerate(groups):
+            of_groups[list(g)] = q
+        ev = ctx.best_assignment(lk, of_groups)
         cfg = Config(positions=pos, joint=ev, rounds=rnd)
         history.append({"round": rnd, "satisfied": int(ev.satisfied[0].sum()),
                         "aggregate_mbps": round(float(ev.R[0]), 6),

@@ -199,6 +199,8 @@ def test_separation_is_kept_and_binds():
     assert free["multi_uav"]["separation_m"] < 6.0       # the rule has something to do
     assert kept["multi_uav"]["separation_m"] >= 6.0 - 1e-9
     assert kept["multi_uav"]["min_separation_m"] == 6.0
+    for d in (free, kept):            # K UAVs asked for: each serves at least one UE
+        assert all(c["ues"] for c in d["uavs"])
 
 
 def test_deterministic():
