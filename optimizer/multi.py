@@ -22,7 +22,10 @@ channel (:mod:`optimizer.channels`), are placed by alternating two steps:
 Steps 2 and 3 repeat until the assignment is stable; the best configuration
 seen is kept.  The whole alternation runs twice, from the intersection groups
 and from k-means groups of the UEs' ground positions, and the better is kept
-(:func:`best_search`): one start alone can end in a local optimum.  A UE is **satisfied** (the service rule that ``--uavs auto``
+(:func:`best_search`): one start alone can end in a local optimum.
+``polished=True`` (``--polish``) then tries single-UE moves with the two UAVs
+concerned placed again (:func:`polish`).  With K UAVs asked for, every UAV
+keeps at least one UE.  A UE is **satisfied** (the service rule that ``--uavs auto``
 asks of every UE) when its link is LoS and meets its demand (paper and itu
 models), or when the airtime model serves it (at least 10 % of its demand).
 The joint key, smaller first: satisfied UEs, then the objective's columns
