@@ -144,7 +144,7 @@ def test_simulate_refuses_a_scene_beyond_the_limits_before_starting(tmp_path):
     t = time.perf_counter()
     proc = cli_simulate(path, tmp_path / "out.json")
     assert proc.returncode == 2
-    assert f"{path}: scene.buildings: has 100000 buildings; at most 2000" in proc.stderr
+    assert f"{path}: scene: buildings: has 100000 buildings; at most 2000" in proc.stderr
     assert time.perf_counter() - t < 30
 
 
