@@ -236,6 +236,7 @@ def run_with_progress(spec: str | Path, result: str | Path, timeout: float | Non
     import threading
 
     stream = stream if stream is not None else sys.stderr
+    find_scenario()  # as run_simulation: a missing program first, then a bad spec
     _check_spec(Path(spec), str(spec))  # the estimate below reads fields a bad spec may lack
     try:
         doc = json.loads(Path(spec).read_text())
