@@ -16,6 +16,10 @@ from .project_build import SCRIPTS_SOURCE
 
 SPEC_FORMAT = "vtopa-run/1"
 
+#: The schemas the scenario program is built with (defaults and ranges of its inputs).
+INPUT_SCHEMAS = (SCRIPTS_SOURCE.parent / "harness" / "run-schema.json",
+                 SCRIPTS_SOURCE.parent / "scenes" / "scene-schema.json")
+
 
 @dataclass(frozen=True)
 class PlannedRun:
@@ -67,6 +71,10 @@ def simulator_id(ns3_prefix: str | None = None) -> str:
         if path.is_file() and path.suffix in {".cc", ".h", ".txt"}:
             digest.update(path.relative_to(SCRIPTS_SOURCE).as_posix().encode())
             digest.update(path.read_bytes())
+    # the input schemas are compiled into the program and hold the radio's defaults
+    for path in INPUT_SCHEMAS:
+        digest.update(path.name.encode())
+        digest.update(path.read_bytes() if path.is_file() else b"")
     return digest.hexdigest()[:16]
 
 

@@ -45,3 +45,17 @@ def test_figure_names_keep_dots_of_workload_names(tmp_path):
         "porto-A-x0.25-service.pdf", "porto-A-x0.25-service.png",
         "porto-A-x0.5-service.pdf", "porto-A-x0.5-service.png"]
     assert all(p.is_file() for p in paths)
+
+
+def test_simulator_id_changes_with_the_input_schemas(tmp_path, monkeypatch):
+    """The schemas hold the radio's defaults and are compiled into the program: editing
+    one is a new simulator (new run keys), like editing its C++."""
+    from harness import plan
+    a, b = tmp_path / "run-schema.json", tmp_path / "scene-schema.json"
+    a.write_text('{"x": 1}')
+    b.write_text('{"y": 1}')
+    monkeypatch.setattr(plan, "INPUT_SCHEMAS", (a, b))
+    before = plan.simulator_id("/prefix")
+    assert plan.simulator_id("/prefix") == before
+    a.write_text('{"x": 2}')
+    assert plan.simulator_id("/prefix") != before
