@@ -56,7 +56,7 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--calibration", type=Path, default=None,
                     help="airtime model's calibration table (default: the shipped "
                          "optimizer/data/airtime-calibration.json, made by ./vtopa calibrate)")
-    ap.add_argument("--nlos-loss-db", type=float, default=20.0,
+    ap.add_argument("--nlos-loss-db", type=bounded(float, 0.0, 300.0), default=20.0,
                     help="L_obs of the paper model (dB, default 20)")
     ap.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     ap.add_argument("--at", help="evaluate this position X,Y,Z instead of searching")
@@ -100,17 +100,33 @@ def _parser() -> argparse.ArgumentParser:
     return ap
 
 
+def bounded(kind: type, lo: float, hi: float):
+    """An argparse type: a finite number of ``kind`` in [lo, hi] (so that NaN, 1e308 or
+    a billion episodes are refused up front with exit 2, not run for hours)."""
+    def parse(text: str):
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a {kind.__name__}, got {text!r}") from None
+        if not (lo <= v <= hi):     # False for NaN too
+            raise argparse.ArgumentTypeError(f"{text}: expected {lo:g} to {hi:g}")
+        return v
+    parse.__name__ = kind.__name__
+    return parse
+
+
 #: (flag, option, type, help) of the RLTOPA options on the command line.
 RLTOPA_FLAGS = [
-    ("--episodes", "episodes", int, "training episodes"),
-    ("--steps", "steps", int, "moves per episode"),
-    ("--learning-rate", "learning_rate", float, "Q-learning step size"),
-    ("--gamma", "gamma", float, "discount factor"),
-    ("--epsilon-start", "epsilon_start", float, "exploration rate at the first episode"),
-    ("--epsilon-end", "epsilon_end", float, "final exploration rate"),
-    ("--explore-fraction", "explore_fraction", float,
+    ("--episodes", "episodes", bounded(int, 1, 100_000), "training episodes"),
+    ("--steps", "steps", bounded(int, 1, 100_000), "moves per episode"),
+    ("--learning-rate", "learning_rate", bounded(float, 0.0, 1.0), "Q-learning step size"),
+    ("--gamma", "gamma", bounded(float, 0.0, 1.0), "discount factor"),
+    ("--epsilon-start", "epsilon_start", bounded(float, 0.0, 1.0),
+     "exploration rate at the first episode"),
+    ("--epsilon-end", "epsilon_end", bounded(float, 0.0, 1.0), "final exploration rate"),
+    ("--explore-fraction", "explore_fraction", bounded(float, 0.0, 1.0),
      "fraction of the episodes over which epsilon falls linearly"),
-    ("--planning-sweeps", "planning_sweeps", int,
+    ("--planning-sweeps", "planning_sweeps", bounded(int, 0, 1000),
      "Dyna-Q value-iteration sweeps over the transitions seen, after each episode"),
 ]
 

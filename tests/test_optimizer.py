@@ -369,3 +369,16 @@ def test_python_m_optimizer_help():
     r = subprocess.run([sys.executable, "-m", "optimizer", "--help"], cwd=ROOT,
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 0 and "--case" in r.stdout and "--mcs" in r.stdout
+
+
+@pytest.mark.parametrize("flags", [["--nlos-loss-db", "nan"], ["--nlos-loss-db", "1e308"],
+                                   ["--method", "rltopa", "--episodes", "1000000000"],
+                                   ["--method", "rltopa", "--planning-sweeps", "1000000000"],
+                                   ["--method", "rltopa", "--gamma", "2"]])
+def test_out_of_range_options_are_refused_up_front(flags, capsys):
+    """NaN or absurd option values exit 2 naming the option, before any search."""
+    from optimizer.cli import main
+    with pytest.raises(SystemExit) as exc:
+        main(["scenes/porto.json", "--case", "A", *flags])
+    assert exc.value.code == 2
+    assert flags[-2] in capsys.readouterr().err
