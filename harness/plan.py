@@ -16,6 +16,10 @@ from .project_build import SCRIPTS_SOURCE
 
 SPEC_FORMAT = "vtopa-run/1"
 
+#: The schemas the scenario program is built with (defaults and ranges of its inputs).
+INPUT_SCHEMAS = (SCRIPTS_SOURCE.parent / "harness" / "run-schema.json",
+                 SCRIPTS_SOURCE.parent / "scenes" / "scene-schema.json")
+
 
 @dataclass(frozen=True)
 class PlannedRun:
@@ -67,6 +71,10 @@ def simulator_id(ns3_prefix: str | None = None) -> str:
         if path.is_file() and path.suffix in {".cc", ".h", ".txt"}:
             digest.update(path.relative_to(SCRIPTS_SOURCE).as_posix().encode())
             digest.update(path.read_bytes())
+    # the input schemas are compiled into the program and hold the radio's defaults
+    for path in INPUT_SCHEMAS:
+        digest.update(path.name.encode())
+        digest.update(path.read_bytes() if path.is_file() else b"")
     return digest.hexdigest()[:16]
 
 
@@ -172,8 +180,13 @@ def make_plan(campaign: Campaign, sim_id: str,
             for radio_index, radio in enumerate(campaign.radio):
                 group = Group(scene_label, workload.name, radio_index, demands, {},
                               load_scale=workload.scale)
+                # one airtime model per scene and radio, with the campaign's window and
+                # queues: the placements' predicted delays are those of these runs
+                predictor = _predictor(campaign, scene_obj, radio, progress)
                 for key, (method, options, model, objective) in _methods_needed(campaign).items():
                     progress(f"optimising {scene_label} {workload.name} with {key}")
+                    if model == "airtime" and not isinstance(predictor, str):
+                        model = predictor
                     try:
                         placement = place(scene_obj, demands, method=method, model=model,
                                           objective=objective, seed=int(opt.get("seed", 0)),
@@ -195,7 +208,6 @@ def make_plan(campaign: Campaign, sim_id: str,
                                                 f"from {pos.base!r}, which must come before it in the list")
                         xyz = [b + o for b, o in zip(base, pos.offset)]
                     group.positions[pos.name] = [float(v) for v in xyz]
-                predictor = _predictor(campaign, scene_obj, radio, progress)
                 for name, xyz in group.positions.items():
                     try:
                         group.predictions[name] = evaluate_at(scene_obj, demands, xyz, model=predictor,

@@ -18,6 +18,8 @@ from . import rltopa
 from .airtime import CalibrationError
 from .methods import METHODS
 from .problem import OBJECTIVES
+from .channels import CHANNELS
+from .multi import MAX_UAVS, MIN_SEPARATION_M
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -27,7 +29,8 @@ def _parser() -> argparse.ArgumentParser:
                     "the UEs' demands; print a table, or vtopa-placement/1 JSON with --json.",
         epilog="examples: ./vtopa optimize scenes/porto.json --case A --method exhaustive;  "
                "./vtopa optimize scenes/porto.json --case A --model airtime "
-               "--objective served-throughput --json")
+               "--objective served-throughput --json;  "
+               "./vtopa optimize scenes/porto.json --case C --uavs auto --json")
     ap.add_argument("scene", type=Path, help="scene file (vtopa-scene/1)")
     demand = ap.add_mutually_exclusive_group(required=True)
     demand.add_argument("--case", help="use case name from the cases file (e.g. A, B, C)")
@@ -53,7 +56,7 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--calibration", type=Path, default=None,
                     help="airtime model's calibration table (default: the shipped "
                          "optimizer/data/airtime-calibration.json, made by ./vtopa calibrate)")
-    ap.add_argument("--nlos-loss-db", type=float, default=20.0,
+    ap.add_argument("--nlos-loss-db", type=bounded(float, 0.0, 300.0), default=20.0,
                     help="L_obs of the paper model (dB, default 20)")
     ap.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     ap.add_argument("--at", help="evaluate this position X,Y,Z instead of searching")
@@ -64,6 +67,28 @@ def _parser() -> argparse.ArgumentParser:
                                               "--method rltopa also the training curve, "
                                               "as <name>-training.png")
     ap.add_argument("--json", action="store_true", help="print vtopa-placement/1 JSON")
+    mu = ap.add_argument_group("several UAVs (docs/optimizer.md, 'Several UAVs')")
+    mu.add_argument("--uavs", default=None, metavar="K|auto",
+                    help="place K UAVs, each on its own channel, or 'auto': the fewest (up to "
+                         "--max-uavs) that satisfy every UE (LoS and demand met; airtime "
+                         "model: served); default: one UAV, as without this option")
+    mu.add_argument("--max-uavs", type=int, default=None,
+                    help=f"with --uavs auto: the most UAVs tried (default {MAX_UAVS}, at most "
+                         "the channel count of the width)")
+    mu.add_argument("--min-separation", type=float, default=MIN_SEPARATION_M, metavar="M",
+                    help=f"least distance between two UAVs in metres (default "
+                         f"{MIN_SEPARATION_M:g})")
+    mu.add_argument("--channel-width", type=int, choices=sorted(CHANNELS), default=None,
+                    help="channel width in MHz of every UAV (default 160, the paper's); "
+                         "sets the link model's bandwidth and noise too; narrower widths "
+                         "have more non-overlapping channels (20: 25, 40: 12, 80: 6, 160: 2)")
+    mu.add_argument("--polish", action="store_true",
+                    help="after the search, try every single-UE move with the two UAVs "
+                         "concerned placed again (slower; reaches assignments the search "
+                         "alone can miss)")
+    mu.add_argument("--co-channel", action="store_true",
+                    help="let UAVs share a channel when K exceeds the channel count "
+                         "(co-channel interference is neither modelled nor simulated yet)")
     rl = ap.add_argument_group("RLTOPA options (--method rltopa; defaults in "
                                "optimizer/rltopa.py)")
     for flag, key, kind, text in RLTOPA_FLAGS:
@@ -75,17 +100,33 @@ def _parser() -> argparse.ArgumentParser:
     return ap
 
 
+def bounded(kind: type, lo: float, hi: float):
+    """An argparse type: a finite number of ``kind`` in [lo, hi] (so that NaN, 1e308 or
+    a billion episodes are refused up front with exit 2, not run for hours)."""
+    def parse(text: str):
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a {kind.__name__}, got {text!r}") from None
+        if not (lo <= v <= hi):     # False for NaN too
+            raise argparse.ArgumentTypeError(f"{text}: expected {lo:g} to {hi:g}")
+        return v
+    parse.__name__ = kind.__name__
+    return parse
+
+
 #: (flag, option, type, help) of the RLTOPA options on the command line.
 RLTOPA_FLAGS = [
-    ("--episodes", "episodes", int, "training episodes"),
-    ("--steps", "steps", int, "moves per episode"),
-    ("--learning-rate", "learning_rate", float, "Q-learning step size"),
-    ("--gamma", "gamma", float, "discount factor"),
-    ("--epsilon-start", "epsilon_start", float, "exploration rate at the first episode"),
-    ("--epsilon-end", "epsilon_end", float, "final exploration rate"),
-    ("--explore-fraction", "explore_fraction", float,
+    ("--episodes", "episodes", bounded(int, 1, 100_000), "training episodes"),
+    ("--steps", "steps", bounded(int, 1, 100_000), "moves per episode"),
+    ("--learning-rate", "learning_rate", bounded(float, 0.0, 1.0), "Q-learning step size"),
+    ("--gamma", "gamma", bounded(float, 0.0, 1.0), "discount factor"),
+    ("--epsilon-start", "epsilon_start", bounded(float, 0.0, 1.0),
+     "exploration rate at the first episode"),
+    ("--epsilon-end", "epsilon_end", bounded(float, 0.0, 1.0), "final exploration rate"),
+    ("--explore-fraction", "explore_fraction", bounded(float, 0.0, 1.0),
      "fraction of the episodes over which epsilon falls linearly"),
-    ("--planning-sweeps", "planning_sweeps", int,
+    ("--planning-sweeps", "planning_sweeps", bounded(int, 0, 1000),
      "Dyna-Q value-iteration sweeps over the transitions seen, after each episode"),
 ]
 
@@ -98,6 +139,58 @@ def _method_options(args: argparse.Namespace) -> dict[str, object]:
     if "start" in opts:
         opts["start"] = _xyz("--start", str(opts["start"]))
     return opts
+
+
+def _multi_options(args: argparse.Namespace) -> dict[str, object]:
+    """--uavs and its options as place()'s keywords ({} without --uavs)."""
+    if args.uavs is None:
+        for flag, v in (("--max-uavs", args.max_uavs), ("--co-channel", args.co_channel or None),
+                        ("--polish", args.polish or None),
+                        ("--min-separation", None if args.min_separation == MIN_SEPARATION_M
+                         else args.min_separation)):
+            if v is not None:
+                raise ValueError(f"{flag}: only with --uavs K or --uavs auto")
+        return {}
+    text = args.uavs.strip().lower()
+    if text == "auto":
+        uavs: int | str = "auto"
+    else:
+        try:
+            uavs = int(text)
+        except ValueError:
+            raise ValueError(f"--uavs {args.uavs}: expected a number of UAVs (1, 2, ...) or "
+                             "auto") from None
+        if uavs < 1:
+            raise ValueError(f"--uavs {args.uavs}: expected at least 1 UAV, or auto")
+        if args.max_uavs is not None:
+            raise ValueError("--max-uavs: only with --uavs auto (--uavs K asks for K)")
+    if args.max_uavs is not None and args.max_uavs < 1:
+        raise ValueError(f"--max-uavs {args.max_uavs}: expected at least 1")
+    if not math.isfinite(args.min_separation) or args.min_separation < 0:
+        raise ValueError(f"--min-separation {args.min_separation:g}: expected a distance "
+                         ">= 0 m")
+    out: dict[str, object] = {"uavs": uavs, "min_separation_m": args.min_separation,
+                              "co_channel": args.co_channel, "polished": args.polish}
+    if args.max_uavs is not None:
+        out["max_uavs"] = args.max_uavs
+    return out
+
+
+def width_model(args: argparse.Namespace, scene) -> dict[str, object]:
+    """--channel-width W as place()'s model or radio: the bandwidth W, the noise scaled
+    with it (paper, itu: -85 dBm at 160 MHz), the airtime model's MAC at W."""
+    w = int(args.channel_width)
+    if args.model == "airtime":
+        from .airtime import AirtimeModel, load_calibration
+        from .mac80211ac import MacConfig
+        cal = load_calibration(args.calibration)
+        return {"model": AirtimeModel.for_scene(scene, None, calibration=cal,
+                                                mac=MacConfig(channel_width_mhz=w)),
+                "calibration": None}
+    from .links import Radio
+    base = Radio()
+    return {"radio": Radio(bandwidth_hz=w * 1e6,
+                           noise_dbm=base.noise_dbm + 10 * math.log10(w * 1e6 / base.bandwidth_hz))}
 
 
 def _xyz(flag: str, text: str) -> list[float]:
@@ -184,9 +277,17 @@ def main(argv: list[str] | None = None) -> int:
                              "(add --model airtime)")
         common = dict(model=args.model, nlos_loss_db=args.nlos_loss_db,
                       objective=args.objective, calibration=args.calibration)
+        multi = _multi_options(args)
+        if args.channel_width is not None:
+            common.update(width_model(args, scene))
         if args.at is not None:
+            if multi:
+                raise ValueError("--at scores one UAV position; it takes no --uavs")
             pos = _xyz("--at", args.at)
             result = evaluate_at(scene, demands, pos, **common)
+        elif multi:
+            result = place(scene, demands, method=args.method, seed=args.seed,
+                           count_ties=args.count_ties, **common, **options, **multi)
         else:
             result = place(scene, demands, method=args.method, seed=args.seed,
                            count_ties=args.count_ties, **common, **options)
@@ -195,6 +296,10 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if args.case:
         result.extra["case"] = args.case
+    if result.extra.get("channel_plan", {}).get("co_channel"):
+        print("warning: --co-channel: UAVs share channels "
+              f"{result.extra['channel_plan']['channels']}; co-channel interference is neither "
+              "modelled here nor simulated by ns-3 yet", file=sys.stderr)
     if args.plot is not None:
         from .plotting import plot_placement
         plot_placement(scene, result, args.plot)
