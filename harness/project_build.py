@@ -8,6 +8,7 @@ finds the scenario program.
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import time
 from pathlib import Path
@@ -46,6 +47,10 @@ def build_scripts(ns3_prefix: Path, jobs: int | None = None, quiet: bool = False
     if _configured_prefix() != str(ns3_prefix):
         if not quiet:
             print(f"ns3-scripts: configuring against {ns3_prefix}", flush=True)
+        # another ns-3 install: forget what CMake found in the old one (ns3_DIR and
+        # the libraries' paths are cached), or the program links the old install
+        (SCRIPTS_BUILD / "CMakeCache.txt").unlink(missing_ok=True)
+        shutil.rmtree(SCRIPTS_BUILD / "CMakeFiles", ignore_errors=True)
         _run(["cmake", "-S", str(SCRIPTS_SOURCE), "-B", str(SCRIPTS_BUILD), "-G", "Ninja",
               f"-DCMAKE_PREFIX_PATH={ns3_prefix}", "-DCMAKE_BUILD_TYPE=Release",
               "-DCMAKE_CXX_COMPILER_LAUNCHER=ccache"], "configure")
