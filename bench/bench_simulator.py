@@ -118,8 +118,10 @@ def main() -> int:
     ]
     if args.build:
         timings = bench_build()
-        lines += ["", "ns-3.37 build (8 modules and their dependencies, optimized, Python bindings, "
-                  f"{os.cpu_count()} jobs):", "", "| case | wall time |", "|---|---|"]
+        from harness.ns3_install import NS3_MODULES
+        lines += ["", f"ns-3.37 build ({len(NS3_MODULES)} modules and their dependencies, the "
+                  f"set-up's recipe (docs/setup.md), Python bindings, {os.cpu_count()} jobs):",
+                  "", "| case | wall time |", "|---|---|"]
         lines += [f"| {label} | {seconds / 60:.1f} min |" if seconds > 60 else f"| {label} | {seconds:.1f} s |"
                   for label, seconds in timings.items()]
     write_report("simulator", lines, "./vtopa bench simulator" + (" --build" if args.build else ""))
