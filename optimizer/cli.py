@@ -199,8 +199,8 @@ def _xyz(flag: str, text: str) -> list[float]:
         xyz = [float(v) for v in text.split(",")]
     except ValueError:
         xyz = []
-    if len(xyz) != 3:
-        raise SystemExit(f"{flag}: expected X,Y,Z, got {text!r}")
+    if len(xyz) != 3 or not all(math.isfinite(v) for v in xyz):
+        raise SystemExit(f"{flag}: expected X,Y,Z (three finite numbers, metres), got {text!r}")
     return xyz
 
 

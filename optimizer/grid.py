@@ -59,8 +59,12 @@ class Grid:
 
     def nearest_index(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Flat index of the grid point nearest each p (m, 3), and whether it is in the grid."""
-        ijk = np.rint((np.asarray(p, float) - self.origin) / self.step).astype(np.int64)
         shape = np.array(self.shape)
+        q = (np.asarray(p, float) - self.origin) / self.step
+        # far-away or non-finite points: clip before the cast (no overflow), and out
+        q = np.clip(np.nan_to_num(q, nan=-1.0, posinf=shape.max() + 1.0, neginf=-1.0),
+                    -1.0, shape.max() + 1.0)
+        ijk = np.rint(q).astype(np.int64)
         ok = np.all((ijk >= 0) & (ijk < shape), axis=1)
         ijk = np.clip(ijk, 0, shape - 1)
         return (ijk[:, 0] * shape[1] + ijk[:, 1]) * shape[2] + ijk[:, 2], ok

@@ -382,3 +382,17 @@ def test_out_of_range_options_are_refused_up_front(flags, capsys):
         main(["scenes/porto.json", "--case", "A", *flags])
     assert exc.value.code == 2
     assert flags[-2] in capsys.readouterr().err
+
+
+def test_nearest_index_of_far_and_non_finite_points_is_outside_without_warnings():
+    import warnings
+
+    from optimizer.grid import Grid
+    g = Grid(axes=(np.arange(5.0), np.arange(4.0), np.arange(3.0)),
+             bounds={"x": (0, 4), "y": (0, 3), "z": (0, 2)}, step=1.0)
+    pts = np.array([[1e308, 1, 1], [np.nan, 1, 1], [-np.inf, 0, 0], [2.2, 1.1, 0.9]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        idx, ok = g.nearest_index(pts)
+    assert ok.tolist() == [False, False, False, True]
+    assert idx[3] == (2 * 4 + 1) * 3 + 1
