@@ -18,6 +18,7 @@ from pathlib import Path
 import pandas as pd
 
 from .api import ResultsError, load, to_xarray
+from .store import current_umask
 
 FORMATS = {"csv": ".csv", "parquet": ".parquet", "netcdf": ".nc"}
 #: What each format needs beyond pandas, and how to get it.
@@ -65,18 +66,13 @@ def export(results_dir: str | Path, fmt: str, output: str | Path | None = None, 
             df.to_parquet(tmp, index=False)
         else:
             _netcdf_ready(df).to_netcdf(tmp, engine="scipy")
-        os.chmod(tmp, 0o666 & ~_umask())
+        os.chmod(tmp, 0o666 & ~current_umask())
         os.replace(tmp, out)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
     return out
 
-
-def _umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -36,7 +36,7 @@ from .aggregate import PAPER_BY_REFERENCE
 from .campaign import CampaignError
 from .ns3_install import REPO_ROOT
 from .plotstyle import LABELS, plural
-from .store import CHECKSUM_FIELD, result_problem
+from .store import CHECKSUM_FIELD, current_umask, result_problem
 from .topview import top_view_svg
 
 REPORT_DIR = "report"
@@ -622,7 +622,7 @@ def write_report(out_dir: str | Path) -> Path:
         raise ReportError(f"{root}: cannot write the report ({exc.strerror or exc}); make the directory "
                           "writable or copy the campaign elsewhere") from exc
     try:
-        os.chmod(tmp, 0o755 & ~_umask())
+        os.chmod(tmp, 0o755 & ~current_umask())
         views = _views(c)
         for name, svg in views.values():
             _write(tmp / "positions" / name, svg)
@@ -661,11 +661,6 @@ def after_campaign(out_dir: Path, outcome: Any, log: Callable[[str], None] = pri
     log(f"report: {index}")
     return index
 
-
-def _umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -39,7 +39,7 @@ class StoreError(CampaignError):
     that would leave it); the message names the path and the fix."""
 
 
-def _umask() -> int:
+def current_umask() -> int:
     """The process umask (read without changing it for long: set and restore)."""
     mask = os.umask(0o022)
     os.umask(mask)
@@ -48,7 +48,7 @@ def _umask() -> int:
 
 #: Mode of files the store creates: what open() would give under the umask
 #: (mkstemp alone gives 0600, which hides results from the group).
-FILE_MODE = 0o666 & ~_umask()
+FILE_MODE = 0o666 & ~current_umask()
 
 
 def _oserror(path: Path, exc: OSError, doing: str) -> StoreError:
