@@ -260,12 +260,14 @@ def run_with_progress(spec: str | Path, result: str | Path, timeout: float | Non
     start = time.monotonic()
     threading.Thread(target=work, name="vtopa-simulate", daemon=True).start()
     if not done.wait(after_s):
-        while not done.wait(every_s if time.monotonic() - start > after_s + 0.5 else 0):
+        while True:  # a line at after_s, then one every every_s until the run ends
             elapsed = time.monotonic() - start
             left = (f"about {expected - elapsed:.0f} s left" if expected > elapsed
                     else "longer than estimated")
             print(f"simulating ({about}): {elapsed:.0f} s elapsed of about {expected:.0f} s, {left}",
                   file=stream, flush=True)
+            if done.wait(every_s):
+                break
     if "error" in outcome:
         raise outcome["error"]
     return outcome["result"]

@@ -10,6 +10,7 @@ import io
 import json
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -73,8 +74,12 @@ def test_a_long_simulation_reports_progress(tiny_scene, tmp_path):
     path = write_json(tmp_path / "spec.json", spec(tiny_scene, (30, 30, 30), {"UE1": 50.0, "UE2": 50.0},
                                                    duration=1.5))
     stream = io.StringIO()
+    started = time.monotonic()
     result = run_with_progress(path, tmp_path / "result.json", stream=stream, every_s=0.2, after_s=0.1)
+    took = time.monotonic() - started
     lines = stream.getvalue().splitlines()
+    # one line at after_s, then one per every_s: never a burst (it once printed thousands)
+    assert len(lines) <= (took - 0.1) / 0.2 + 2, f"{len(lines)} progress lines in {took:.1f} s"
     assert lines and all(line.startswith("simulating (1.5 s simulated, 2 sending UEs): ") for line in lines)
     assert "s elapsed of about" in lines[0]
     assert json.loads((tmp_path / "result.json").read_text())["aggregate"] == result["aggregate"]
