@@ -18,6 +18,8 @@
 #   -j, --jobs N        parallel compile jobs (default: all cores)
 #   --rebuild-ns3       rebuild ns-3 even if the cache holds it
 #   --quiet             print only what is being done, not what is already there
+#   --with-mitsuba      also install Mitsuba 3 (vision's second renderer, optional:
+#                       67 MB download, 206 MB installed; also VTOPA_WITH_MITSUBA=1)
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -32,6 +34,7 @@ while [ $# -gt 0 ]; do
     -j|--jobs) NS3_ARGS+=(--jobs "$2"); shift 2 ;;
     --rebuild-ns3) NS3_ARGS+=(--rebuild); shift ;;
     --quiet) QUIET=1; shift ;;
+    --with-mitsuba) export VTOPA_WITH_MITSUBA=1; shift ;;
     -h|--help) sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "setup.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
   esac
@@ -126,6 +129,12 @@ if [ ! -x .venv/bin/python ] || [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; th
   echo "$want" > "$stamp"
 else
   say "setup: .venv up to date"
+fi
+
+# Vision's second renderer (docs/vision.md), only when asked: pinned here, not in requirements.txt.
+if [ -n "${VTOPA_WITH_MITSUBA:-}" ] && ! .venv/bin/python -c 'import mitsuba' 2>/dev/null; then
+  echo "setup: installing Mitsuba 3 (vision's second renderer)"
+  .venv/bin/python -m pip install -q mitsuba==3.9.1 drjit==1.5.0
 fi
 
 # ---- 3 and 4. ns-3 and the project's ns-3 code -------------------------------

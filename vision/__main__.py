@@ -18,12 +18,15 @@ from .errors import VisionError
 
 def _render(args: argparse.Namespace) -> int:
     from .render import RenderOptions, render_scene
+    if args.renderer == "mitsuba":
+        from .render_mitsuba import render_scene_mitsuba as render_scene
     opt = RenderOptions(seed=args.seed, gsd_m=args.gsd, elevation_deg=args.elevation,
                         azimuths_deg=tuple(args.azimuths), trees=args.trees,
                         roof_equipment=not args.no_equipment, noise_sigma=args.noise,
                         write_gsd=not args.no_gsd,
                         street_coloured=tuple(args.street_coloured or ()),
-                        sun_azimuth_deg=args.sun_azimuth, sun_elevation_deg=args.sun_elevation)
+                        sun_azimuth_deg=args.sun_azimuth, sun_elevation_deg=args.sun_elevation,
+                        roof_palette=args.roof_palette, tree_placement=args.tree_placement)
     path = render_scene(args.scene, args.out, opt)
     views = json.loads(path.read_text())["views"]
     print(f"rendered {len(views)} views of {args.scene} into {args.out} (seed {args.seed})")
@@ -82,7 +85,9 @@ def _extract(args: argparse.Namespace) -> int:
 
 def _score(args: argparse.Namespace) -> int:
     from .score import format_score, score
-    s = score(args.extracted, args.truth, ue_tol_m=args.ue_tol)
+    s = score(args.extracted, args.truth, ue_tol_m=args.ue_tol,
+              end_to_end=not args.no_end_to_end, los_samples=args.los_samples,
+              regret=not args.no_regret, seed=args.seed)
     print(format_score(s))
     out = _output_file(args.out, "score") if args.out else Path(args.extracted).with_suffix(".score.json")
     _write(out, json.dumps(s.to_dict(), indent=2) + "\n")
@@ -118,6 +123,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="buildings whose roof gets the street's colour")
     r.add_argument("--sun-azimuth", type=float, help="degrees; default drawn from the seed")
     r.add_argument("--sun-elevation", type=float, help="degrees; default drawn from the seed")
+    r.add_argument("--renderer", choices=["raster", "mitsuba"], default="raster",
+                   help="raster: the built-in z-buffer renderer (default); mitsuba: Mitsuba 3's "
+                        "path tracer on the CPU, another look (JPEG; ./setup.sh --with-mitsuba)")
+    r.add_argument("--roof-palette", choices=["any", "dark"], default="any",
+                   help="dark: roofs as dark as shaded asphalt")
+    r.add_argument("--tree-placement", choices=["open", "street"], default="open",
+                   help="street: tree crowns over the streets, near the walls")
     r.set_defaults(func=_render)
 
     e = sub.add_parser("extract", help="extract a vtopa-scene/1 scene from an image set",
@@ -140,13 +152,23 @@ def build_parser() -> argparse.ArgumentParser:
     e.set_defaults(func=_extract)
 
     s = sub.add_parser("score", help="accuracy of an extracted scene against the truth",
-                       description="Per-building footprint IoU, vertex and height errors; UE "
-                                   "precision, recall and position error.")
+                       description="Per-building footprint IoU, vertex and height errors; "
+                                   "phantom and missed buildings; UE precision, recall and "
+                                   "position error; end to end: LoS agreement over seeded UAV "
+                                   "positions and the placement regret (docs/vision.md).")
     s.add_argument("extracted", help="the extracted scene (vtopa-scene/1, from vision extract)")
     s.add_argument("truth", help="the true scene (vtopa-scene/1) it is compared with")
     s.add_argument("-o", "--out", help="score file (default: EXTRACTED.score.json)")
     s.add_argument("--ue-tol", type=float, default=1.0,
                    help="a UE counts as found within this distance (m)")
+    s.add_argument("--los-samples", type=int, default=3000,
+                   help="UAV positions sampled for the LoS agreement (default 3000)")
+    s.add_argument("--seed", type=int, default=0,
+                   help="seed of the sampled UAV positions and of the placement (default 0)")
+    s.add_argument("--no-regret", action="store_true",
+                   help="skip the placement regret (two optimiser runs, a few seconds)")
+    s.add_argument("--no-end-to-end", action="store_true",
+                   help="skip LoS agreement and placement regret (needs the optimizer package)")
     s.set_defaults(func=_score)
     return ap
 

@@ -56,6 +56,8 @@ class RenderOptions:
     write_gsd: bool = True                     # False: extractor must use vehicle sizes
     street_coloured: tuple[str, ...] = ()      # building ids with a roof of the street's colour
     supersample: int = 2
+    roof_palette: str = "any"                  # "dark": roofs as dark as shaded asphalt
+    tree_placement: str = "open"               # "street": crowns reach over streets and walls
 
 
 @dataclass
@@ -175,7 +177,9 @@ def _place_equipment(rng, fp: np.ndarray, h: float) -> list[Box]:
     return out
 
 
-def _place_trees(rng, n: int, scene: SimpleScene, fps, cars: list[Box]):
+def _place_trees(rng, n: int, scene: SimpleScene, fps, cars: list[Box], street: bool = False):
+    """Tree crowns 2 m or more clear of buildings, or (street) crowns over the
+    street 0.3-1.5 m from a wall, where they touch the walls in the views."""
     out = []
     vx, vy = scene.venue["x"], scene.venue["y"]
     for _ in range(n * 40):
@@ -183,10 +187,15 @@ def _place_trees(rng, n: int, scene: SimpleScene, fps, cars: list[Box]):
             break
         r = rng.uniform(2.0, 3.4)
         c = rng.uniform([vx[0] + 4, vy[0] + 4], [vx[1] - 4, vy[1] - 4])
-        if any(points_in_polygon(c[None], f)[0] or point_polygon_distance(c[None], f)[0] < r + 2
-               for f in fps):
+        clear = [point_polygon_distance(c[None], f)[0] for f in fps]
+        if any(points_in_polygon(c[None], f)[0] for f in fps):
             continue
-        if any(np.linalg.norm(c - b.centre) < r + 4.0 for b in cars):
+        if street:
+            if not fps or not r + 0.3 < min(clear) < r + 1.5:
+                continue
+        elif any(d < r + 2 for d in clear):
+            continue
+        if any(np.linalg.norm(c - b.centre) < r + (2.5 if street else 4.0) for b in cars):
             continue
         if any(np.linalg.norm(c - t[0]) < r + t[1] + 1 for t in out):
             continue
@@ -212,7 +221,7 @@ def build_world(scene: SimpleScene, opt: RenderOptions) -> World:
     if opt.roof_equipment:
         for f, h in zip(fps, heights):
             equipment += _place_equipment(rng, f, h)
-    trees = _place_trees(rng, opt.trees, scene, fps, cars)
+    trees = _place_trees(rng, opt.trees, scene, fps, cars, opt.tree_placement == "street")
 
     # ground albedo: asphalt, paved plazas, sidewalks, grass, markings
     g = tx.asphalt(rng, shape, res)
@@ -296,7 +305,8 @@ def build_world(scene: SimpleScene, opt: RenderOptions) -> World:
         rows, cols = np.nonzero(m)
         r0, r1, c0, c1 = rows.min(), rows.max() + 1, cols.min(), cols.max() + 1
         sub = (r1 - r0, c1 - c0)
-        colour = tx.STREET_ROOF if b.id in street else colours[int(rng.integers(len(colours)))]
+        palette = tx.DARK_ROOFS if opt.roof_palette == "dark" else colours
+        colour = tx.STREET_ROOF if b.id in street else palette[int(rng.integers(len(palette)))]
         colour = np.clip(np.asarray(colour) * rng.uniform(0.93, 1.07), 0, 1)
         pattern = ["tiles", "gravel", "membrane"][int(rng.integers(3))]
         if b.id in street:

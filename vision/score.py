@@ -5,6 +5,12 @@ IoU 0 left unpaired); per pair: IoU, vertex error (each true vertex to the
 nearest extracted vertex, mean and max, metres), height error.  UEs are
 paired by distance (Hungarian, within ``ue_tol_m``): precision, recall and
 horizontal position error.
+
+Phantom buildings are extracted footprints of more than ``PHANTOM_MIN_M2``
+that overlap no true building by IoU ``PHANTOM_IOU`` or more (a shadow or
+a tree taken for a roof); missed buildings are true ones that no extracted
+footprint overlaps that much.  ``vision.endtoend`` adds the measures the
+optimiser sees (LoS agreement, placement regret) when asked.
 """
 from __future__ import annotations
 
@@ -13,11 +19,13 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from .geometry import iou
+from .geometry import area, iou
 from .scene_io import SimpleScene, load_truth
 
 FORMAT = "vtopa-vision-score/1"
 UE_TOL_M = 1.0
+PHANTOM_IOU = 0.3
+PHANTOM_MIN_M2 = 2.0
 
 
 @dataclass
@@ -46,6 +54,9 @@ class Score:
     ue_error_mean_m: float | None
     ue_error_max_m: float | None
     ue_pairs: list[dict] = field(default_factory=list)
+    phantom_buildings: list[dict] = field(default_factory=list)
+    missed_buildings: list[str] = field(default_factory=list)
+    end_to_end: dict | None = None
 
     @property
     def min_iou(self) -> float:
@@ -66,13 +77,26 @@ class Score:
                         "min_iou": self.min_iou,
                         "max_height_error_m": self.max_height_error,
                         "ue_precision": self.ue_precision, "ue_recall": self.ue_recall,
-                        "ue_error_max_m": self.ue_error_max_m}
+                        "ue_error_max_m": self.ue_error_max_m,
+                        "phantom_buildings": len(self.phantom_buildings),
+                        "missed_buildings": len(self.missed_buildings)}
+        if self.end_to_end:
+            d["summary"]["los_agreement"] = self.end_to_end["los"]["agreement"]
+            if "regret" in self.end_to_end:
+                r = self.end_to_end["regret"]
+                d["summary"].update(regret_ratio=r["ratio"], served_true=r["served_true"],
+                                    served_extracted=r["served_extracted"])
         return d
 
 
 def score(extracted: str | dict | SimpleScene, truth: str | dict | SimpleScene,
-          ue_tol_m: float = UE_TOL_M) -> Score:
-    """Compare two scenes (paths, dicts or loaded); see the module docstring."""
+          ue_tol_m: float = UE_TOL_M, end_to_end: bool = False, los_samples: int = 3000,
+          regret: bool = True, seed: int = 0) -> Score:
+    """Compare two scenes (paths, dicts or loaded); see the module docstring.
+
+    end_to_end adds LoS agreement over ``los_samples`` seeded UAV positions
+    and (``regret``) the placement regret; both need paths or dicts.
+    """
     ex = extracted if isinstance(extracted, SimpleScene) else load_truth(extracted, validate=False)
     tr = truth if isinstance(truth, SimpleScene) else load_truth(truth)
     nb, ne = len(tr.buildings), len(ex.buildings)
@@ -106,9 +130,21 @@ def score(extracted: str | dict | SimpleScene, truth: str | dict | SimpleScene,
                     for r, c in zip(rows, cols) if dist[r, c] <= ue_tol_m]
     k = len(ue_pairs)
     errs = [p["error_m"] for p in ue_pairs]
+    phantom = [{"id": e.id, "area_m2": round(float(abs(area(e.footprint))), 2),
+                "height_m": e.height, "best_iou": round(float(m[:, j].max()) if nb else 0.0, 3)}
+               for j, e in enumerate(ex.buildings)
+               if (m[:, j].max() if nb else 0.0) < PHANTOM_IOU
+               and abs(area(e.footprint)) > PHANTOM_MIN_M2]
+    missed = [b.id for i, b in enumerate(tr.buildings) if (m[i].max() if ne else 0.0) < PHANTOM_IOU]
+    e2e = None
+    if end_to_end:
+        if isinstance(extracted, SimpleScene) or isinstance(truth, SimpleScene):
+            raise TypeError("end_to_end needs the scenes as paths or dicts")
+        from .endtoend import end_to_end as measure
+        e2e = measure(truth, extracted, los_samples, seed, regret)
     return Score(out, false_b, k / len(ep) if len(ep) else 1.0, k / len(tp) if len(tp) else 1.0,
                  k, len(tp), len(ep), float(np.mean(errs)) if errs else None,
-                 float(np.max(errs)) if errs else None, ue_pairs)
+                 float(np.max(errs)) if errs else None, ue_pairs, phantom, missed, e2e)
 
 
 def format_score(s: Score) -> str:
@@ -123,8 +159,22 @@ def format_score(s: Score) -> str:
                      f"{b.height_truth_m:.1f} / {b.height_extracted_m:.1f} / {b.height_error_m:+.2f}")
     if s.false_buildings:
         lines.append(f"false buildings: {', '.join(s.false_buildings)}")
+    lines.append("phantom buildings (IoU < 0.3 with every true one): "
+                 + (", ".join(f"{p['id']} ({p['area_m2']:.0f} m2, {p['height_m']:.1f} m)"
+                              for p in s.phantom_buildings) or "none")
+                 + "; missed buildings: " + (", ".join(s.missed_buildings) or "none"))
     err = "-" if s.ue_error_mean_m is None else f"{s.ue_error_mean_m:.2f} / {s.ue_error_max_m:.2f}"
     lines.append(f"UEs: {s.ue_matched} of {s.ue_truth} found, {s.ue_extracted} reported; "
                  f"precision {s.ue_precision:.2f}, recall {s.ue_recall:.2f}, "
                  f"error mean/max {err} m")
+    if s.end_to_end:
+        lo = s.end_to_end["los"]
+        lines.append(f"LoS agreement: {lo['agreement'] * 100:.2f} % of {lo['links']} UAV-UE links "
+                     f"({lo['samples']} UAV positions; {lo['false_nlos']} blocked only by the "
+                     f"extraction, {lo['false_los']} clear only in it)")
+        r = s.end_to_end.get("regret")
+        if r:
+            lines.append(f"placement regret ({r['model']} model, {r['demand_mbps']:g} Mbit/s per "
+                         f"UE): {r['ratio']:.3f} of the true optimum; served UEs "
+                         f"{r['served_extracted']} vs {r['served_true']}")
     return "\n".join(lines)

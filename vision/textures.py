@@ -57,6 +57,9 @@ ROOF_COLOURS = {
     "copper": (0.42, 0.50, 0.46),
     "brown": (0.42, 0.30, 0.24),
 }
+#: roofs as dark as asphalt in shadow (tar, black membrane, dark slate): the
+#: "dark roofs" family, where darkness says nothing about shadow
+DARK_ROOFS = [(0.10, 0.10, 0.11), (0.14, 0.13, 0.13), (0.17, 0.18, 0.20), (0.12, 0.11, 0.10)]
 #: a roof in the street's own colour: the hard case for segmentation
 STREET_ROOF = (0.31, 0.31, 0.32)
 

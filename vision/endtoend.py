@@ -1,0 +1,118 @@
+"""End-to-end accuracy: what an extracted scene does to the decisions made on it.
+
+Footprint IoU hides the errors that matter downstream (a thin phantom
+building in a street keeps IoU high and blocks every link through it), so
+the extracted scene is judged by the optimiser's own tests:
+
+* **LoS agreement**: over a seeded sample of UAV positions in the true
+  scene's search space (optimiser's box: the UEs' bounding box plus margin,
+  from the tallest roof up), the share of UAV-UE links (true UE positions)
+  whose LoS decision (``optimizer.los.line_of_sight``) is the same with the
+  extracted buildings as with the true ones.
+* **Placement regret**: place the UAV on the extracted scene (its UEs, the
+  same demand each), score that position on the true scene, and compare
+  with the position placed on the true scene: the ratio of the aggregate
+  throughputs and the served-UE counts (airtime model where its
+  calibration loads, else the ITU model).
+"""
+from __future__ import annotations
+
+from typing import Mapping
+
+import numpy as np
+
+#: UAV positions sampled for the LoS agreement
+LOS_SAMPLES = 3000
+#: demand of every UE (Mbit/s) for the placement regret
+DEMAND_MBPS = 20.0
+
+
+def _scene(doc: Mapping | str):
+    from scenes import load_scene
+    return load_scene(doc)
+
+
+def los_agreement(truth: Mapping | str, extracted: Mapping | str, n: int = LOS_SAMPLES,
+                  seed: int = 0) -> dict:
+    """Share of UAV-UE links whose LoS decision the extracted buildings get right.
+
+    Returns agreement, links, false_nlos (blocked by the extraction only:
+    phantom or too-large buildings) and false_los (a building missed or too
+    small), and the sampled box.
+    """
+    from optimizer.geometry import inside_buildings, scene_triangles
+    from optimizer.grid import search_bounds
+    from optimizer.los import line_of_sight
+    tr, ex = _scene(truth), _scene(extracted)
+    ue = np.array([u.position for u in tr.ues], float).reshape(-1, 3)
+    if len(ue) == 0:
+        return {"agreement": 1.0, "links": 0, "false_nlos": 0, "false_los": 0, "samples": 0}
+    box = search_bounds(tr, ue)
+    rng = np.random.default_rng(seed)
+    lo = np.array([box[k][0] for k in "xyz"])
+    hi = np.array([box[k][1] for k in "xyz"])
+    uav = lo + rng.random((n, 3)) * (hi - lo)
+    uav = uav[~inside_buildings(uav, tr)]          # the search space holds no true roof
+    a = line_of_sight(uav, ue, scene_triangles(tr))
+    b = line_of_sight(uav, ue, scene_triangles(ex))
+    links = a.size
+    return {"agreement": float((a == b).mean()) if links else 1.0, "links": int(links),
+            "false_nlos": int((a & ~b).sum()), "false_los": int((~a & b).sum()),
+            "samples": int(len(uav)), "seed": seed,
+            "box": {k: [round(float(v), 3) for v in box[k]] for k in "xyz"}}
+
+
+def _model(scene) -> str:
+    """The airtime model where its calibration loads, else ITU."""
+    try:
+        from optimizer.airtime import load_calibration
+        load_calibration()
+        return "airtime"
+    except Exception:                      # no calibration shipped: the ITU model
+        return "itu"
+
+
+def placement_regret(truth: Mapping | str, extracted: Mapping | str,
+                     demand_mbps: float = DEMAND_MBPS, model: str | None = None,
+                     method: str = "pso", seed: int = 0) -> dict:
+    """Place on the extracted scene, score on the true one; compare with the true placement.
+
+    ratio = aggregate throughput (true scene) at the extracted scene's
+    position / at the true scene's position; served counts at both.  A
+    position inside a true building (a missed building) serves nobody.
+    """
+    from optimizer.api import evaluate_at, place
+    tr, ex = _scene(truth), _scene(extracted)
+    model = model or _model(tr)
+    objective = "served-throughput" if model == "airtime" else "paper"
+    d_tr = {u.id: demand_mbps for u in tr.ues}
+    d_ex = {u.id: demand_mbps for u in ex.ues}
+    if not d_tr:
+        return {"ratio": 1.0, "served_true": 0, "served_extracted": 0, "model": model}
+    best = place(tr, d_tr, method=method, model=model, seed=seed, objective=objective)
+    out = {"model": model, "objective": objective, "method": method, "demand_mbps": demand_mbps,
+           "true_position": [float(v) for v in best.position],
+           "true_mbps": best.aggregate_mbps, "served_true": best.extra["served_count"]}
+    if not d_ex:
+        out.update(ratio=0.0, extracted_position=None, extracted_mbps=0.0, served_extracted=0)
+        return out
+    mine = place(ex, d_ex, method=method, model=model, seed=seed, objective=objective)
+    pos = [float(v) for v in mine.position]
+    try:
+        at = evaluate_at(tr, d_tr, pos, model=model, objective=objective)
+        mbps, served = at.aggregate_mbps, at.extra["served_count"]
+    except ValueError:                     # inside a true building, or outside the venue
+        mbps, served = 0.0, 0
+    ratio = mbps / best.aggregate_mbps if best.aggregate_mbps > 0 else 1.0
+    out.update(ratio=float(ratio), extracted_position=pos, extracted_mbps=float(mbps),
+               served_extracted=int(served))
+    return out
+
+
+def end_to_end(truth: Mapping | str, extracted: Mapping | str, samples: int = LOS_SAMPLES,
+               seed: int = 0, regret: bool = True) -> dict:
+    """Both measures, as ``score.json``'s ``end_to_end`` field."""
+    out = {"los": los_agreement(truth, extracted, samples, seed)}
+    if regret:
+        out["regret"] = placement_regret(truth, extracted, seed=seed)
+    return out
