@@ -1,15 +1,21 @@
-"""Benchmark of the vision stage: render random scenes, extract, score.
+"""Benchmark of the vision stage: render scenes of each family, extract, score.
 
-Writes a Markdown table (accuracy per scene and overall, extraction time
-per image set, and the error of the scale the extractor finds from the
-vehicles when views.json gives none) and a JSON file beside it.
+Families (``vision.randomscene.FAMILIES``): random, street canyons, low
+sun, dark roofs, cars in shadow against walls, trees over streets; each
+rendered by both renderers (the built-in rasteriser and Mitsuba 3), side by
+side.  Per family and renderer: phantom and missed buildings, LoS agreement
+and placement regret (``vision.endtoend``), UE precision and recall,
+footprint IoU, height error, extraction time; on the random family the
+error of the scale found from the vehicles when views.json gives none.
+Writes Markdown, JSON and a PNG plot (atomically).
 
-    ./vtopa bench vision --scenes 20 --out bench/results/vision.md
+    ./vtopa bench vision --scenes 3 --out bench/results/vision.md
 """
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
 import sys
 import tempfile
@@ -21,7 +27,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from vision.extract import extract  # noqa: E402
-from vision.randomscene import random_scene  # noqa: E402
+from vision.randomscene import FAMILIES, family_case  # noqa: E402
 from vision.render import RenderOptions, render_scene  # noqa: E402
 from vision.score import score  # noqa: E402
 
@@ -38,26 +44,38 @@ def without_scale(folder: Path, out: Path) -> Path:
     return out
 
 
-def run_one(seed: int, work: Path, height_method: str, scale: bool = True) -> dict:
-    scene = random_scene(seed)
-    street = (scene["buildings"][0]["id"],) if seed % 3 == 0 and scene["buildings"] else ()
-    d = work / f"s{seed}"
+def _render(renderer: str, scene: dict, folder: Path, opt: RenderOptions) -> None:
+    if renderer == "mitsuba":
+        from vision.render_mitsuba import render_scene_mitsuba
+        render_scene_mitsuba(scene, folder, opt)
+    else:
+        render_scene(scene, folder, opt)
+
+
+def run_one(family: str, seed: int, renderer: str, work: Path, height_method: str,
+            scale: bool = True, los_samples: int = 3000, regret: bool = True) -> dict:
+    """Render one member of a family, extract it (and without gsd_m if scale), score it."""
+    scene, kw = family_case(family, seed)
+    d = work / f"{renderer}-{family}-{seed}"
     t = time.perf_counter()
-    opt = RenderOptions(seed=seed, street_coloured=street)
-    render_scene(scene, d, opt)
+    opt = RenderOptions(**kw)
+    _render(renderer, scene, d, opt)
     t_render = time.perf_counter() - t
     t = time.perf_counter()
     ex = extract(d, height_method=height_method)
     t_extract = time.perf_counter() - t
-    sc = score(ex.scene, scene)
-    row = {"seed": seed, "render_s": t_render, "extract_s": t_extract,
+    t = time.perf_counter()
+    sc = score(ex.scene, scene, end_to_end=los_samples > 0, los_samples=los_samples,
+               regret=regret)
+    row = {"family": family, "renderer": renderer, "seed": seed, "render_s": t_render,
+           "extract_s": t_extract, "score_s": time.perf_counter() - t,
            "seconds": ex.seconds, "score": sc.to_dict(),
            "buildings": len(scene["buildings"]), "ues": len(scene["ues"]),
-           "street_coloured": bool(street), "scale": ex.scale.gsd_m}
+           "street_coloured": bool(kw.get("street_coloured")), "scale": ex.scale.gsd_m}
     if scale:
         # the same images with the scale left for the extractor to find
         t = time.perf_counter()
-        ex2 = extract(without_scale(d, work / f"s{seed}-noscale"), height_method=height_method)
+        ex2 = extract(without_scale(d, work / f"{d.name}-noscale"), height_method=height_method)
         row["noscale"] = {"gsd_m": ex2.scale.gsd_m, "error": ex2.scale.gsd_m / opt.gsd_m - 1,
                           "method": ex2.scale.method, "vehicles_used": ex2.scale.vehicles_used,
                           "extract_s": time.perf_counter() - t}
@@ -90,7 +108,27 @@ def summarise(rows: list[dict]) -> dict:
             "extract_s_median": float(np.median([r["extract_s"] for r in rows])),
             "extract_s_max": float(np.max([r["extract_s"] for r in rows])),
             "render_s_mean": float(np.mean([r["render_s"] for r in rows])),
+            **_end_to_end_summary(rows),
             **_scale_summary([r["noscale"] for r in rows if "noscale" in r])}
+
+
+def _end_to_end_summary(rows: list[dict]) -> dict:
+    """Phantom/missed buildings, LoS agreement, regret, false UEs over a group of runs."""
+    out = {"phantom_buildings": int(sum(r["score"]["summary"]["phantom_buildings"] for r in rows)),
+           "missed_buildings": int(sum(r["score"]["summary"]["missed_buildings"] for r in rows)),
+           "false_ues": int(sum(r["score"]["ue_extracted"] - r["score"]["ue_matched"]
+                                for r in rows))}
+    los = [r["score"]["summary"]["los_agreement"] for r in rows
+           if "los_agreement" in r["score"]["summary"]]
+    if los:
+        out.update(los_agreement_mean=float(np.mean(los)), los_agreement_min=float(np.min(los)))
+    reg = [r["score"]["summary"] for r in rows if "regret_ratio" in r["score"]["summary"]]
+    if reg:
+        out.update(regret_min=float(min(x["regret_ratio"] for x in reg)),
+                   regret_mean=float(np.mean([x["regret_ratio"] for x in reg])),
+                   served_same=float(np.mean([x["served_extracted"] >= x["served_true"]
+                                              for x in reg])))
+    return out
 
 
 def _scale_summary(runs: list[dict]) -> dict:
@@ -104,62 +142,179 @@ def _scale_summary(runs: list[dict]) -> dict:
             "extract_s_mean_noscale": float(np.mean([r["extract_s"] for r in runs]))}
 
 
-def markdown(rows: list[dict], summ: dict, cmd: str, height_method: str) -> str:
-    out = [f"# Vision benchmark ({summ['scenes']} random rendered scenes)", "",
+#: per family and renderer, the figures of the summary table: (label, key, format)
+COLUMNS = [("scenes", "scenes", "d"), ("phantom / missed bldgs", ("phantom_buildings", "missed_buildings"), "d"),
+           ("LoS agreement mean (min)", ("los_agreement_mean", "los_agreement_min"), "%"),
+           ("regret min (mean)", ("regret_min", "regret_mean"), ".3f"),
+           ("same served count", "served_same", "%0"),
+           ("UE precision / recall", ("ue_precision", "ue_recall"), ".2f"),
+           ("false UEs", "false_ues", "d"),
+           ("footprint IoU mean (min)", ("iou_mean", "iou_min"), ".3f"),
+           ("height err max (m)", "height_err_max_m", ".2f"),
+           ("extract s mean", "extract_s_mean", ".1f")]
+
+
+def _fmt(v, f: str) -> str:
+    if v is None:
+        return "-"
+    if f == "%":
+        return f"{v * 100:.2f} %"
+    if f == "%0":
+        return f"{v * 100:.0f} %"
+    if f == "d":
+        return str(int(v))
+    return format(v, f)
+
+
+def _cell(summ: dict, label: str, key, f: str) -> str:
+    """One table cell; a pair of keys as "a / b" or "a (b)", as the label says."""
+    if isinstance(key, tuple):
+        a, b = (_fmt(summ.get(k), f) for k in key)
+        return f"{a} ({b})" if "(" in label else f"{a} / {b}"
+    return _fmt(summ.get(key), f)
+
+
+def markdown(rows: list[dict], groups: dict, cmd: str, height_method: str) -> str:
+    renderers = sorted({r for _, r in groups}, key=["raster", "mitsuba"].index)
+    families = [f for f in FAMILIES if any(g[0] == f for g in groups)]
+    out = [f"# Vision benchmark ({len(rows)} rendered image sets)", "",
            f"Command: `{cmd}`", "",
-           f"Height method: `{height_method}`; detector: `classical`; 0.2 m/px; "
-           "4 oblique views at 45 deg elevation.", "",
-           "| metric | value |", "|---|---|"]
-    f = lambda v, p=3: "-" if v is None else (f"{v:.{p}f}" if isinstance(v, float) else str(v))
-    for k, v in summ.items():
-        out.append(f"| {k} | {f(v)} |")
-    out += ["", "| seed | buildings found | min IoU | max height err (m) | UEs found/true/reported "
-            "| UE max err (m) | extract (s) | scale err without gsd_m |",
-            "|---|---|---|---|---|---|---|---|"]
+           f"Height method: `{height_method}`; detector: `classical`; 0.2 m/px; 4 oblique "
+           "views at 45 deg elevation. Renderers: `raster` (built in) and `mitsuba` (Mitsuba 3 "
+           "path tracer, CPU). LoS agreement over 3000 seeded UAV positions per scene; regret: "
+           "airtime model, 20 Mbit/s per UE, PSO on both scenes.", ""]
+    for fam in families:
+        out += [f"## {fam}", "", "| metric | " + " | ".join(renderers) + " |",
+                "|---|" + "---|" * len(renderers)]
+        for label, key, f in COLUMNS:
+            out.append(f"| {label} | " + " | ".join(
+                _cell(groups[(fam, r)], label, key, f) if (fam, r) in groups else "-"
+                for r in renderers) + " |")
+        out.append("")
+    out += ["## Per scene", "",
+            "| family | renderer | seed | bldgs found | phantom | min IoU | max height err (m) "
+            "| UEs found/true/reported | LoS agreement | regret (served ex/true) | extract (s) "
+            "| scale err without gsd_m |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         s = r["score"]["summary"]
         ns = f"{r['noscale']['error'] * 100:+.1f} %" if "noscale" in r else "-"
-        out.append(f"| {r['seed']} | {s['buildings_found']}/{s['buildings_truth']} "
-                   f"| {f(s['min_iou'])} | {f(s['max_height_error_m'], 2)} "
+        los = _fmt(s.get("los_agreement"), "%")
+        reg = (f"{s['regret_ratio']:.3f} ({s['served_extracted']}/{s['served_true']})"
+               if "regret_ratio" in s else "-")
+        out.append(f"| {r['family']} | {r['renderer']} | {r['seed']} "
+                   f"| {s['buildings_found']}/{s['buildings_truth']} | {s['phantom_buildings']} "
+                   f"| {_fmt(s['min_iou'], '.3f')} | {_fmt(s['max_height_error_m'], '.2f')} "
                    f"| {r['score']['ue_matched']}/{r['score']['ue_truth']}/{r['score']['ue_extracted']} "
-                   f"| {f(s['ue_error_max_m'], 2)} | {r['extract_s']:.2f} | {ns} |")
+                   f"| {los} | {reg} | {r['extract_s']:.2f} | {ns} |")
     return "\n".join(out) + "\n"
+
+
+def plot(groups: dict, path: Path) -> None:
+    """LoS agreement and placement regret per family, one bar per renderer."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    renderers = sorted({r for _, r in groups}, key=["raster", "mitsuba"].index)
+    families = [f for f in FAMILIES if any(g[0] == f for g in groups)]
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+    x = np.arange(len(families))
+    wdt = 0.8 / max(len(renderers), 1)
+    for k, r in enumerate(renderers):
+        for ax, key, scale in ((axes[0], "los_agreement_min", 100), (axes[1], "regret_min", 1)):
+            vals = [groups.get((f, r), {}).get(key, np.nan) * scale for f in families]
+            ax.bar(x + (k - (len(renderers) - 1) / 2) * wdt, vals, wdt, label=r)
+    axes[0].axhline(99, color="k", lw=0.8, ls="--")
+    axes[1].axhline(0.99, color="k", lw=0.8, ls="--")
+    axes[0].set_ylabel("LoS agreement, worst scene (%)")
+    axes[1].set_ylabel("placement regret ratio, worst scene")
+    axes[0].set_ylim(80, 100.5)
+    axes[1].set_ylim(0, 1.05)
+    for ax in axes:
+        ax.set_xticks(x, families, rotation=20)
+        ax.legend(fontsize=8, loc="lower left")
+    fig.suptitle("Vision end to end, per scene family and renderer (dashed: the target)")
+    fig.tight_layout()
+    tmp = path.with_suffix(".tmp.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    os.replace(tmp, path)
+
+
+def _write(path: Path, text: str) -> None:
+    """Write atomically: a reader sees the old file or the new one, never half."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scenes", type=int, default=20)
-    ap.add_argument("--seed0", type=int, default=100)
+    ap.add_argument("--scenes", type=int, default=3, help="scenes per family (default 3)")
+    ap.add_argument("--mitsuba-scenes", type=int, default=None,
+                    help="scenes per family for the mitsuba renderer (default: --scenes; its "
+                         "renders take about a minute each)")
+    ap.add_argument("--seed0", type=int, default=100, help="first scene seed (default 100)")
+    ap.add_argument("--families", default=",".join(FAMILIES),
+                    help=f"comma-separated families (default all: {','.join(FAMILIES)})")
+    ap.add_argument("--renderers", default="raster,mitsuba",
+                    help="comma-separated: raster, mitsuba (default both; mitsuba needs "
+                         "./setup.sh --with-mitsuba)")
     ap.add_argument("--height-method", default="edges", choices=["edges", "stereo"])
+    ap.add_argument("--los-samples", type=int, default=3000,
+                    help="UAV positions per scene for the LoS agreement (0: no end-to-end)")
+    ap.add_argument("--no-regret", action="store_true", help="skip the placement regret")
     ap.add_argument("--out", default="bench/results/vision.md")
     ap.add_argument("--keep", help="keep the rendered image sets in this folder")
     ap.add_argument("--no-scale", action="store_true",
-                    help="skip the second extraction of each scene without gsd_m")
+                    help="skip the second extraction (without gsd_m) of the random family")
     args = ap.parse_args(argv)
+    families = [f.strip() for f in args.families.split(",") if f.strip()]
+    renderers = [r.strip() for r in args.renderers.split(",") if r.strip()]
+    for f in families:
+        if f not in FAMILIES:
+            ap.error(f"--families: unknown family {f!r}; choose from {', '.join(FAMILIES)}")
+    for r in renderers:
+        if r not in ("raster", "mitsuba"):
+            ap.error(f"--renderers: unknown renderer {r!r}; choose raster and/or mitsuba")
+    if "mitsuba" in renderers:
+        try:
+            import mitsuba  # noqa: F401
+        except ImportError:
+            ap.error("--renderers mitsuba: Mitsuba 3 is not installed (fix: ./setup.sh "
+                     "--with-mitsuba, or --renderers raster)")
     work = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="vision-bench-"))
     rows = []
     try:
-        for seed in range(args.seed0, args.seed0 + args.scenes):
-            r = run_one(seed, work, args.height_method, scale=not args.no_scale)
-            s = r["score"]["summary"]
-            print(f"seed {seed}: IoU min {s['min_iou']:.3f}, height err max "
-                  f"{s['max_height_error_m']:.2f} m, UEs {r['score']['ue_matched']}/"
-                  f"{r['score']['ue_truth']}/{r['score']['ue_extracted']}, "
-                  f"extract {r['extract_s']:.2f} s"
-                  + (f", scale err without gsd_m {r['noscale']['error'] * 100:+.1f} %"
-                     if "noscale" in r else ""), flush=True)
-            rows.append(r)
+        for fam in families:
+            for ren in renderers:
+                n = args.scenes if ren == "raster" or args.mitsuba_scenes is None \
+                    else args.mitsuba_scenes
+                for seed in range(args.seed0, args.seed0 + n):
+                    r = run_one(fam, seed, ren, work, args.height_method,
+                                scale=not args.no_scale and fam == "random" and ren == "raster",
+                                los_samples=args.los_samples, regret=not args.no_regret)
+                    s = r["score"]["summary"]
+                    print(f"{fam} {ren} seed {seed}: phantom {s['phantom_buildings']}, IoU min "
+                          f"{s['min_iou']:.3f}, UEs {r['score']['ue_matched']}/"
+                          f"{r['score']['ue_truth']}/{r['score']['ue_extracted']}, LoS "
+                          f"{_fmt(s.get('los_agreement'), '%')}, regret "
+                          f"{_fmt(s.get('regret_ratio'), '.3f')}, render {r['render_s']:.1f} s, "
+                          f"extract {r['extract_s']:.2f} s", flush=True)
+                    rows.append(r)
     finally:
         if not args.keep:
             shutil.rmtree(work, ignore_errors=True)
-    summ = summarise(rows)
+    groups = {(f, r): summarise([x for x in rows if x["family"] == f and x["renderer"] == r])
+              for f in families for r in renderers}
     cmd = "./vtopa bench vision " + " ".join(argv if argv is not None else sys.argv[1:])
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(markdown(rows, summ, cmd.strip(), args.height_method))
-    out.with_suffix(".json").write_text(json.dumps({"summary": summ, "runs": rows}, indent=1,
-                                                   default=float))
-    print(json.dumps(summ, indent=1))
+    _write(out, markdown(rows, groups, cmd.strip(), args.height_method))
+    _write(out.with_suffix(".json"), json.dumps(
+        {"groups": [{"family": f, "renderer": r, **g} for (f, r), g in groups.items()],
+         "runs": rows}, indent=1, default=float))
+    plot(groups, out.with_suffix(".png"))
+    print(out.read_text())
     return 0
 
 
