@@ -34,6 +34,7 @@ from vision.score import score  # noqa: E402
 
 def without_scale(folder: Path, out: Path) -> Path:
     """A copy of an image set whose views.json gives no gsd_m, look_at nor venue."""
+    shutil.rmtree(out, ignore_errors=True)           # a kept folder from an earlier run
     shutil.copytree(folder, out)
     doc = json.loads((out / "views.json").read_text())
     doc.pop("venue", None)

@@ -28,8 +28,16 @@ DEMAND_MBPS = 20.0
 
 
 def _scene(doc: Mapping | str):
-    from scenes import load_scene
-    return load_scene(doc)
+    """The scene as the optimiser loads it; its errors as VisionError (file, field, fix)."""
+    from scenes import SceneError, load_scene
+
+    from .errors import VisionError
+    try:
+        return load_scene(doc)
+    except SceneError as exc:
+        raise VisionError(doc if isinstance(doc, str) else "<scene>",
+                          f"the optimiser cannot load it for the end-to-end score ({exc})",
+                          "fix the scene, or score with --no-end-to-end") from None
 
 
 def los_agreement(truth: Mapping | str, extracted: Mapping | str, n: int = LOS_SAMPLES,
