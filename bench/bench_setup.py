@@ -106,7 +106,13 @@ def annotate(step: Step, samples: list[tuple[float, float, float]], slack: float
 
 
 def copy_clone(dest: Path) -> None:
-    """This clone's tracked files (as they are in the working tree) into ``dest``."""
+    """A git clone of this clone's HEAD in ``dest``, with the tracked files as they
+    are in this working tree (uncommitted edits are measured too, and show as a
+    dirty tree).  A real clone, not a copy of the files: the campaign manifest
+    records the commit (``git rev-parse HEAD``), and a copy without ``.git``
+    recorded none, so the cold clone's test suite differed from a user's clone's
+    (tests/test_campaign_run.py::test_smoke_campaign_writes_every_artefact)."""
+    subprocess.run(["git", "clone", "--quiet", "--no-hardlinks", str(REPO), str(dest)], check=True)
     files = subprocess.run(["git", "ls-files", "-z"], cwd=REPO, capture_output=True, check=True).stdout
     for name in files.decode().split("\0"):
         if not name:
@@ -115,6 +121,8 @@ def copy_clone(dest: Path) -> None:
         if source.is_file():
             target.parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(source, target)
+        elif target.is_file():
+            target.unlink()  # deleted in this working tree, not yet committed
 
 
 def children_cpu() -> float:
@@ -169,7 +177,7 @@ def setup_once(phase: str, clone: Path, env: dict, work: Path, jobs: int, with_t
     if with_tests:
         # setup.sh runs again first (quiet, a second): its lines are not the cold set-up's.
         quiet = dict(env, VTOPA_SETUP_TIMES=str(work / f"{phase}-test-setup.times"))
-        run_timed(phase, "./vtopa test -q", ["./vtopa", "test", "-q"], clone, quiet, work / f"{phase}-test.log")
+        run_timed(phase, "./vtopa test -q (every core: -n <cores> --dist loadfile --no-loadscope-reorder)", ["./vtopa", "test", "-q"], clone, quiet, work / f"{phase}-test.log")
         with open(env["VTOPA_SETUP_TIMES"], "a") as handle:
             handle.write((work / f"{phase}-test-setup.times").read_text().splitlines()[-1] + "\n")
     return output

@@ -75,7 +75,11 @@ def test_smoke_campaign_writes_every_artefact(reference):
                 assert (out / "figures" / f"tiny-{workload}-{figure}{suffix}").stat().st_size > 1000
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["runs_total"] == 12 and manifest["runs_executed"] == 12 and manifest["runs_reused"] == 0
-    assert manifest["ns3"]["version"].startswith("3.") and manifest["git"]["commit"]
+    assert manifest["ns3"]["version"].startswith("3.")
+    # The commit git itself gives for this clone; none outside a git checkout (a copy of
+    # the files, an unpacked archive), which is what the manifest must then say, not fail.
+    head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO, capture_output=True, text=True)
+    assert manifest["git"]["commit"] == (head.stdout.strip() if head.returncode == 0 else None)
     assert set(manifest["optimiser"]) == {"tiny/T/radio0", "tiny/U/radio0"}
     assert manifest["campaign"]["runs"] == 2
     ues = pd.read_csv(out / "tables" / "ues.csv")
