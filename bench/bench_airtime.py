@@ -338,8 +338,11 @@ def main(argv: list[str] | None = None) -> int:
                     help="re-make the report from the measurements of an earlier run "
                          "(<out>-ues.csv) instead of running ns-3 again: the model's "
                          "predictions and the optimiser timing are computed anew")
+    ap.add_argument("--calibration", type=Path, default=None, metavar="TABLE",
+                    help="the calibration table to predict with (default: the shipped one), "
+                         "e.g. a re-fit to compare with the shipped table on the same runs")
     args = ap.parse_args(argv)
-    cal = load_calibration()
+    cal = load_calibration(args.calibration)
     warnings = check_calibration(cal, AirtimeModel().mac, simulator_identity())
     for w in warnings:
         print(f"warning: {w}")
@@ -394,11 +397,13 @@ def main(argv: list[str] | None = None) -> int:
              "Optimiser time with the airtime model (one core):", "", *timing(), "",
              f"Targets (issue 10): aggregate MAE <= 3 %, max <= 10 %; per-UE MAE <= 8 %; served "
              f"and MCS exact >= 99 %.", "",
-             f"Figure: `{png.relative_to(ROOT)}`; data: `{stem.name}-ues.csv`.",
+             f"Figure: `{png.resolve().relative_to(ROOT) if png.resolve().is_relative_to(ROOT) else png}`; "
+             f"data: `{stem.name}-ues.csv`.",
              (f"Wall time {wall / 60:.1f} min" if wall == wall else
               f"Report re-made from `{args.from_csv}` (the ns-3 runs of an earlier invocation)")
              + f"; warnings: {'; '.join(warnings) or 'none'}."]
-    write_report(args.out.stem, lines, "./vtopa bench airtime " + " ".join(argv or sys.argv[1:]))
+    write_report(args.out.stem, lines, "./vtopa bench airtime " + " ".join(argv or sys.argv[1:]),
+                 args.out)
     return 0
 
 
