@@ -12,7 +12,8 @@ processes; the table also gives the whole machine's busy cores during the
 step (from /proc/stat, every process, not only ours) and the load average,
 so that figures taken while other work loads the machine can be read.
 With --tests, the clone's ``./vtopa test -q`` follows (the issue's cold
-start: set-up plus the test suite).  Then a second clone (WORKDIR/clone2)
+start: set-up plus the test suite, on every core as ./vtopa test runs it:
+pytest-xdist, one test file per worker at a time).  Then a second clone (WORKDIR/clone2)
 runs ./setup.sh with the same caches: it must compile nothing (ccache
 misses and pip wheel builds are counted).  Writes bench/results/setup.md and
 setup.csv.  WORKDIR needs about 3 GB and is left in place (delete it after).
@@ -272,6 +273,8 @@ def report(work: Path, jobs: int, command: str, notes: list[str] | None = None) 
         summary = [line.strip("= ") for line in test_log.read_text(errors="replace").splitlines()
                    if re.search(r"\d+ (passed|failed)", line)]
         lines += ["", f"Test suite of the cold clone: {summary[-1] if summary else 'no pytest summary (interrupted?)'}."]
+    lines += ["", "The test suite on its own, serial against every core (pytest-xdist), with the load: "
+              "[setup-tests.md](setup-tests.md)."]
     facts_path = work / "second-clone.json"
     if facts_path.is_file():
         facts = json.loads(facts_path.read_text())

@@ -24,3 +24,23 @@ def vtopa_ns():
 def scenario():
     """Path of the built scenario program."""
     return find_scenario()
+
+
+#: Test files that take longest, longest first (measured: bench/results/setup.md,
+#: "Test suite"). Under ./vtopa test (pytest-xdist, --dist loadfile
+#: --no-loadscope-reorder) files go to the workers in collection order, so these
+#: start first and the short files fill in around them: no worker is left with one
+#: long file at the end while the other idles.  The order of tests inside a file,
+#: and the serial order (no xdist), stay as they are.
+LONGEST_FIRST = [
+    "test_campaign_run.py", "test_vision_pipeline.py", "test_hardening.py", "test_optimizer.py",
+    "test_cli_truth.py", "test_campaign_outdir.py", "test_hardening_ns3.py", "test_sim_radio.py",
+    "test_api.py", "test_harness_cli.py", "test_packaging.py", "test_report.py", "test_sim_measurement.py",
+]
+
+
+def pytest_collection_modifyitems(config, items):
+    if not hasattr(config, "workerinput"):
+        return  # not an xdist worker
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: file order kept

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -49,7 +50,20 @@ def test_simulate_prints_a_table_and_writes_every_field(tmp_path):
 
 @pytest.mark.ns3
 def test_shipped_example_runs(tmp_path):
-    example = REPO / "examples" / "porto-run.json"
+    """examples/porto-run.json as shipped (its scene by its relative path, UAV and
+    demands), simulated for 1.5 s instead of its 10 s (0.5 s measured after the
+    1 s warm-up; the 10-s run costs ~7x the CPU and shows nothing more here); the
+    shipped file itself, 10 s included, passes the spec check unchanged."""
+    from harness.runspec import check_spec
+
+    shipped = REPO / "examples" / "porto-run.json"
+    doc = json.loads(shipped.read_text())
+    check_spec(shipped)
+    assert doc["duration_s"] == 10.0 and doc["scene"] == "../scenes/porto.json"
+    (tmp_path / "examples").mkdir()
+    (tmp_path / "scenes").mkdir()
+    shutil.copy2(REPO / "scenes" / "porto.json", tmp_path / "scenes" / "porto.json")
+    example = write_json(tmp_path / "examples" / "porto-run.json", dict(doc, duration_s=1.5))
     out = tmp_path / "porto.result.json"
     proc = cli_simulate(example, out)
     assert proc.returncode == 0, proc.stderr
