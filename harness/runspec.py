@@ -96,16 +96,86 @@ def _inside(scene: Scene, p: np.ndarray) -> str | None:
     return None
 
 
-def _check_uav(fail, scene: Scene, uav: list) -> None:
+def _check_uav(fail, scene: Scene, uav: list, field: str = "uav") -> None:
     p = np.array(uav, float)
     if p[2] <= 0:
-        raise fail("uav[2]", "the UAV's height must be > 0")
+        raise fail(f"{field}[2]", "the UAV's height must be > 0")
     if any(not lo <= p[k] <= hi for k, (lo, hi) in enumerate(scene.venue[a] for a in "xyz")):
         ranges = ", ".join(f"{a} [{scene.venue[a][0]:g}, {scene.venue[a][1]:g}]" for a in "xyz")
-        raise fail("uav", f"the UAV lies outside the scene's venue ({ranges}); move it inside")
+        raise fail(field, f"the UAV lies outside the scene's venue ({ranges}); move it inside")
     bid = _inside(scene, p)
     if bid is not None:
-        raise fail("uav", f"the UAV is inside building '{printable(bid)}'; move it outside or above the roof")
+        raise fail(field, f"the UAV is inside building '{printable(bid)}'; move it outside or above the roof")
+
+
+def _check_uavs(fail, scene: Scene, doc: Mapping[str, Any], radio: Mapping[str, Any]) -> None:
+    """The UAVs of ``uavs`` (positions, channels) and the association, as run-spec.cc
+    checks them (docs/simulator.md, "Several UAVs"); only whether a channel number is in
+    ns-3's table is left to the scenario program."""
+    from optimizer.channels import CHANNELS
+
+    uavs = doc["uavs"]
+    k = len(uavs)
+    association = doc.get("association", default(SCHEMA, "spec", "association"))
+    co_channel = doc.get("co_channel", default(SCHEMA, "spec", "co_channel"))
+    for i, u in enumerate(uavs):
+        _check_uav(fail, scene, u["position"], f"uavs[{i}].position")
+        if association == "strongest" and "ues" in u:
+            raise fail(f"uavs[{i}].ues", 'given with association "strongest", which picks each UE\'s UAV '
+                                         'itself; drop the lists or set association "assigned"')
+    width = int(radio.get("channel_width_mhz", default(SCHEMA, "radio", "channel_width_mhz")))
+    plan = CHANNELS[width]
+    for key, problem in (("channel_number", "each has its own channel: give uavs[k].channel instead and drop "
+                                            "radio.channel_number"),
+                         ("frequency_hz", "the propagation frequency follows each UAV's channel; drop this "
+                                          "field")):
+        if k > 1 and key in radio:
+            raise fail(f"radio.{key}", f"with {k} UAVs {problem}")
+    if k > len(plan) and not co_channel:
+        narrower = [w for w in (80, 40, 20) if w < width and len(CHANNELS[w]) >= k]
+        fix = (f"a narrower radio.channel_width_mhz ({narrower[0]}: {len(CHANNELS[narrower[0]])} channels), "
+               if narrower else "")
+        raise fail("uavs", f"has {k} UAVs; at {width} MHz there are only {len(plan)} non-overlapping 5 GHz "
+                           f"channels ({', '.join(map(str, plan))}), one per UAV; use {fix}fewer UAVs, or "
+                           "co_channel true to let UAVs share channels")
+    first: dict[int, int] = {}
+    for i, u in enumerate(uavs):
+        if "channel" in u:
+            ch = int(u["channel"])
+            if k == 1 and "channel_number" in radio and ch != radio["channel_number"]:
+                raise fail(f"uavs[{i}].channel", f"channel {ch} differs from radio.channel_number "
+                                                 f"{radio['channel_number']}; give one of them")
+        else:
+            ch = int(radio.get("channel_number", default(SCHEMA, "radio", "channel_number"))) if k == 1 \
+                else plan[i % len(plan)]
+        if ch in first and not co_channel:
+            raise fail(f"uavs[{i}].channel", f"channel {ch} is also uavs[{first[ch]}]'s; give each UAV its own "
+                       f"channel (at {width} MHz: {', '.join(map(str, plan))}), or set co_channel true to "
+                       "simulate co-channel interference")
+        first.setdefault(ch, i)
+    if association == "assigned":
+        _check_assignment(fail, scene, uavs, doc["demands_mbps"])
+
+
+def _check_assignment(fail, scene: Scene, uavs: list, demands: Mapping[str, float]) -> None:
+    """Association "assigned": each listed UE is the scene's and listed once, and every
+    sending UE is listed (a lone UAV without a list serves every UE)."""
+    owner: dict[str, int] = {}
+    for i, u in enumerate(uavs):
+        for j, uid in enumerate(u.get("ues", [])):
+            name = printable(str(uid)[:60])
+            if uid not in scene.ue_ids:
+                raise fail(f"uavs[{i}].ues[{j}]", f"unknown UE '{name}'; name a UE of the scene")
+            if uid in owner:
+                raise fail(f"uavs[{i}].ues[{j}]", f"UE '{name}' is also listed by uavs[{owner[uid]}]; give "
+                                                  "each UE one UAV")
+            owner[uid] = i
+    if len(uavs) == 1 and not any("ues" in u for u in uavs):
+        return
+    for uid in scene.ue_ids:
+        if demands.get(uid, 0) > 0 and uid not in owner:
+            raise fail("uavs", f"UE '{printable(uid[:60])}' sends (demands_mbps) but no uavs[k].ues lists it; "
+                               'add it to its UAV\'s list, or set association "strongest"')
 
 
 def check_spec(spec: str | Path | Mapping[str, Any], label: str | None = None) -> dict[str, Any]:
@@ -126,8 +196,9 @@ def check_spec(spec: str | Path | Mapping[str, Any], label: str | None = None) -
         raise fail("(top level)", f"expected a JSON object, got {type(doc).__name__}")
     check_object(SCHEMA, "spec", doc, "", fail)
     scene = _scene(label, doc["scene"], base)
-    _check_uav(fail, scene, doc["uav"])
     radio = doc.get("radio", {})
+    if "uav" in doc:
+        _check_uav(fail, scene, doc["uav"])
     packet_bits = 8 * radio.get("packet_size_bytes", default(SCHEMA, "radio", "packet_size_bytes"))
     for uid, d in doc["demands_mbps"].items():
         if uid not in scene.ue_ids:
@@ -143,6 +214,8 @@ def check_spec(spec: str | Path | Mapping[str, Any], label: str | None = None) -
     if duration <= warmup:
         raise fail("duration_s", f"must be greater than warmup_s ({warmup:g}): it is the total simulated "
                                  "time, warm-up included")
+    if "uavs" in doc:
+        _check_uavs(fail, scene, doc, radio)
     _check_load(fail, doc["demands_mbps"], radio, duration)
     _check_street_width(fail, scene, radio)
     return dict(doc)

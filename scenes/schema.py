@@ -77,6 +77,11 @@ def check_fields(fields: Mapping[str, Any], level: str, obj: Mapping[str, Any], 
     for key in required:
         if key not in obj:
             raise fail(f"{where}{key}", f"missing; add this field (required: {', '.join(required)})")
+    for group in fields[level].get("one_of", []):
+        given = [key for key in group if key in obj]
+        if len(given) != 1:
+            problem = "missing" if not given else "given together"
+            raise fail(f"{where}{' / '.join(group)}", f"{problem}; give exactly one of {', '.join(group)}")
 
 
 def _bound(x: float, integer: bool) -> str:
@@ -145,6 +150,17 @@ def check_value(schema: Mapping[str, Any], desc: Mapping[str, Any], v: Any, fiel
             raise fail(field, f"expected an object {{\"UE id\": value, ...}}, got {kind(v)} {snippet(v)}")
         for key, item in v.items():
             check_value(schema, desc["values"], item, f"{field}.{printable(str(key)[:60])}", fail)
+    elif t == "boolean":
+        if not isinstance(v, bool):
+            raise fail(field, f"expected true or false, got {kind(v)} {snippet(v)}")
+    elif t == "list":
+        if not isinstance(v, (list, tuple)):
+            raise fail(field, f"expected a list, got {kind(v)} {snippet(v)}")
+        if not desc["min_items"] <= len(v) <= desc["max_items"]:
+            raise fail(field, f"has {len(v)} items; {desc.get('what', 'it')} must have {desc['min_items']} "
+                              f"to {desc['max_items']}")
+        for k, item in enumerate(v):
+            check_value(schema, desc["item"], item, f"{field}[{k}]", fail)
     elif t == "scene":
         if not (isinstance(v, str) and v) and not isinstance(v, Mapping):
             raise fail(field, f"expected a path to a scene file or an inline scene object, got {kind(v)} "

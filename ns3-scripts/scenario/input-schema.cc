@@ -192,6 +192,25 @@ InputSchema::CheckFields(const json& obj, const std::string& level, const std::s
                              "missing; add this field (required: " + Join(required) + ")");
         }
     }
+    if (!fields.contains("one_of"))
+    {
+        return;
+    }
+    for (const auto& group : fields.at("one_of"))
+    {
+        std::string names;
+        size_t given = 0;
+        for (const auto& f : group)
+        {
+            names += (names.empty() ? "" : " / ") + f.get<std::string>();
+            given += obj.contains(f.get<std::string>()) ? 1 : 0;
+        }
+        if (given != 1)
+        {
+            throw FieldError(where + names, std::string(given == 0 ? "missing" : "given together") +
+                                                "; give exactly one of " + Join(group));
+        }
+    }
 }
 
 void
@@ -325,6 +344,32 @@ InputSchema::CheckValue(const json& desc, const json& v, const std::string& fiel
         for (auto it = v.begin(); it != v.end(); ++it)
         {
             CheckValue(desc.at("values"), it.value(), field + "." + it.key().substr(0, 60));
+        }
+    }
+    else if (type == "boolean")
+    {
+        if (!v.is_boolean())
+        {
+            throw FieldError(field, "expected true or false, got " + TypeName(v) + " " + Snippet(v));
+        }
+    }
+    else if (type == "list")
+    {
+        if (!v.is_array())
+        {
+            throw FieldError(field, "expected a list, got " + TypeName(v) + " " + Snippet(v));
+        }
+        const auto lo = desc.at("min_items").get<std::size_t>();
+        const auto hi = desc.at("max_items").get<std::size_t>();
+        if (v.size() < lo || v.size() > hi)
+        {
+            throw FieldError(field, "has " + std::to_string(v.size()) + " items; " +
+                                        desc.value("what", "it") + " must have " + std::to_string(lo) +
+                                        " to " + std::to_string(hi));
+        }
+        for (std::size_t k = 0; k < v.size(); ++k)
+        {
+            CheckValue(desc.at("item"), v[k], field + "[" + std::to_string(k) + "]");
         }
     }
     else if (type == "scene")

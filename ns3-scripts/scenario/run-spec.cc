@@ -634,7 +634,7 @@ ResolveChannel(const Reader& r, const json& radio, RadioSpec& o)
 
 /// Every radio parameter: the spec's value (checked against the schema) or the schema's default.
 void
-ReadRadio(const Reader& r, const json& radio, RunSpec& spec)
+ReadRadio(const Reader& r, const json& radio, RunSpec& spec, bool resolveChannel)
 {
     const InputSchema& schema = InputSchema::Run();
     auto get = [&](const std::string& key) -> const json& { return schema.Get(radio, "radio", key); };
@@ -664,7 +664,10 @@ ReadRadio(const Reader& r, const json& radio, RunSpec& spec)
     o.macQueueMaxDelayMs = get("mac_queue_max_delay_ms").get<double>();
     // The schema allows only VHT-capable managers; check the type with ns-3 all the same.
     CheckStationManager(r, o.stationManager, "radio.station_manager");
-    ResolveChannel(r, radio, o);
+    if (resolveChannel)
+    {
+        ResolveChannel(r, radio, o);
+    }
 }
 
 } // namespace
@@ -726,7 +729,235 @@ CheckLoad(const Reader& r, const RunSpec& spec, const InputSchema& schema)
     }
 }
 
+/// "50, 114": channel numbers for a message.
+std::string
+Numbers(const std::vector<uint16_t>& channels)
+{
+    std::string list;
+    for (uint16_t c : channels)
+    {
+        list += (list.empty() ? "" : ", ") + std::to_string(c);
+    }
+    return list;
+}
+
+/// A UAV's position: above the ground, inside the venue, outside every building.
+Vector
+ReadUavPosition(const Reader& r, const json& v, const std::string& field, const RunSpec& spec)
+{
+    Vector p = r.Point3(v, field);
+    if (p.z <= 0)
+    {
+        r.Fail(field + "[2]", "the UAV's height must be > 0");
+    }
+    if (!InVenue(spec, p))
+    {
+        r.Fail(field, "the UAV lies outside the scene's venue (x " + Range(spec.venue[0]) + ", y " +
+                          Range(spec.venue[1]) + ", z " + Range(spec.venue[2]) + "); move it inside");
+    }
+    for (const auto& b : spec.buildings)
+    {
+        if (b.IsInside(p))
+        {
+            r.Fail(field, "the UAV is inside building '" + b.GetId() + "'; move it outside or above the roof");
+        }
+    }
+    return p;
+}
+
+/// The channel of each UAV of "uavs" (docs/simulator.md): its own, or the default.
+void
+ReadUavChannels(const Reader& r, const json& uavs, const json& radio, RunSpec& spec)
+{
+    const size_t k = uavs.size();
+    const uint16_t width = spec.radio.channelWidthMhz;
+    const std::vector<uint16_t>& plan = NonOverlappingChannels(width);
+    if (k > 1 && radio.contains("channel_number"))
+    {
+        r.Fail("radio.channel_number", "with " + std::to_string(k) +
+                                           " UAVs each has its own channel: give uavs[k].channel "
+                                           "instead and drop radio.channel_number");
+    }
+    if (k > 1 && radio.contains("frequency_hz"))
+    {
+        r.Fail("radio.frequency_hz", "with " + std::to_string(k) +
+                                         " UAVs the propagation frequency follows each UAV's channel; "
+                                         "drop this field");
+    }
+    if (k > plan.size() && !spec.coChannel)
+    {
+        uint16_t narrower = 0;
+        for (uint16_t w : {80, 40, 20})
+        {
+            if (w < width && NonOverlappingChannels(w).size() >= k && narrower == 0)
+            {
+                narrower = w;
+            }
+        }
+        const std::string fix =
+            narrower ? "a narrower radio.channel_width_mhz (" + std::to_string(narrower) + ": " +
+                           std::to_string(NonOverlappingChannels(narrower).size()) + " channels), "
+                     : std::string();
+        r.Fail("uavs", "has " + std::to_string(k) + " UAVs; at " + std::to_string(width) +
+                           " MHz there are only " + std::to_string(plan.size()) +
+                           " non-overlapping 5 GHz channels (" + Numbers(plan) +
+                           "), one per UAV; use " + fix +
+                           "fewer UAVs, or co_channel true to let UAVs share channels");
+    }
+    std::map<uint16_t, size_t> used; // channel -> the first UAV on it
+    for (size_t i = 0; i < k; ++i)
+    {
+        const std::string f = "uavs[" + std::to_string(i) + "].channel";
+        UavSpec& uav = spec.uavs[i];
+        if (uavs[i].contains("channel"))
+        {
+            uav.channelNumber = uavs[i]["channel"].get<uint16_t>();
+            if (k == 1 && radio.contains("channel_number") &&
+                uav.channelNumber != spec.radio.channelNumber)
+            {
+                r.Fail(f, "channel " + std::to_string(uav.channelNumber) +
+                              " differs from radio.channel_number " +
+                              std::to_string(spec.radio.channelNumber) + "; give one of them");
+            }
+        }
+        else
+        {
+            uav.channelNumber = k == 1 ? spec.radio.channelNumber : plan[i % plan.size()];
+        }
+        uav.centreFrequencyMhz = ChannelCentreMhz(uav.channelNumber, width);
+        if (uav.centreFrequencyMhz == 0)
+        {
+            r.Fail(f, "channel " + std::to_string(uav.channelNumber) + " is not a 5 GHz " +
+                          std::to_string(width) + " MHz channel (radio.channel_width_mhz); give one of: " +
+                          Numbers(plan) + " (non-overlapping), or another of ns-3's: " + ChannelList(width));
+        }
+        auto [it, fresh] = used.emplace(uav.channelNumber, i);
+        if (!fresh && !spec.coChannel)
+        {
+            r.Fail(f, "channel " + std::to_string(uav.channelNumber) + " is also uavs[" +
+                          std::to_string(it->second) + "]'s; give each UAV its own channel (at " +
+                          std::to_string(width) + " MHz: " + Numbers(plan) +
+                          "), or set co_channel true to simulate co-channel interference");
+        }
+    }
+    spec.radio.channelNumber = spec.uavs[0].channelNumber;
+    spec.radio.centreFrequencyMhz = spec.uavs[0].centreFrequencyMhz;
+}
+
+/// Each UE's UAV for association "assigned": the one whose uavs[k].ues names it.
+void
+ReadAssignment(const Reader& r, const json& uavs, RunSpec& spec)
+{
+    bool anyList = false;
+    std::map<std::string, size_t> owner;
+    for (size_t i = 0; i < uavs.size(); ++i)
+    {
+        if (!uavs[i].contains("ues"))
+        {
+            continue;
+        }
+        anyList = true;
+        const json& ues = uavs[i]["ues"];
+        for (size_t j = 0; j < ues.size(); ++j)
+        {
+            const std::string id = ues[j].get<std::string>();
+            const std::string f = "uavs[" + std::to_string(i) + "].ues[" + std::to_string(j) + "]";
+            auto ue = std::find_if(spec.ues.begin(), spec.ues.end(),
+                                   [&id](const UeSpec& u) { return u.id == id; });
+            if (ue == spec.ues.end())
+            {
+                r.Fail(f, "unknown UE '" + id.substr(0, 60) + "'; name a UE of the scene");
+            }
+            auto [it, fresh] = owner.emplace(id, i);
+            if (!fresh)
+            {
+                r.Fail(f, "UE '" + id.substr(0, 60) + "' is also listed by uavs[" +
+                              std::to_string(it->second) + "]; give each UE one UAV");
+            }
+            ue->uav = static_cast<int>(i);
+        }
+    }
+    if (!anyList && uavs.size() == 1)
+    {
+        for (auto& ue : spec.ues)
+        {
+            ue.uav = 0;
+        }
+        return;
+    }
+    for (const auto& ue : spec.ues)
+    {
+        if (ue.demandMbps > 0 && ue.uav < 0)
+        {
+            r.Fail("uavs", "UE '" + ue.id.substr(0, 60) +
+                               "' sends (demands_mbps) but no uavs[k].ues lists it; add it to its "
+                               "UAV's list, or set association \"strongest\"");
+        }
+    }
+}
+
+/// The UAVs ("uav", or "uavs" with their channels) and each UE's association.
+void
+ReadUavs(const Reader& r, const json& doc, const json& radio, RunSpec& spec)
+{
+    const InputSchema& schema = InputSchema::Run();
+    spec.association = schema.Get(doc, "spec", "association").get<std::string>();
+    spec.coChannel = schema.Get(doc, "spec", "co_channel").get<bool>();
+    if (doc.contains("uav"))
+    {
+        spec.multiUav = false;
+        spec.uavs = {UavSpec{spec.uav, spec.radio.channelNumber, spec.radio.centreFrequencyMhz}};
+        for (auto& ue : spec.ues)
+        {
+            ue.uav = 0;
+        }
+        return;
+    }
+    spec.multiUav = true;
+    const json& uavs = doc["uavs"];
+    for (size_t i = 0; i < uavs.size(); ++i)
+    {
+        const std::string f = "uavs[" + std::to_string(i) + "].position";
+        spec.uavs.push_back(UavSpec{ReadUavPosition(r, uavs[i]["position"], f, spec), 0, 0});
+        if (spec.association == "strongest" && uavs[i].contains("ues"))
+        {
+            r.Fail("uavs[" + std::to_string(i) + "].ues",
+                   "given with association \"strongest\", which picks each UE's UAV itself; drop the "
+                   "lists or set association \"assigned\"");
+        }
+    }
+    spec.uav = spec.uavs[0].position;
+    ReadUavChannels(r, uavs, radio, spec);
+    if (radio.contains("frequency_hz") &&
+        std::fabs(radio["frequency_hz"].get<double>() - spec.radio.centreFrequencyMhz * 1e6) > 0.5)
+    {
+        r.Fail("radio.frequency_hz", Num(radio["frequency_hz"].get<double>()) +
+                                         " Hz is not the centre of the UAV's channel " +
+                                         std::to_string(spec.radio.channelNumber) +
+                                         "; drop this field");
+    }
+    if (spec.association == "assigned")
+    {
+        ReadAssignment(r, uavs, spec);
+    }
+}
+
 } // namespace
+
+const std::vector<uint16_t>&
+NonOverlappingChannels(uint16_t widthMhz)
+{
+    static const std::map<uint16_t, std::vector<uint16_t>> kChannels = {
+        {20, {36, 40, 44, 48, 52, 56, 60, 64, 100, 104, 108, 112, 116, 120, 124, 128, 132, 136,
+              140, 144, 149, 153, 157, 161, 165}},
+        {40, {38, 46, 54, 62, 102, 110, 118, 126, 134, 142, 151, 159}},
+        {80, {42, 58, 106, 122, 138, 155}},
+        {160, {50, 114}},
+    };
+    static const std::vector<uint16_t> kNone;
+    auto it = kChannels.find(widthMhz);
+    return it == kChannels.end() ? kNone : it->second;
+}
 
 RunSpec
 LoadRunSpec(const std::string& path)
@@ -761,25 +992,14 @@ LoadRunSpec(const std::string& path)
         ReadScene(r, scene, "scene", spec);
     }
 
-    spec.uav = r.Point3(doc["uav"], "uav");
-    if (spec.uav.z <= 0)
+    const json& radio = doc.contains("radio") ? doc["radio"] : json::object();
+    if (doc.contains("uav"))
     {
-        r.Fail("uav[2]", "the UAV's height must be > 0");
+        spec.uav = ReadUavPosition(r, doc["uav"], "uav", spec);
     }
-    if (!InVenue(spec, spec.uav))
-    {
-        r.Fail("uav", "the UAV lies outside the scene's venue (x " + Range(spec.venue[0]) + ", y " +
-                          Range(spec.venue[1]) + ", z " + Range(spec.venue[2]) + "); move it inside");
-    }
-    for (const auto& b : spec.buildings)
-    {
-        if (b.IsInside(spec.uav))
-        {
-            r.Fail("uav", "the UAV is inside building '" + b.GetId() + "'; move it outside or above the roof");
-        }
-    }
-
-    ReadRadio(r, doc.contains("radio") ? doc["radio"] : json::object(), spec);
+    // With "uavs", radio.channel_number is the channel of a lone UAV that names none.
+    ReadRadio(r, radio, spec,
+              !doc.contains("uavs") || (doc["uavs"].size() == 1 && !doc["uavs"][0].contains("channel")));
     CheckDerivedStreetWidth(r, spec, schema);
 
     const double maxRate = schema.Limit("packets_per_second_per_ue");
@@ -818,6 +1038,7 @@ LoadRunSpec(const std::string& path)
         r.Fail("duration_s", "must be greater than warmup_s (" + Num(spec.warmupS) +
                                  "): it is the total simulated time, warm-up included");
     }
+    ReadUavs(r, doc, radio, spec);
     CheckLoad(r, spec, schema);
     NS_LOG_INFO("read " << path << ": " << spec.buildings.size() << " buildings, " << spec.ues.size()
                         << " UEs");

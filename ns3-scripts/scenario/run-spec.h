@@ -35,6 +35,15 @@ struct UeSpec
     std::string id;
     Vector position;
     double demandMbps; //!< 0 when demands_mbps does not name it: it sends nothing
+    int uav{-1};       //!< the index of the UAV it associates with; -1 until "strongest" resolves it
+};
+
+/// One UAV: an access point on its own 5 GHz channel, with its own SSID.
+struct UavSpec
+{
+    Vector position;
+    uint16_t channelNumber{};      //!< of radio.channelWidthMhz
+    uint16_t centreFrequencyMhz{}; //!< of the channel, from ns-3's table
 };
 
 /// Radio settings: the spec's "radio" object, each unset one at its default in
@@ -77,7 +86,11 @@ struct RunSpec
     double venue[3][2];
     std::vector<BuildingPrism> buildings;
     std::vector<UeSpec> ues; //!< in the scene's order
-    Vector uav;
+    Vector uav; //!< the first UAV's position (the only one of a spec with "uav")
+    std::vector<UavSpec> uavs; //!< every UAV; one for a spec with "uav"
+    bool multiUav{};           //!< the spec gave "uavs": the result has uavs[] and each UE's uav
+    bool coChannel{};          //!< UAVs may share a channel
+    std::string association;   //!< "assigned" (uavs[k].ues) or "strongest" (received power)
     uint32_t run{}; //!< run, seed, durationS, warmupS: defaults in harness/run-schema.json
     uint32_t seed{};
     double durationS{};
@@ -94,6 +107,14 @@ struct RunSpec
  * \throws SpecError naming the file and field of the first problem found
  */
 RunSpec LoadRunSpec(const std::string& path);
+
+/**
+ * \brief The non-overlapping 5 GHz channels of a width, in the order UAVs get them
+ *        (as optimizer/channels.py): 160 MHz 50, 114; 80 MHz 42, 58, 106, 122, 138, 155.
+ * \param widthMhz 20, 40, 80 or 160
+ * \return the channel numbers (empty for another width)
+ */
+const std::vector<uint16_t>& NonOverlappingChannels(uint16_t widthMhz);
 
 } // namespace vtopa
 } // namespace ns3

@@ -1,10 +1,11 @@
 /*
  * SPDX-License-Identifier: GPL-2.0-only
  *
- * One VTOPA simulation run: a UAV as an 802.11ac access point receiving UDP
- * CBR uplink from every UE with a demand, each link LoS or NLoS by the
- * scene's buildings (ObstacleAwarePropagationLossModel), measured at the
- * UAV's sinks over the window [warm-up, duration] (TrafficLedger).
+ * One VTOPA simulation run: one UAV, or several (each on its own channel and
+ * SSID), as 802.11ac access points receiving UDP CBR uplink from every UE
+ * with a demand, each link LoS or NLoS by the scene's buildings
+ * (ObstacleAwarePropagationLossModel), measured at the UAVs' sinks over the
+ * window [warm-up, duration] (TrafficLedger).
  *
  *   vtopa-scenario --spec=SPEC.json --result=RESULT.json
  *
@@ -73,6 +74,9 @@ CountTxMcs(McsCounter* counter,
         counter->counts[mode.GetMcsValue()]++;
     }
 }
+
+/// A UE counts as served when it receives this share of its demand (harness/aggregate.py).
+const double kServedFraction = 0.1;
 
 /// Round to a fixed number of decimals so results print stably.
 double
@@ -246,6 +250,108 @@ MeasurementJson(const std::vector<const vtopa::UeCounters*>& ues, double offered
     };
 }
 
+/// The obstacle-aware loss model of every link, at the centre of one channel.
+Ptr<ObstacleAwarePropagationLossModel>
+MakeLossModel(const vtopa::RunSpec& spec, const vtopa::ItuParameters& itu, uint16_t centreMhz)
+{
+    const vtopa::RadioSpec& radio = spec.radio;
+    Ptr<ObstacleAwarePropagationLossModel> loss = CreateObject<ObstacleAwarePropagationLossModel>();
+    // The links' loss at the frequency the PHY really uses.
+    loss->SetAttribute("Frequency", DoubleValue(centreMhz * 1e6));
+    loss->SetAttribute("RooftopLevel", DoubleValue(itu.rooftopLevelM));
+    loss->SetAttribute("StreetsWidth", DoubleValue(itu.streetWidthM));
+    loss->SetAttribute("BuildingSeparation", DoubleValue(itu.buildingSeparationM));
+    loss->SetAttribute("StreetsOrientation", DoubleValue(itu.streetOrientationDeg));
+    loss->SetAttribute("BuildingsExtend", DoubleValue(itu.buildingsExtendM));
+    loss->SetAttribute("Environment", StringValue(radio.environment));
+    loss->SetAttribute("CitySize", StringValue(radio.citySize));
+    for (const auto& b : spec.buildings)
+    {
+        loss->AddBuilding(b);
+    }
+    return loss;
+}
+
+/// The PHY of a device on \p channelNumber, attached to \p channel.
+YansWifiPhyHelper
+MakePhy(const vtopa::RadioSpec& radio, Ptr<YansWifiChannel> channel, uint16_t channelNumber)
+{
+    // 802.11ac, e.g. channel 50 = 160 MHz at 5250 MHz (ChannelSettings: since
+    // ns-3.36 ChannelNumber/ChannelWidth alone are ignored).
+    YansWifiPhyHelper phy;
+    phy.SetChannel(channel);
+    std::string channelSettings = "{" + std::to_string(channelNumber) + ", " +
+                                  std::to_string(radio.channelWidthMhz) + ", BAND_5GHZ, 0}";
+    phy.Set("ChannelSettings", StringValue(channelSettings));
+    phy.Set("TxPowerStart", DoubleValue(radio.txPowerDbm));
+    phy.Set("TxPowerEnd", DoubleValue(radio.txPowerDbm));
+    phy.Set("TxGain", DoubleValue(radio.txGainDbi));
+    phy.Set("RxGain", DoubleValue(radio.rxGainDbi));
+    phy.Set("RxNoiseFigure", DoubleValue(radio.rxNoiseFigureDb));
+    return phy;
+}
+
+/// UAV \p k's SSID: "vtopa" for the first (as with one UAV), then "vtopa-1", ...
+Ssid
+UavSsid(std::size_t k)
+{
+    return Ssid(k == 0 ? std::string("vtopa") : "vtopa-" + std::to_string(k));
+}
+
+/// The UAV a UE receives strongest (the loss model of the UAV's channel; ties: the lowest index).
+std::size_t
+StrongestUav(const vtopa::RunSpec& spec,
+             const std::vector<Ptr<ObstacleAwarePropagationLossModel>>& uavLoss,
+             const NodeContainer& uavs,
+             Ptr<MobilityModel> ueMob)
+{
+    std::size_t best = 0;
+    double bestLoss = std::numeric_limits<double>::infinity();
+    for (std::size_t k = 0; k < spec.uavs.size(); ++k)
+    {
+        // Uplink: the UE transmits (as the link's loss below).
+        double l = uavLoss[k]->GetLoss(ueMob, uavs.Get(k)->GetObject<MobilityModel>());
+        if (l < bestLoss)
+        {
+            bestLoss = l;
+            best = k;
+        }
+    }
+    return best;
+}
+
+/// The UAV a STA is associated with at the end of the run (by BSSID), or null.
+json
+AssociatedUav(Ptr<NetDevice> staDevice, const NetDeviceContainer& uavDevices)
+{
+    Ptr<StaWifiMac> mac = DynamicCast<StaWifiMac>(DynamicCast<WifiNetDevice>(staDevice)->GetMac());
+    if (!mac || !mac->IsAssociated())
+    {
+        return nullptr;
+    }
+    Mac48Address bssid = mac->GetBssid(0);
+    for (std::size_t k = 0; k < uavDevices.GetN(); ++k)
+    {
+        if (Mac48Address::ConvertFrom(uavDevices.Get(k)->GetAddress()) == bssid)
+        {
+            return k;
+        }
+    }
+    return nullptr;
+}
+
+/// The PHY of a device as it really operates, read back from ns-3.
+json
+ChannelJson(Ptr<NetDevice> device)
+{
+    Ptr<WifiPhy> phy = DynamicCast<WifiNetDevice>(device)->GetPhy();
+    return {
+        {"channel_number", phy->GetChannelNumber()},
+        {"channel_width_mhz", phy->GetChannelWidth()},
+        {"frequency_mhz", phy->GetFrequency()},
+    };
+}
+
 json
 Run(const vtopa::RunSpec& spec)
 {
@@ -253,6 +359,7 @@ Run(const vtopa::RunSpec& spec)
     const vtopa::RadioSpec& radio = spec.radio;
     RngSeedManager::SetSeed(spec.seed);
     RngSeedManager::SetRun(spec.run);
+    const std::size_t nUavs = spec.uavs.size();
 
     std::vector<const vtopa::UeSpec*> active;
     std::vector<std::string> idle;
@@ -276,28 +383,30 @@ Run(const vtopa::RunSpec& spec)
     itu.streetOrientationDeg = radio.streetOrientationDeg.value_or(itu.streetOrientationDeg);
     itu.buildingsExtendM = radio.buildingsExtendM.value_or(itu.buildingsExtendM);
 
-    Ptr<ObstacleAwarePropagationLossModel> loss = CreateObject<ObstacleAwarePropagationLossModel>();
-    // The links' loss at the frequency the PHY really uses.
-    loss->SetAttribute("Frequency", DoubleValue(radio.centreFrequencyMhz * 1e6));
-    loss->SetAttribute("RooftopLevel", DoubleValue(itu.rooftopLevelM));
-    loss->SetAttribute("StreetsWidth", DoubleValue(itu.streetWidthM));
-    loss->SetAttribute("BuildingSeparation", DoubleValue(itu.buildingSeparationM));
-    loss->SetAttribute("StreetsOrientation", DoubleValue(itu.streetOrientationDeg));
-    loss->SetAttribute("BuildingsExtend", DoubleValue(itu.buildingsExtendM));
-    loss->SetAttribute("Environment", StringValue(radio.environment));
-    loss->SetAttribute("CitySize", StringValue(radio.citySize));
-    for (const auto& b : spec.buildings)
+    // One YansWifiChannel per channel number, its loss model at that channel's
+    // centre. ns-3.37's YansWifiChannel::Send delivers a frame only to PHYs on
+    // the sender's channel number (no adjacent-channel interference), so UAVs
+    // on different channels never hear each other; UAVs sharing a channel
+    // (co_channel) share its YansWifiChannel: their BSSs contend and collide.
+    std::map<uint16_t, Ptr<YansWifiChannel>> channels;
+    std::map<uint16_t, Ptr<ObstacleAwarePropagationLossModel>> losses;
+    std::vector<Ptr<ObstacleAwarePropagationLossModel>> uavLoss;
+    for (const auto& u : spec.uavs)
     {
-        loss->AddBuilding(b);
+        if (!channels.count(u.channelNumber))
+        {
+            losses[u.channelNumber] = MakeLossModel(spec, itu, u.centreFrequencyMhz);
+            Ptr<YansWifiChannel> channel = CreateObject<YansWifiChannel>();
+            channel->SetPropagationDelayModel(CreateObject<ConstantSpeedPropagationDelayModel>());
+            channel->SetPropagationLossModel(losses[u.channelNumber]);
+            channels[u.channelNumber] = channel;
+        }
+        uavLoss.push_back(losses[u.channelNumber]);
     }
 
-    Ptr<YansWifiChannel> channel = CreateObject<YansWifiChannel>();
-    channel->SetPropagationDelayModel(CreateObject<ConstantSpeedPropagationDelayModel>());
-    channel->SetPropagationLossModel(loss);
-
-    // Nodes: 0 = the UAV (AP), then one STA per UE with a demand.
+    // Nodes: 0 .. K-1 = the UAVs (APs), then one STA per UE with a demand.
     NodeContainer uav;
-    uav.Create(1);
+    uav.Create(nUavs);
     NodeContainer stas;
     stas.Create(active.size());
 
@@ -305,52 +414,88 @@ Run(const vtopa::RunSpec& spec)
     mobility.SetMobilityModel("ns3::ConstantPositionMobilityModel");
     mobility.Install(uav);
     mobility.Install(stas);
-    uav.Get(0)->GetObject<MobilityModel>()->SetPosition(spec.uav);
+    for (std::size_t k = 0; k < nUavs; ++k)
+    {
+        uav.Get(k)->GetObject<MobilityModel>()->SetPosition(spec.uavs[k].position);
+    }
     for (size_t i = 0; i < active.size(); ++i)
     {
         stas.Get(i)->GetObject<MobilityModel>()->SetPosition(active[i]->position);
     }
 
-    // 802.11ac, channel 50 = 160 MHz at 5250 MHz (ChannelSettings: since
-    // ns-3.36 ChannelNumber/ChannelWidth alone are ignored).
-    YansWifiPhyHelper phy;
-    phy.SetChannel(channel);
-    std::string channelSettings = "{" + std::to_string(radio.channelNumber) + ", " +
-                                  std::to_string(radio.channelWidthMhz) + ", BAND_5GHZ, 0}";
-    phy.Set("ChannelSettings", StringValue(channelSettings));
-    phy.Set("TxPowerStart", DoubleValue(radio.txPowerDbm));
-    phy.Set("TxPowerEnd", DoubleValue(radio.txPowerDbm));
-    phy.Set("TxGain", DoubleValue(radio.txGainDbi));
-    phy.Set("RxGain", DoubleValue(radio.rxGainDbi));
-    phy.Set("RxNoiseFigure", DoubleValue(radio.rxNoiseFigureDb));
+    // Each UE's UAV: the spec's assignment, or the strongest.
+    std::vector<std::size_t> ueUav(active.size());
+    for (size_t i = 0; i < active.size(); ++i)
+    {
+        ueUav[i] = active[i]->uav >= 0
+                       ? static_cast<std::size_t>(active[i]->uav)
+                       : StrongestUav(spec, uavLoss, uav, stas.Get(i)->GetObject<MobilityModel>());
+    }
 
     WifiHelper wifi;
     wifi.SetStandard(WIFI_STANDARD_80211ac);
     wifi.SetRemoteStationManager(radio.stationManager);
     wifi.ConfigHtOptions("ShortGuardIntervalSupported", BooleanValue(radio.guardIntervalNs == 400));
 
+    // The STAs of each UAV on its channel and SSID (UAV by UAV, in UE order);
+    // then the APs.
     WifiMacHelper mac;
-    Ssid ssid("vtopa");
-    mac.SetType("ns3::StaWifiMac", "Ssid", SsidValue(ssid), "ActiveProbing", BooleanValue(false));
-    NetDeviceContainer staDevices = wifi.Install(phy, mac, stas);
-    mac.SetType("ns3::ApWifiMac", "Ssid", SsidValue(ssid));
-    NetDeviceContainer uavDevice = wifi.Install(phy, mac, uav);
+    std::vector<Ptr<NetDevice>> staDevice(active.size());
+    for (std::size_t k = 0; k < nUavs; ++k)
+    {
+        NodeContainer group;
+        std::vector<std::size_t> members;
+        for (size_t i = 0; i < active.size(); ++i)
+        {
+            if (ueUav[i] == k)
+            {
+                group.Add(stas.Get(i));
+                members.push_back(i);
+            }
+        }
+        if (members.empty())
+        {
+            continue;
+        }
+        const uint16_t ch = spec.uavs[k].channelNumber;
+        YansWifiPhyHelper phy = MakePhy(radio, channels[ch], ch);
+        mac.SetType("ns3::StaWifiMac", "Ssid", SsidValue(UavSsid(k)), "ActiveProbing",
+                    BooleanValue(false));
+        NetDeviceContainer devices = wifi.Install(phy, mac, group);
+        for (std::size_t j = 0; j < members.size(); ++j)
+        {
+            staDevice[members[j]] = devices.Get(j);
+        }
+    }
+    NetDeviceContainer staDevices;
+    for (const auto& d : staDevice)
+    {
+        staDevices.Add(d);
+    }
+    NetDeviceContainer uavDevices;
+    for (std::size_t k = 0; k < nUavs; ++k)
+    {
+        const uint16_t ch = spec.uavs[k].channelNumber;
+        YansWifiPhyHelper phy = MakePhy(radio, channels[ch], ch);
+        mac.SetType("ns3::ApWifiMac", "Ssid", SsidValue(UavSsid(k)));
+        uavDevices.Add(wifi.Install(phy, mac, uav.Get(k)));
+    }
     int64_t stream = 1;
-    stream += wifi.AssignStreams(uavDevice, stream);
+    stream += wifi.AssignStreams(uavDevices, stream);
     stream += wifi.AssignStreams(staDevices, stream);
 
-    ConfigureMacQueues(uavDevice, radio.macQueueMaxPackets, radio.macQueueMaxDelayMs);
+    ConfigureMacQueues(uavDevices, radio.macQueueMaxPackets, radio.macQueueMaxDelayMs);
     ConfigureMacQueues(staDevices, radio.macQueueMaxPackets, radio.macQueueMaxDelayMs);
 
     InternetStackHelper internet;
     internet.Install(uav);
     internet.Install(stas);
-    InstallQueueDiscs(uavDevice, radio.tcQueueMaxPackets);
+    InstallQueueDiscs(uavDevices, radio.tcQueueMaxPackets);
     InstallQueueDiscs(staDevices, radio.tcQueueMaxPackets);
+    // One subnet: a UE's ARP requests reach only its own BSS, so it resolves its UAV alone.
     Ipv4AddressHelper addresses("10.1.0.0", "255.255.0.0");
-    Ipv4InterfaceContainer uavIf = addresses.Assign(uavDevice);
+    Ipv4InterfaceContainer uavIf = addresses.Assign(uavDevices);
     Ipv4InterfaceContainer staIf = addresses.Assign(staDevices);
-    Ipv4Address uavAddress = uavIf.GetAddress(0);
 
     // UDP CBR uplink: each UE sends packetSize-byte datagrams at its demand.
     Ptr<UniformRandomVariable> jitter = CreateObject<UniformRandomVariable>();
@@ -359,15 +504,15 @@ Run(const vtopa::RunSpec& spec)
     vtopa::TrafficLedger ledger(active.size(), Seconds(spec.warmupS), Seconds(spec.durationS));
     for (size_t i = 0; i < active.size(); ++i)
     {
-        // One sink (port) per UE, so that what it receives is that UE's.
+        // One sink (port) per UE, at its UAV, so that what it receives is that UE's.
         uint16_t port = static_cast<uint16_t>(9000 + i);
         PacketSinkHelper sink("ns3::UdpSocketFactory", InetSocketAddress(Ipv4Address::GetAny(), port));
-        ApplicationContainer sinkApp = sink.Install(uav.Get(0));
+        ApplicationContainer sinkApp = sink.Install(uav.Get(ueUav[i]));
         sinkApp.Start(Seconds(0.0));
         ConnectLedger(&ledger, i, staDevices.Get(i), sinkApp.Get(0));
 
         double interval = radio.packetSizeBytes * 8.0 / (active[i]->demandMbps * 1e6);
-        UdpClientHelper client(uavAddress, port);
+        UdpClientHelper client(uavIf.GetAddress(ueUav[i]), port);
         client.SetAttribute("MaxPackets", UintegerValue(std::numeric_limits<uint32_t>::max()));
         client.SetAttribute("Interval", TimeValue(Seconds(interval)));
         client.SetAttribute("PacketSize", UintegerValue(radio.packetSizeBytes));
@@ -395,8 +540,8 @@ Run(const vtopa::RunSpec& spec)
         std::chrono::duration<double>(std::chrono::steady_clock::now() - runStart).count();
     uint64_t events = Simulator::GetEventCount();
 
-    // The PHY as it really operates, read back from the device.
-    Ptr<WifiNetDevice> apDev = DynamicCast<WifiNetDevice>(uavDevice.Get(0));
+    // The PHY as it really operates, read back from the (first) UAV's device.
+    Ptr<WifiNetDevice> apDev = DynamicCast<WifiNetDevice>(uavDevices.Get(0));
     Ptr<WifiPhy> apPhy = apDev->GetPhy();
     const double widthMhz = apPhy->GetChannelWidth();
     const double noiseDbm = -174.0 + 10.0 * std::log10(widthMhz * 1e6) + radio.rxNoiseFigureDb;
@@ -414,15 +559,22 @@ Run(const vtopa::RunSpec& spec)
         {"noise_dbm", Round(noiseDbm, 4)},
         {"station_manager", radio.stationManager},
     };
-    json queuesJson = QueuesJson(active.empty() ? uavDevice.Get(0) : staDevices.Get(0));
+    json queuesJson = QueuesJson(active.empty() ? uavDevices.Get(0) : staDevices.Get(0));
 
     const double window = spec.durationS - spec.warmupS;
-    Ptr<MobilityModel> uavMob = uav.Get(0)->GetObject<MobilityModel>();
     json ues = json::array();
     std::vector<const vtopa::UeCounters*> all;
+    std::vector<std::vector<const vtopa::UeCounters*>> byUav(nUavs);
+    std::vector<double> offeredByUav(nUavs, 0.0);
+    std::vector<json> assignedIds(nUavs, json::array());
+    std::vector<json> associatedIds(nUavs, json::array());
+    std::vector<uint64_t> servedByUav(nUavs, 0);
     double totalOffered = 0.0;
     for (size_t i = 0; i < active.size(); ++i)
     {
+        const std::size_t k = ueUav[i];
+        Ptr<ObstacleAwarePropagationLossModel> loss = uavLoss[k];
+        Ptr<MobilityModel> uavMob = uav.Get(k)->GetObject<MobilityModel>();
         Ptr<MobilityModel> ueMob = stas.Get(i)->GetObject<MobilityModel>();
         // Uplink: the UE transmits (ns-3 passes the sender first; it matters for
         // ItuR1411NlosOverRooftop when the UAV is below the rooftop level).
@@ -445,18 +597,40 @@ Run(const vtopa::RunSpec& spec)
             {"los", loss->IsLineOfSight(uavMob, ueMob)},
             {"distance_m", Round(uavMob->GetDistanceFrom(ueMob), 4)},
         };
-        ue.update(MeasurementJson({&ledger.Get(i)}, active[i]->demandMbps, window));
+        json measurement = MeasurementJson({&ledger.Get(i)}, active[i]->demandMbps, window);
+        ue.update(measurement);
         ue.update(json{
             {"path_loss_db", Round(pathLoss, 4)},
             {"rx_power_dbm", Round(rxPower, 4)},
             {"snr_db", Round(rxPower - noiseDbm, 4)},
             {"mcs", mostUsedMcs >= 0 ? json(mostUsedMcs) : json(nullptr)},
         });
+        if (spec.multiUav)
+        {
+            json associated = AssociatedUav(staDevices.Get(i), uavDevices);
+            ue["assigned_uav"] = k;
+            ue["uav"] = associated;
+            assignedIds[k].push_back(active[i]->id);
+            if (!associated.is_null())
+            {
+                associatedIds[associated.get<std::size_t>()].push_back(active[i]->id);
+            }
+            const double got = measurement["throughput_mbps"].get<double>();
+            servedByUav[k] += got >= kServedFraction * active[i]->demandMbps * (1 - 1e-9) ? 1 : 0;
+        }
         ues.push_back(ue);
         all.push_back(&ledger.Get(i));
+        byUav[k].push_back(&ledger.Get(i));
+        offeredByUav[k] += active[i]->demandMbps;
         totalOffered += active[i]->demandMbps;
     }
 
+    uint64_t losDecisions = 0;
+    for (const auto& [ch, loss] : losses)
+    {
+        losDecisions += loss->GetDecisionCount();
+    }
+    Ptr<ObstacleAwarePropagationLossModel> firstLoss = uavLoss[0];
     json buildingsJson = json::array();
     for (const auto& b : spec.buildings)
     {
@@ -478,7 +652,7 @@ Run(const vtopa::RunSpec& spec)
          {{"model", "ns3::ObstacleAwarePropagationLossModel"},
           {"los_model", "ns3::ItuR1411LosPropagationLossModel"},
           {"nlos_model", "ns3::ItuR1411NlosOverRooftopPropagationLossModel"},
-          {"frequency_hz", loss->GetFrequency()},
+          {"frequency_hz", firstLoss->GetFrequency()},
           {"rooftop_level_m", Round(itu.rooftopLevelM)},
           {"street_width_m", Round(itu.streetWidthM)},
           {"building_separation_m", Round(itu.buildingSeparationM)},
@@ -497,9 +671,44 @@ Run(const vtopa::RunSpec& spec)
         {"ues", ues},
         {"idle_ues", idle},
         {"events", events},
-        {"los_decisions", loss->GetDecisionCount()},
+        {"los_decisions", losDecisions},
         {"simulation_seconds", Round(runSeconds, 3)},
     };
+    if (spec.multiUav)
+    {
+        json uavsJson = json::array();
+        for (std::size_t k = 0; k < nUavs; ++k)
+        {
+            const Vector& p = spec.uavs[k].position;
+            json u = {
+                {"index", k},
+                {"position", {p.x, p.y, p.z}},
+                {"ssid", UavSsid(k).PeekString()},
+            };
+            u.update(ChannelJson(uavDevices.Get(k)));
+            u.update(json{
+                {"propagation_frequency_hz", uavLoss[k]->GetFrequency()},
+                {"assigned_ues", assignedIds[k]},
+                {"associated_ues", associatedIds[k]},
+                {"served_ues", servedByUav[k]},
+                {"aggregate", MeasurementJson(byUav[k], offeredByUav[k], window)},
+            });
+            uavsJson.push_back(u);
+        }
+        result["uavs"] = uavsJson;
+        result["association"] = {
+            {"rule", spec.association},
+            {"co_channel", spec.coChannel},
+            {"assigned_uav",
+             spec.association == "strongest"
+                 ? "the UAV the UE receives strongest (the loss model of the UAV's channel; ties: "
+                   "the lowest index)"
+                 : "the UAV whose uavs[k].ues names the UE"},
+            {"uav", "the UAV ns-3's StaWifiMac is associated with at the end of the run (by "
+                    "BSSID), null if none"},
+            {"served", "received at least 10 % of its demand in the window"},
+        };
+    }
     Simulator::Destroy();
     result["wall_seconds"] = Round(
         std::chrono::duration<double>(std::chrono::steady_clock::now() - wallStart).count(), 3);
