@@ -291,8 +291,8 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     if report.summary is not None and not report.summary.empty:
         cols = ["workload", "position", "runs", "median_throughput_mbps", "median_delay_ms", "served_ues",
-                "jain_index", "los_ues", "ues"]
-        print("\n" + aggregate.to_markdown(report.summary[cols]))
+                "jain_index", "los_ues", "ues", "uavs"]
+        print("\n" + aggregate.to_markdown(report.summary[[c for c in cols if c in report.summary]]))
     if report.headline is not None and not report.headline.empty:
         print("largest median gains of each optimiser's position (reference) over the offsets, "
               "the paper's 'up to' numbers beside; served = UEs served by the reference / by the "

@@ -53,7 +53,7 @@ SERVICE_COLUMNS = ["demand_ues", "served_ues", "jain_index", "min_satisfaction"]
 RUN_COLUMNS = ["key", "scene", "workload", "load_scale", "radio", "position", "run", "uav_x", "uav_y",
                "uav_z", "throughput_mbps", "offered_mbps", *DELAY_FIELDS, "tx_packets", "rx_packets",
                "lost_packets", *DROP_FIELDS, *SERVICE_COLUMNS, "los_ues", "ues", "events",
-               "wall_seconds", "ns3_version"]
+               "wall_seconds", "ns3_version", "uavs"]
 
 
 def number(v: Any) -> float:
@@ -115,7 +115,9 @@ def run_rows(labelled: Iterable[tuple[Any, dict[str, Any]]]) -> tuple[pd.DataFra
                      **service_metrics(offered, thr),
                      "los_ues": sum(1 for u in result["ues"] if u["los"]), "ues": len(result["ues"]),
                      "events": result.get("events"), "wall_seconds": result.get("wall_seconds"),
-                     "ns3_version": result.get("ns3_version")})
+                     "ns3_version": result.get("ns3_version"),
+                     # a multi-UAV run: uav_x/y/z are its first UAV's
+                     "uavs": len(result.get("uavs") or [result["uav"]])})
         for ue, o, t in zip(result["ues"], offered, thr):
             x = t / o if o > 0 else float("nan")
             ues.append({**labels, "ue": ue["id"], "los": ue["los"], "distance_m": ue.get("distance_m"),
@@ -125,7 +127,9 @@ def run_rows(labelled: Iterable[tuple[Any, dict[str, Any]]]) -> tuple[pd.DataFra
                         "lost_packets": ue.get("lost_packets"),
                         **{f: number(ue.get(f)) for f in DROP_FIELDS},
                         "path_loss_db": ue.get("path_loss_db"), "snr_db": ue.get("snr_db"),
-                        "mcs": ue.get("mcs")})
+                        "mcs": ue.get("mcs"),
+                        # the UAV ns-3 associated the UE with (0 with one UAV; NaN: none)
+                        "uav": number(ue.get("uav", 0 if "uavs" not in result else None))})
     return pd.DataFrame(runs, columns=RUN_COLUMNS), pd.DataFrame(ues)
 
 
@@ -317,6 +321,8 @@ def summary_table(runs: pd.DataFrame) -> pd.DataFrame:
     runs = runs.assign(**{c: _column(runs, c) for c in
                           ["load_scale", "p50_delay_ms", "p95_delay_ms", "queue_drops", *SERVICE_COLUMNS]
                           if c not in runs})
+    if "uavs" not in runs:  # tables from before several UAVs: one each
+        runs = runs.assign(uavs=1)
     return (runs.groupby(["scene", "workload", "radio", "position"], sort=False)
             .agg(load_scale=("load_scale", "first"), runs=("run", "count"),
                  median_throughput_mbps=("throughput_mbps", "median"),
@@ -332,7 +338,7 @@ def summary_table(runs: pd.DataFrame) -> pd.DataFrame:
                  jain_index=("jain_index", "median"), jain_index_min=("jain_index", "min"),
                  jain_index_max=("jain_index", "max"),
                  min_satisfaction=("min_satisfaction", "median"),
-                 los_ues=("los_ues", "first"), ues=("ues", "first"))
+                 los_ues=("los_ues", "first"), ues=("ues", "first"), uavs=("uavs", "max"))
             .reset_index())
 
 

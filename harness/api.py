@@ -61,6 +61,8 @@ def _labels(spec: Mapping[str, Any], positions: Mapping[str, Mapping[str, list]]
     base = {"scene": meta.get("scene", "?"), "workload": meta.get("workload", "?"),
             "radio": int(meta.get("radio", 0))}
     group = positions.get(f"{base['scene']}/{base['workload']}/radio{base['radio']}", {})
+    if "uav" not in spec:  # several UAVs: the run is its own position's alone
+        return [dict(base, position=meta.get("position", "?"))]
     names = [name for name, xyz in group.items() if list(map(float, xyz)) == list(map(float, spec["uav"]))]
     return [dict(base, position=name) for name in (names or [meta.get("position", "?")])]
 

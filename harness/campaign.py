@@ -50,7 +50,8 @@ DEFAULT_CAMPAIGN: dict[str, Any] = {
     "description": "The paper's evaluation on the shipped Porto-like block, extended: use cases "
                    "A, B and C with VTOPA's position under the paper's model, VTOPA with the "
                    "airtime model (served-throughput), RLTOPA's, and 10 m left, right, front, "
-                   "back and up of each VTOPA position; case A also at 0.1-0.75 of its load.",
+                   "back and up of each VTOPA position; case A also at 0.1-0.75 of its load; case C "
+                   "also with several UAVs (the fewest that serve every UE).",
     "scenes": ["scenes/porto.json"],
     "cases": ["A", "B", "C"],
     "load_scales": {"A": [0.1, 0.25, 0.5, 0.75, 1.0]},
@@ -61,7 +62,10 @@ DEFAULT_CAMPAIGN: dict[str, Any] = {
                   *({"name": f"airtime-{d}", "from": "vtopa-airtime",
                      "offset": [10.0 * c for c in v]}
                     for d, v in (("left", (0, -1, 0)), ("right", (0, 1, 0)), ("front", (1, 0, 0)),
-                                 ("back", (-1, 0, 0)), ("up", (0, 0, 1))))],
+                                 ("back", (-1, 0, 0)), ("up", (0, 0, 1)))),
+                  # issue 11: in case C no single position serves UE4; the fewest UAVs that
+                  # serve every UE, each on its own channel
+                  {"name": "vtopa-multi", "method": "pso", "uavs": "auto", "workloads": ["C"]}],
     "offset_m": 10.0,
     "optimizer": {"method": "pso", "model": "paper", "objective": "paper", "seed": 0},
     "runs": 2,
@@ -77,6 +81,9 @@ KNOWN_FIELDS = {"format", "name", "description", "scenes", "cases", "mcs", "dema
                 "positions", "offset_m", "optimizer", "runs", "first_run", "seed", "duration_s",
                 "warmup_s", "radio", "timeout_s", "load_scales"}
 
+
+#: Most UAVs a multi-UAV position may ask for (optimizer.multi's --max-uavs default is lower).
+MAX_UAVS = 25
 
 #: Size limits (docs/limits.md): runs per position, and runs of a campaign in all.
 MAX_RUNS = 10000
@@ -104,6 +111,8 @@ class Position:
     options: tuple[tuple[str, Any], ...] = ()
     model: str | None = None       # a method position's own link model (default: optimizer.model)
     objective: str | None = None   # and objective (default: optimizer.objective)
+    uavs: int | str | None = None  # a method position's number of UAVs (K or "auto"; None: one)
+    workloads: tuple[str, ...] = ()  # the workloads it is simulated for (empty: all)
 
 
 @dataclass(frozen=True)
@@ -198,13 +207,19 @@ def _position(source: str, i: int, entry: Any, offset_m: float) -> Position:
         raise _fail(source, where, f"expected a name or an object, got {entry!r}")
     name = entry.get("name")
     _check_name(source, f"{where}.name", name)
-    keys = set(entry) - {"name"}
+    keys = set(entry) - {"name", "workloads"}
+    only = _position_workloads(source, f"{where}.workloads", entry.get("workloads"))
+    if only:
+        import dataclasses
+
+        return dataclasses.replace(_position(source, i, {k: v for k, v in entry.items() if k != "workloads"},
+                                             offset_m), workloads=only)
     if keys == {"at"}:
         at = entry["at"]
         if not isinstance(at, (list, tuple)) or len(at) != 3:
             raise _fail(source, f"{where}.at", "expected [x, y, z]")
         return Position(name, "at", at=tuple(_number(source, f"{where}.at", v) for v in at))
-    if "method" in keys and keys <= {"method", "options", "model", "objective"}:
+    if "method" in keys and keys <= {"method", "options", "model", "objective", "uavs"}:
         if entry["method"] not in METHODS:
             raise _fail(source, f"{where}.method", f"unknown method {entry['method']!r}; choose one of {', '.join(METHODS)}")
         for k, allowed in (("model", MODELS), ("objective", OBJECTIVES)):
@@ -216,9 +231,15 @@ def _position(source: str, i: int, entry: Any, offset_m: float) -> Position:
             raise _fail(source, f"{where}.options", "expected a mapping of method options, e.g. "
                         "{episodes: 400} for rltopa (see python -m optimizer --help)")
         _check_method_options(source, f"{where}.options", entry["method"], options)
+        uavs = entry.get("uavs")
+        if uavs is not None and uavs != "auto" and (isinstance(uavs, bool) or not isinstance(uavs, int)
+                                                    or not 1 <= uavs <= MAX_UAVS):
+            raise _fail(source, f"{where}.uavs", f"expected a number of UAVs in [1, {MAX_UAVS}] or 'auto' "
+                        f"(the fewest that serve every UE), got {uavs!r}")
         return Position(name, "method", method=entry["method"],
                         options=tuple(sorted((str(k), _freeze(v)) for k, v in options.items())),
-                        model=entry.get("model"), objective=entry.get("objective"))
+                        model=entry.get("model"), objective=entry.get("objective"),
+                        uavs=None if uavs == 1 else uavs)
     if keys <= {"from", "offset"} and "offset" in keys:
         off = entry["offset"]
         if not isinstance(off, (list, tuple)) or len(off) != 3:
@@ -228,6 +249,16 @@ def _position(source: str, i: int, entry: Any, offset_m: float) -> Position:
                         offset=tuple(_number(source, f"{where}.offset", v) for v in off))
     raise _fail(source, where, "expected exactly one of: at, method (with optional options), "
                 "or offset (with optional from)")
+
+
+def _position_workloads(source: str, where: str, given: Any) -> tuple[str, ...]:
+    """A position's ``workloads``: the names of the workloads it is simulated for."""
+    if given is None:
+        return ()
+    if not isinstance(given, (list, tuple)) or not given or not all(isinstance(w, str) for w in given):
+        raise _fail(source, where, f"expected a non-empty list of workload names (cases such as C), "
+                    f"got {given!r}")
+    return tuple(given)
 
 
 def _is_file(path: Path) -> bool:
@@ -408,10 +439,24 @@ def parse_campaign(data: Mapping[str, Any], source: str = "<campaign>", base_dir
     pnames = [p.name for p in positions]
     if len(set(pnames)) != len(pnames):
         raise _fail(source, "positions", f"duplicated position names: {pnames}")
+    for i, p in enumerate(positions):  # an offset is simulated where its base is, unless it says
+        base = next((b for b in positions if b.name == p.base), None) if p.kind == "offset" else None
+        if base is not None and base.workloads and not p.workloads:
+            import dataclasses
+
+            positions[i] = dataclasses.replace(p, workloads=base.workloads)
     for p in positions:
         if p.kind == "offset" and p.base not in pnames:
             raise _fail(source, "positions", f"position {p.name!r} is an offset from {p.base!r}, "
                         "which is not in the list (add it)")
+        unknown = [w for w in p.workloads if w not in names]
+        if unknown:
+            raise _fail(source, "positions", f"position {p.name!r}: workloads: unknown workload "
+                        f"{unknown[0]!r}; the campaign's are: {', '.join(names)}")
+        base = next((b for b in positions if b.name == p.base), None) if p.kind == "offset" else None
+        if base is not None and base.workloads and not set(p.workloads or names) <= set(base.workloads):
+            raise _fail(source, "positions", f"position {p.name!r} is an offset from {p.base!r}, which is "
+                        f"simulated only for {', '.join(base.workloads)}; give it the same workloads")
 
     opt = dict(DEFAULT_CAMPAIGN["optimizer"])
     given = d.get("optimizer", {}) or {}

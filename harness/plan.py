@@ -45,6 +45,9 @@ class Group:
     demands: dict[str, float]
     positions: dict[str, list[float]]
     placements: dict[str, dict[str, Any]] = field(default_factory=dict)
+    #: position -> its UAVs ({"position", "channel", "ues"}), for multi-UAV positions only;
+    #: positions[name] is then the first UAV's position
+    uavs: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
     predictions: dict[str, dict[str, Any]] = field(default_factory=dict)
     load_scale: float = 1.0
 
@@ -122,6 +125,8 @@ def _placement_key(pos: Position, opt: dict[str, Any]) -> str:
     """Placements are shared by positions with the same method, options, model and objective."""
     method = pos.method or opt["method"]
     key = method if not pos.options else f"{method}:{canonical(pos.options)}"
+    if pos.uavs is not None:
+        key += f"|uavs={pos.uavs}"
     for name in ("model", "objective"):
         value = getattr(pos, name)
         if value is not None and value != opt[name]:
@@ -129,13 +134,62 @@ def _placement_key(pos: Position, opt: dict[str, Any]) -> str:
     return key
 
 
-def _methods_needed(campaign: Campaign) -> dict[str, tuple[str, dict[str, Any], str, str]]:
-    """Placement key -> (method, options, model, objective) for every method position."""
+def applies(pos: Position, workload: Workload) -> bool:
+    """Is ``pos`` simulated for ``workload`` (its ``workloads``, a load-scaled one by its base name)?"""
+    if not pos.workloads:
+        return True
+    base = workload.name.rsplit("-x", 1)[0] if workload.scale != 1.0 else workload.name
+    return workload.name in pos.workloads or base in pos.workloads
+
+
+def _methods_needed(campaign: Campaign, workload: Workload
+                    ) -> dict[str, tuple[str, dict[str, Any], str, str, int | str]]:
+    """Placement key -> (method, options, model, objective, uavs) for every method position
+    of the workload."""
     opt = campaign.optimizer
     out = {_placement_key(p, opt): (p.method or opt["method"], dict(p.options),
-                                    p.model or opt["model"], p.objective or opt["objective"])
-           for p in campaign.positions if p.kind == "method"}
+                                    p.model or opt["model"], p.objective or opt["objective"],
+                                    p.uavs if p.uavs is not None else 1)
+           for p in campaign.positions if p.kind == "method" and applies(p, workload)}
     return dict(sorted(out.items()))
+
+
+def _uav_entries(placement: dict[str, Any], radio: dict[str, Any]) -> tuple[list[dict[str, Any]], bool]:
+    """The run spec's ``uavs`` of a multi-UAV placement, and whether they share channels.
+    Each UAV keeps the placement's channel when the run has the placement's channel
+    width, else gets the k-th channel of the run's width (optimizer/channels.py)."""
+    from optimizer.channels import ChannelError, assign_channels
+
+    plan = placement.get("channel_plan") or {}
+    co = bool(plan.get("co_channel"))
+    if len(placement["uavs"]) > 1 and "channel_number" in radio:
+        raise CampaignError("radio: channel_number: a multi-UAV position gives each UAV its own channel; "
+                            "drop channel_number from the radio variant (channel_width_mhz picks the plan)")
+    width = int(radio.get("channel_width_mhz", 160))
+    entries = [{"position": [float(v) for v in u["position"]], "channel": int(u["channel"]),
+                "ues": list(u["ues"])} for u in placement["uavs"]]
+    if plan.get("width_mhz") != width:
+        try:
+            chans = assign_channels(len(entries), width, co)
+        except ChannelError as exc:
+            raise CampaignError(f"radio channel_width_mhz {width}: {exc}") from None
+        for e, ch in zip(entries, chans):
+            e["channel"] = ch
+    return entries, co
+
+
+def _check_uavs(scene_obj, entries: list[dict[str, Any]], where: str) -> None:
+    """Every UAV of a multi-UAV position inside the venue and outside the buildings."""
+    from .runspec import SpecError, _check_uav
+
+    def fail(field: str, problem: str) -> SpecError:
+        return SpecError(f"{where}: {field}: {problem}")
+
+    for k, e in enumerate(entries):
+        try:
+            _check_uav(fail, scene_obj, e["position"], f"uavs[{k}].position")
+        except SpecError as exc:
+            raise CampaignError(f"{exc} (an offset moves every UAV of the position)") from None
 
 
 def _predictor(campaign: Campaign, scene_obj, radio: dict[str, Any],
@@ -154,6 +208,16 @@ def _predictor(campaign: Campaign, scene_obj, radio: dict[str, Any],
     except CalibrationError as exc:
         progress(f"predictions with the {opt['model']} model: {exc}")
         return opt["model"]
+
+
+def _where(group: Group, name: str, xyz: list[float], radio: dict[str, Any]) -> dict[str, Any]:
+    """The spec's UAV fields of a position: ``uav``, or ``uavs`` (and ``co_channel``)."""
+    if name not in group.uavs:
+        return {"uav": xyz}
+    plan = (group.predictions.get(name) or {}).get("channel_plan") or {}
+    entries = group.uavs[name]
+    co = len({e["channel"] for e in entries}) < len(entries) or bool(plan.get("co_channel"))
+    return {"uavs": entries, **({"co_channel": True} if co else {})}
 
 
 def make_plan(campaign: Campaign, sim_id: str,
@@ -183,7 +247,8 @@ def make_plan(campaign: Campaign, sim_id: str,
                 # one airtime model per scene and radio, with the campaign's window and
                 # queues: the placements' predicted delays are those of these runs
                 predictor = _predictor(campaign, scene_obj, radio, progress)
-                for key, (method, options, model, objective) in _methods_needed(campaign).items():
+                needed = _methods_needed(campaign, workload)
+                for key, (method, options, model, objective, uavs) in needed.items():
                     progress(f"optimising {scene_label} {workload.name} with {key}")
                     if model == "airtime" and not isinstance(predictor, str):
                         model = predictor
@@ -191,14 +256,20 @@ def make_plan(campaign: Campaign, sim_id: str,
                         placement = place(scene_obj, demands, method=method, model=model,
                                           objective=objective, seed=int(opt.get("seed", 0)),
                                           nlos_loss_db=float(opt.get("nlos_loss_db", 20.0)),
-                                          calibration=opt.get("calibration"), **options)
+                                          calibration=opt.get("calibration"), uavs=uavs, **options)
                     except ValueError as exc:
                         raise CampaignError(f"{campaign.source}: {scene_label} {workload.name}: "
                                             f"method {key}: {exc}") from exc
                     group.placements[key] = placement.to_dict()
                 for pos in campaign.positions:
+                    if not applies(pos, workload):
+                        continue
                     if pos.kind == "method":
-                        xyz = group.placements[_placement_key(pos, opt)]["position"]
+                        placement = group.placements[_placement_key(pos, opt)]
+                        xyz = placement["position"]
+                        if pos.uavs is not None:
+                            group.uavs[pos.name], _ = _uav_entries(placement, radio)
+                            group.predictions[pos.name] = placement
                     elif pos.kind == "at":
                         xyz = list(pos.at)
                     else:
@@ -207,8 +278,16 @@ def make_plan(campaign: Campaign, sim_id: str,
                             raise CampaignError(f"{campaign.source}: positions: {pos.name!r} is an offset "
                                                 f"from {pos.base!r}, which must come before it in the list")
                         xyz = [b + o for b, o in zip(base, pos.offset)]
+                        if pos.base in group.uavs:  # an offset moves every UAV of the position
+                            moved = [dict(e, position=[float(b + o) for b, o in zip(e["position"], pos.offset)])
+                                     for e in group.uavs[pos.base]]
+                            _check_uavs(scene_obj, moved, f"{campaign.source}: positions: {pos.name} "
+                                                          f"({scene_label} {workload.name})")
+                            group.uavs[pos.name] = moved
                     group.positions[pos.name] = [float(v) for v in xyz]
                 for name, xyz in group.positions.items():
+                    if name in group.uavs:  # the optimiser's own prediction, or none for an offset
+                        continue
                     try:
                         group.predictions[name] = evaluate_at(scene_obj, demands, xyz, model=predictor,
                                                               nlos_loss_db=float(opt.get("nlos_loss_db", 20.0))).to_dict()
@@ -220,7 +299,7 @@ def make_plan(campaign: Campaign, sim_id: str,
                         spec = {
                             "format": SPEC_FORMAT,
                             "scene": scene_dict,
-                            "uav": xyz,
+                            **_where(group, name, xyz, radio),
                             "demands_mbps": demands,
                             "run": run,
                             "seed": campaign.seed,

@@ -25,16 +25,20 @@ MARKERS = ["v", "D", "P", "X", "<", ">", "h", "d", "p"]
 HATCHES = ["..", "xx", "\\\\\\", "--", "++", "oo", "||", "**", "OO"]
 
 #: The methods' positions stand out from the offsets, as in the paper.
-LABELS = {"optimal": "VTOPA", "vtopa-airtime": "VTOPA, airtime model", "rltopa": "RLTOPA"}
+LABELS = {"optimal": "VTOPA", "vtopa-airtime": "VTOPA, airtime model", "rltopa": "RLTOPA",
+          "vtopa-multi": "VTOPA, several UAVs"}
 METHODS = {
     "optimal": {"color": "black", "linewidth": 2.4, "linestyle": "-", "marker": "o", "zorder": 5},
     "vtopa-airtime": {"color": "#009E73", "linewidth": 2.2, "linestyle": (0, (6, 2)), "marker": "s",
                       "zorder": 5},
     "rltopa": {"color": "#CC79A7", "linewidth": 2.0, "linestyle": "--", "marker": "^", "zorder": 4},
+    "vtopa-multi": {"color": "#0072B2", "linewidth": 2.2, "linestyle": (0, (2, 1)), "marker": "*",
+                    "zorder": 5},
 }
 METHOD_BARS = {"optimal": {"color": "0.15", "hatch": ""},
                "vtopa-airtime": {"color": "#009E73", "hatch": "\\\\"},
-               "rltopa": {"color": "#CC79A7", "hatch": "//"}}
+               "rltopa": {"color": "#CC79A7", "hatch": "//"},
+               "vtopa-multi": {"color": "#0072B2", "hatch": "++"}}
 #: LoS / NLoS everywhere: colour, marker and line style, so that both survive grey scale.
 LOS = {"color": "#1b7837", "marker": "o", "linestyle": "-"}
 NLOS = {"color": "#b2182b", "marker": "s", "linestyle": "--"}

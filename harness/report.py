@@ -582,6 +582,15 @@ def _index(c: StoredCampaign, views: dict[tuple[tuple[str, str, str], str], str]
     return _page(f"Campaign {c.name}", body, nav)
 
 
+def _uavs_of(spec: dict, result: dict | None) -> list[dict] | None:
+    """The UAVs (position, channel) of a multi-UAV run, from its result or its spec; None for one."""
+    if result is not None and result.get("uavs"):
+        return [{"position": u["position"], "channel": u.get("channel_number")} for u in result["uavs"]]
+    if spec.get("uavs"):
+        return [{"position": u["position"], "channel": u.get("channel")} for u in spec["uavs"]]
+    return None
+
+
 def _views(c: StoredCampaign) -> dict[tuple[tuple[str, str, str], str], tuple[str, str]]:
     """(case, position) -> (file name, SVG text) of its top view."""
     several = len({case[2] for case in c.cases}) > 1
@@ -593,14 +602,17 @@ def _views(c: StoredCampaign) -> dict[tuple[tuple[str, str, str], str], tuple[st
             scene = spec.get("scene")
             if not isinstance(scene, dict):
                 continue
+            uavs = _uavs_of(spec, result)
             if result is not None:
-                uav, ues = result["uav"], [{"id": u["id"], "position": u["position"], "los": u.get("los")}
-                                           for u in result["ues"]]
+                uav, ues = result["uav"], [{"id": u["id"], "position": u["position"], "los": u.get("los"),
+                                            "uav": u.get("uav")} for u in result["ues"]]
             else:
-                uav, ues = spec["uav"], [{"id": u["id"], "position": u["position"], "los": None}
-                                         for u in scene.get("ues", [])]
+                owner = {uid: k for k, u in enumerate(spec.get("uavs") or []) for uid in u.get("ues", [])}
+                uav = spec["uav"] if "uav" in spec else spec["uavs"][0]["position"]
+                ues = [{"id": u["id"], "position": u["position"], "los": None, "uav": owner.get(u["id"])}
+                       for u in scene.get("ues", [])]
             title = f"{_case_name(case, several)}: {LABELS.get(position, position)}"
-            out[(case, position)] = (_view_file(case, position), top_view_svg(scene, uav, ues, title))
+            out[(case, position)] = (_view_file(case, position), top_view_svg(scene, uav, ues, title, uavs))
     return out
 
 

@@ -280,7 +280,8 @@ def write_outputs(plan: Plan, store: ResultStore, out_dir: Path, report: Report)
     for g in plan.groups:
         name = f"{g.scene}-{g.workload}" + (f"-radio{g.radio}" if len({x.radio for x in plan.groups}) > 1 else "")
         write_json_atomic(out_dir / "placements" / f"{slug(name)}.json",
-                          {"positions": g.positions, "placements": g.placements, "predictions": g.predictions},
+                          {"positions": g.positions, "uavs": g.uavs, "placements": g.placements,
+                           "predictions": g.predictions},
                           root=out_dir)
 
 
@@ -361,6 +362,7 @@ def write_manifest(campaign: Campaign, plan: Plan | None, out_dir: Path, report:
         "ns3": _ns3_info(),
         "simulator_id": plan.simulator_id if plan else None,
         "optimiser": ({f"{g.scene}/{g.workload}/radio{g.radio}": {"positions": g.positions,
+                                                                  "uavs": g.uavs,
                                                                   "placements": g.placements}
                        for g in plan.groups} if plan else {}),
         "runs_total": report.runs_total,

@@ -282,17 +282,31 @@ def format_result(result: dict) -> str:
     """A short human-readable summary of a vtopa-result/1 document."""
     phy = result["phy"]
     uav = ", ".join(f"{v:g}" for v in result["uav"])
-    lines = [
-        f"UAV at ({uav})  run {result['run']}  ns-3 {result['ns3_version']}  "
-        f"{phy.get('standard', '802.11')} channel {phy['channel_number']}, "
-        f"{phy['channel_width_mhz']} MHz at {phy['frequency_mhz']} MHz, GI {phy['guard_interval_ns']} ns",
-        f"{'UE':<8} {'link':<5} {'dist m':>7} {'loss dB':>8} {'SNR dB':>7} {'MCS':>4} "
-        f"{'offered':>8} {'thrpt':>8} {'mean ms':>9} {'p95 ms':>9} {'lost':>7}",
-    ]
+    several = result.get("uavs")
+    if several:
+        lines = [f"{len(several)} UAVs  run {result['run']}  ns-3 {result['ns3_version']}  "
+                 f"{phy.get('standard', '802.11')}, GI {phy['guard_interval_ns']} ns, association "
+                 f"{result.get('association', {}).get('rule', '?')}"]
+        for u in several:
+            agg = u["aggregate"]
+            lines.append(f"  UAV {u['index']} at ({', '.join(f'{v:g}' for v in u['position'])})  "
+                         f"'{u['ssid']}' channel {u['channel_number']}, {u['channel_width_mhz']} MHz at "
+                         f"{u['frequency_mhz']} MHz: {len(u['associated_ues'])} of "
+                         f"{len(u['assigned_ues'])} UEs associated, {u['served_ues']} served, "
+                         f"{agg['throughput_mbps']:.1f} of {agg['offered_mbps']:.1f} Mbit/s")
+    else:
+        lines = [
+            f"UAV at ({uav})  run {result['run']}  ns-3 {result['ns3_version']}  "
+            f"{phy.get('standard', '802.11')} channel {phy['channel_number']}, "
+            f"{phy['channel_width_mhz']} MHz at {phy['frequency_mhz']} MHz, GI {phy['guard_interval_ns']} ns"]
+    lines.append(f"{'UE':<8} {'UAV ' if several else ''}{'link':<5} {'dist m':>7} {'loss dB':>8} "
+                 f"{'SNR dB':>7} {'MCS':>4} {'offered':>8} {'thrpt':>8} {'mean ms':>9} {'p95 ms':>9} "
+                 f"{'lost':>7}")
     for ue in result["ues"]:
         mcs = "-" if ue.get("mcs") is None else str(ue["mcs"])
+        at = (f"{'-' if ue.get('uav') is None else ue['uav']:>3} " if several else "")
         lines.append(
-            f"{ue['id']:<8} {'LoS' if ue['los'] else 'NLoS':<5} {ue.get('distance_m', float('nan')):7.1f} "
+            f"{ue['id']:<8} {at}{'LoS' if ue['los'] else 'NLoS':<5} {ue.get('distance_m', float('nan')):7.1f} "
             f"{ue['path_loss_db']:8.1f} {ue['snr_db']:7.1f} {mcs:>4} {ue['offered_mbps']:8.1f} "
             f"{ue['throughput_mbps']:8.1f} {_ms(ue.get('mean_delay_ms'), 9)} {_ms(ue.get('p95_delay_ms'), 9)} "
             f"{ue['lost_packets']:7d}"
