@@ -225,8 +225,11 @@ def _multi_view(scene: dict[str, Any], uavs: Sequence[dict[str, Any]], ues: Sequ
         out.append(shape + f'<text x="{_f(x + 6)}" y="{_f(y - 5)}">{escape(str(u["id"]))}</text>')
     for k, a in enumerate(uavs):
         x, y = px(a["position"][0]), py(a["position"][1])
+        right = x > px(scene["venue"]["x"][1]) - 50  # near the right edge: the label to the left
+        anchor = ' text-anchor="end"' if right else ""
         out.append(f'<polygon points="{_star(x, y, 9.0)}" fill="{colour(k)}" stroke="black" stroke-width="0.8"/>'
-                   f'<text x="{_f(x + 10)}" y="{_f(y + 12)}" font-weight="bold">UAV {k}</text>')
+                   f'<text x="{_f(x - 10 if right else x + 10)}" y="{_f(y + 14)}" font-weight="bold"'
+                   f'{anchor}>UAV {k}</text>')
     ly, lx = bottom + 46, MARGIN["left"]
     out.append(f'<line x1="{_f(lx)}" y1="{_f(ly)}" x2="{_f(lx + 24)}" y2="{_f(ly)}" stroke="#333" '
                f'stroke-width="1.4"/><circle cx="{_f(lx + 24)}" cy="{_f(ly)}" r="4" fill="#333" stroke="black" '

@@ -201,3 +201,15 @@ def test_more_uavs_than_channels_may_share_with_co_channel(tmp_path):
         u["channel"] = ch
     doc.pop("co_channel")
     check_spec(doc)
+
+
+def test_campaign_tables_carry_the_uavs_and_each_ues_uav(tmp_path):
+    from harness import aggregate
+    from harness.plan import PlannedRun
+
+    result = simulate(tmp_path, two_uavs())
+    planned = PlannedRun("k", {}, "split", "w", 0, "multi", 1)
+    runs, ues = aggregate.run_rows([(planned, result)])
+    assert runs["uavs"].tolist() == [2] and runs["served_ues"].tolist() == [4]
+    assert dict(zip(ues["ue"], ues["uav"])) == {"UE1": 0, "UE2": 0, "UE3": 1, "UE4": 1}
+    assert aggregate.summary_table(runs)["uavs"].tolist() == [2]
