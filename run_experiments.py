@@ -152,13 +152,26 @@ def resolve_campaign(args: argparse.Namespace, scene_override: Path | None = Non
 
 
 def _follow_cases(data: dict) -> None:
-    """A per-workload load sweep ({A: [...]}) follows the cases the command line keeps."""
+    """A per-workload load sweep ({A: [...]}), and a position simulated only for some
+    workloads (with the offsets from it), follow the cases the command line keeps."""
     if isinstance(data.get("load_scales"), dict):
         kept = {k: v for k, v in data["load_scales"].items() if k in (data.get("cases") or [])}
         if kept:
             data["load_scales"] = kept
         else:
             data.pop("load_scales")
+    if isinstance(data.get("positions"), list):
+        cases = set(data.get("cases") or [])
+        dropped: set = set()
+        kept_positions = []
+        for p in data["positions"]:
+            only = p.get("workloads") if isinstance(p, dict) else None
+            base = p.get("from") if isinstance(p, dict) else None
+            if (isinstance(only, list) and not cases & set(only)) or base in dropped:
+                dropped.add(p.get("name"))
+                continue
+            kept_positions.append(p)
+        data["positions"] = kept_positions
 
 
 def override_suffix(before, after) -> str:

@@ -1,6 +1,7 @@
-"""Benchmark of the multi-UAV placement: time for K = 1, 2, 3 and optimality vs every assignment.
+"""Benchmark of several UAVs: placement time for K = 1, 2, 3, optimality vs every assignment, ns-3 time per run.
 
-    ./vtopa bench multi_uav [--scenes 3] [--tiny 8] [-o bench/results/multi_uav.md]
+    ./vtopa bench multi_uav [--scenes 3] [--tiny 8] [--ns3-runs 2] [--ns3-duration 1.0]
+                            [--only-ns3] [-o bench/results/multi_uav.md]
 
 Porto (cases A and C, paper and airtime models) and random scenes of
 bench_optimizer.random_scene: the placement's CPU time, its cost (single-UAV
@@ -9,7 +10,11 @@ searches, positions and assignments scored) and what it reaches, for K = 1, 2,
 ``co_channel=True`` (timing only: interference is not modelled).  Then, on tiny
 random scenes, the search against the exhaustive reference (every partition of
 the UEs into at most 2 groups, each UAV placed by the exhaustive method).  One
-core (BLAS threads pinned to 1).  Not a test: nothing asserts.
+core (BLAS threads pinned to 1).  Last, the ns-3 wall time of one run against K
+(porto case C, each K's placement as a ``uavs`` run spec; K = 1 also as ``uav``;
+K = 3 co-channel at 160 MHz and on its own channels at 80 MHz), median over
+``--ns3-runs`` runs of ``--ns3-duration`` simulated seconds.  Not a test:
+nothing asserts.
 """
 
 from __future__ import annotations
@@ -148,18 +153,85 @@ def tiny_rows(n: int) -> list[str]:
     return rows
 
 
+def _ns3_spec(scene_path: Path, dem: dict, placement: dict, width: int, as_uav: bool,
+              duration: float, run: int) -> dict:
+    """The run spec of a placement: ``uav`` (K = 1 only) or ``uavs`` with the channels of ``width``."""
+    from optimizer.channels import CHANNELS, assign_channels
+
+    spec = {"format": "vtopa-run/1", "scene": str(scene_path), "demands_mbps": dem, "run": run,
+            "duration_s": duration, "warmup_s": min(0.5, duration / 2),
+            "radio": {"channel_width_mhz": width}}
+    if as_uav:
+        spec["uav"] = placement["position"]
+        spec["radio"]["channel_number"] = CHANNELS[width][0]
+        return spec
+    k = len(placement["uavs"])
+    co = k > len(CHANNELS[width])
+    spec["uavs"] = [{"position": u["position"], "channel": ch, "ues": u["ues"]}
+                    for u, ch in zip(placement["uavs"], assign_channels(k, width, co))]
+    if co:
+        spec["co_channel"] = True
+    return spec
+
+
+def ns3_rows(runs: int, duration: float) -> list[str]:
+    """The scenario program's wall time per run against K (porto case C), median over runs."""
+    import json
+    import tempfile
+
+    from harness.simulate import run_simulation
+
+    scene_path = SCENES_DIR / "porto.json"
+    scene = load_scene(scene_path)
+    dem = dict(load_cases(SCENES_DIR / "cases.json", scene)["C"].demands_mbps)
+    rows = ["| K | spec | width MHz | channels | wall s (median) | Simulator::Run s | events | "
+            "aggregate Mbit/s | served UEs (>= 10 %) | associated UEs |", "|" + "---|" * 10]
+    configs = [(1, 160, True), (1, 160, False), (2, 160, False), (3, 160, False), (3, 80, False)]
+    placements = {k: place_many(scene, dem, uavs=k, co_channel=k > 2).to_dict() for k in (1, 2, 3)}
+    with tempfile.TemporaryDirectory(prefix="bench-multi-ns3-") as tmp:
+        for k, width, as_uav in configs:
+            walls, sims, last = [], [], None
+            for run in range(1, runs + 1):
+                spec = _ns3_spec(scene_path, dem, placements[k], width, as_uav, duration, run)
+                path = Path(tmp) / f"k{k}-{width}-{int(as_uav)}-{run}.json"
+                path.write_text(json.dumps(spec))
+                t0 = time.perf_counter()
+                last = run_simulation(path, path.with_suffix(".result.json"))
+                walls.append(time.perf_counter() - t0)
+                sims.append(last["simulation_seconds"])
+            served = sum(1 for u in last["ues"] if u["throughput_mbps"] >= 0.1 * u["offered_mbps"])
+            chans = (str(last["phy"]["channel_number"]) if as_uav else
+                     ", ".join(str(u["channel_number"]) for u in last["uavs"]))
+            assoc = ("-" if as_uav else
+                     f"{sum(1 for u in last['ues'] if u.get('uav') is not None)}/{len(last['ues'])}")
+            rows.append(f"| {k} | {'uav' if as_uav else 'uavs'} | {width} | {chans} | "
+                        f"{float(np.median(walls)):.2f} | {float(np.median(sims)):.2f} | "
+                        f"{last['events']:,} | {last['aggregate']['throughput_mbps']:.1f} | "
+                        f"{served}/{len(last['ues'])} | {assoc} |")
+            print(rows[-1], flush=True)
+    return rows
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", type=int, default=3, help="random scenes (default 3)")
     ap.add_argument("--tiny", type=int, default=8,
                     help="tiny scenes for the optimality check (default 8)")
+    ap.add_argument("--ns3-runs", type=int, default=2,
+                    help="ns-3 runs per K for the simulator's time (default 2; 0: none)")
+    ap.add_argument("--ns3-duration", type=float, default=1.0,
+                    help="simulated seconds of each ns-3 run, 0.5 s of warm-up (default 1.0)")
+    ap.add_argument("--only-ns3", action="store_true", help="only the ns-3 part")
     ap.add_argument("-o", "--output", type=Path,
                     default=ROOT / "bench" / "results" / "multi_uav.md",
                     help="the Markdown report (default bench/results/multi_uav.md)")
     args = ap.parse_args(argv)
     cmd = "./vtopa bench multi_uav" + (
         f" --scenes {args.scenes}" if args.scenes != 3 else "") + (
-        f" --tiny {args.tiny}" if args.tiny != 8 else "")
+        f" --tiny {args.tiny}" if args.tiny != 8 else "") + (
+        f" --ns3-runs {args.ns3_runs}" if args.ns3_runs != 2 else "") + (
+        f" --ns3-duration {args.ns3_duration:g}" if args.ns3_duration != 1.0 else "") + (
+        " --only-ns3" if args.only_ns3 else "")
     out = ["# Multi-UAV placement benchmark\n", f"Command: `{cmd}`  ",
            f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores "
            f"(run on one: BLAS threads = 1), Python {platform.python_version()}, numpy "
@@ -170,15 +242,26 @@ def main(argv: list[str] | None = None) -> None:
            "`auto` stops at the first K that satisfies every UE (LoS and demand met; "
            "airtime: served).\n",
            "## Porto\n"]
-    out += porto_rows()
-    out.append(f"\n## {args.scenes} random scenes (bench_optimizer.random_scene, seed 2024)\n")
-    out += random_rows(args.scenes)
-    out.append(f"\n## Optimality against every assignment ({args.tiny} tiny scenes, K = 2)\n")
-    out.append("40 m x 40 m, 1-2 box buildings, 5 UEs with demands of MCS 0-9, paper model with "
-               "a -5 dBm transmitter (780 Mbit/s reach 8.6 m, 58.5 Mbit/s 85 m: often no K = 2 placement satisfies every UE). Reference: each of "
-               "the 16 partitions of the UEs into at most 2 groups, each group's UAV placed by "
-               "the exhaustive method; the columns compared are the joint key's additive ones.\n")
-    out += tiny_rows(args.tiny)
+    if not args.only_ns3:
+        out += porto_rows()
+        out.append(f"\n## {args.scenes} random scenes (bench_optimizer.random_scene, seed 2024)\n")
+        out += random_rows(args.scenes)
+        out.append(f"\n## Optimality against every assignment ({args.tiny} tiny scenes, K = 2)\n")
+        out.append("40 m x 40 m, 1-2 box buildings, 5 UEs with demands of MCS 0-9, paper model with "
+                   "a -5 dBm transmitter (780 Mbit/s reach 8.6 m, 58.5 Mbit/s 85 m: often no K = 2 placement satisfies every UE). Reference: each of "
+                   "the 16 partitions of the UEs into at most 2 groups, each group's UAV placed by "
+                   "the exhaustive method; the columns compared are the joint key's additive ones.\n")
+        out += tiny_rows(args.tiny)
+    if args.ns3_runs > 0:
+        out.append(f"\n## ns-3 time per run against K (porto case C, {args.ns3_duration:g} s simulated, "
+                   f"median of {args.ns3_runs} runs)\n")
+        out.append("Each K's placement (place_many, paper model, PSO seed 0) as a run spec: `uav` "
+                   "(K = 1, today's spec) or `uavs` (each UAV its own channel, its UEs assigned). "
+                   "K = 3 at 160 MHz shares channel 50 (co_channel: ns-3 simulates the "
+                   "interference), at 80 MHz each UAV has its own channel. Wall seconds of the "
+                   "whole run (process start to result), Simulator::Run's own, on the machine's "
+                   "other load; served and associated as ns-3 measured them.\n")
+        out += ns3_rows(args.ns3_runs, args.ns3_duration)
     text = "\n".join(out) + "\n"
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text(text)

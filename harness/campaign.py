@@ -439,6 +439,13 @@ def parse_campaign(data: Mapping[str, Any], source: str = "<campaign>", base_dir
     pnames = [p.name for p in positions]
     if len(set(pnames)) != len(pnames):
         raise _fail(source, "positions", f"duplicated position names: {pnames}")
+    if "positions" not in d:  # the default positions: those for workloads the campaign lacks go
+        dropped: set[str] = set()
+        for p in list(positions):
+            if (p.workloads and not set(p.workloads) & set(names)) or p.base in dropped:
+                dropped.add(p.name)
+                positions.remove(p)
+        pnames = [p.name for p in positions]
     for i, p in enumerate(positions):  # an offset is simulated where its base is, unless it says
         base = next((b for b in positions if b.name == p.base), None) if p.kind == "offset" else None
         if base is not None and base.workloads and not p.workloads:
