@@ -760,10 +760,12 @@ def test_the_run_schema_types_every_field_and_ranges_every_number():
             desc = SCHEMA["values"][level][name]
             if desc["type"] in ("number", "integer", "point3"):
                 assert "enum" in desc or ("max" in desc and ("min" in desc or "above" in desc)), name
-            if name in fields["optional"] and desc["type"] not in ("any", "object"):
+            one_of = {n for group in fields.get("one_of", []) for n in group}
+            if name in fields["optional"] and desc["type"] not in ("any", "object") and name not in one_of:
+                # a UAV's channel and UEs default by the other UAVs and the association
                 assert "default" in desc or name in ("frequency_hz", "rooftop_level_m", "street_width_m",
                                                      "building_separation_m", "street_orientation_deg",
-                                                     "buildings_extend_m"), f"{name}: no default"
+                                                     "buildings_extend_m", "channel", "ues"), f"{name}: no default"
         for desc in SCHEMA["values"][level].values():
             if desc["type"] == "map":
                 assert "max" in desc["values"]

@@ -1040,6 +1040,8 @@ LoadRunSpec(const std::string& path)
     }
     ReadUavs(r, doc, radio, spec);
     CheckLoad(r, spec, schema);
+    NS_LOG_INFO("read " << path << ": " << spec.uavs.size() << " UAV(s), association "
+                        << spec.association << (spec.coChannel ? ", co-channel allowed" : ""));
     NS_LOG_INFO("read " << path << ": " << spec.buildings.size() << " buildings, " << spec.ues.size()
                         << " UEs");
     return spec;

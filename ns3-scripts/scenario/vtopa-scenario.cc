@@ -430,6 +430,9 @@ Run(const vtopa::RunSpec& spec)
         ueUav[i] = active[i]->uav >= 0
                        ? static_cast<std::size_t>(active[i]->uav)
                        : StrongestUav(spec, uavLoss, uav, stas.Get(i)->GetObject<MobilityModel>());
+        NS_LOG_INFO(active[i]->id << " -> UAV " << ueUav[i] << " (channel "
+                                  << spec.uavs[ueUav[i]].channelNumber << ", " << spec.association
+                                  << ")");
     }
 
     WifiHelper wifi;
