@@ -240,9 +240,9 @@ def main(argv: list[str] | None = None) -> None:
            "machine's other jobs. Per-UAV method PSO (seed 0), objective paper. K = 3 runs "
            "with co_channel (160 MHz has two channels; timing only). K = 1 is place(); "
            "`auto` stops at the first K that satisfies every UE (LoS and demand met; "
-           "airtime: served).\n",
-           "## Porto\n"]
+           "airtime: served).\n"]
     if not args.only_ns3:
+        out.append("## Porto\n")
         out += porto_rows()
         out.append(f"\n## {args.scenes} random scenes (bench_optimizer.random_scene, seed 2024)\n")
         out += random_rows(args.scenes)
