@@ -136,7 +136,9 @@ def resolve_campaign(args: argparse.Namespace, scene_override: Path | None = Non
     if args.positions:
         data["positions"] = [p.strip() for p in args.positions.split(",") if p.strip()]
     _follow_cases(data)
-    _follow_cases(before)  # --from-images replaced the cases before the flags
+    # --from-images replaced the cases before the flags; the positions dropped with the
+    # cases are not a change of positions (no "pos-" suffix)
+    _follow_cases(before, data.get("cases") or [])
     try:
         campaign = parse_campaign(data, base.source, base.base_dir)
         if args.name is None:
@@ -151,9 +153,10 @@ def resolve_campaign(args: argparse.Namespace, scene_override: Path | None = Non
         raise
 
 
-def _follow_cases(data: dict) -> None:
+def _follow_cases(data: dict, cases: list | None = None) -> None:
     """A per-workload load sweep ({A: [...]}), and a position simulated only for some
-    workloads (with the offsets from it), follow the cases the command line keeps."""
+    workloads (with the offsets from it), follow the cases the command line keeps
+    (``cases``: those of another data, default its own)."""
     if isinstance(data.get("load_scales"), dict):
         kept = {k: v for k, v in data["load_scales"].items() if k in (data.get("cases") or [])}
         if kept:
@@ -161,7 +164,7 @@ def _follow_cases(data: dict) -> None:
         else:
             data.pop("load_scales")
     if isinstance(data.get("positions"), list):
-        cases = set(data.get("cases") or [])
+        cases = set(data.get("cases") or [] if cases is None else cases)
         dropped: set = set()
         kept_positions = []
         for p in data["positions"]:

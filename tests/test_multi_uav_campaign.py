@@ -119,3 +119,18 @@ def test_the_top_view_draws_every_uav_its_channel_and_its_ues():
     assert svg == top_view_svg(SCENE, uavs[0]["position"], ues, "two UAVs", uavs), "deterministic"
     one = top_view_svg(SCENE, uavs[0]["position"], ues[:1], "one UAV")
     assert "channel" not in one, "one UAV: today's view"
+
+
+@pytest.mark.parametrize("argv, multi, name", [
+    ([], True, "paper-porto"),
+    (["--cases", "C"], True, "paper-porto-cases-C"),
+    (["--cases", "A", "--quick"], False, "paper-porto-quick-cases-A"),
+    (["--mcs", "0,0,0,0,0,0,0,0"], False, "paper-porto-mcs-00000000"),
+])
+def test_the_command_line_keeps_vtopa_multi_with_case_c_only(argv, multi, name):
+    """Dropping case C drops its multi-UAV position, and that is not a change of positions."""
+    from run_experiments import parse_args, resolve_campaign
+
+    c = resolve_campaign(parse_args(argv))
+    assert ("vtopa-multi" in [p.name for p in c.positions]) is multi
+    assert c.name == name
