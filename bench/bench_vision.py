@@ -228,11 +228,12 @@ def plot(groups: dict, path: Path) -> None:
     axes[1].axhline(0.99, color="k", lw=0.8, ls="--")
     axes[0].set_ylabel("LoS agreement, worst scene (%)")
     axes[1].set_ylabel("placement regret ratio, worst scene")
-    axes[0].set_ylim(80, 100.5)
+    lows = [g.get("los_agreement_min", 1.0) for g in groups.values()]
+    axes[0].set_ylim(max(0.0, np.floor(min(lows) * 20) * 5 - 5), 100.5)
     axes[1].set_ylim(0, 1.05)
     for ax in axes:
         ax.set_xticks(x, families, rotation=20)
-        ax.legend(fontsize=8, loc="lower left")
+        ax.legend(fontsize=8, loc="lower left", framealpha=0.9)
     fig.suptitle("Vision end to end, per scene family and renderer (dashed: the target)")
     fig.tight_layout()
     tmp = path.with_suffix(".tmp.png")
