@@ -254,3 +254,33 @@ def _check_load(fail, demands: Mapping[str, float], radio: Mapping[str, Any], du
         raise fail("radio.tc_queue_max_packets", f"the sending UEs' queues can hold {held:g} bytes "
                    f"((tc_queue_max_packets + mac_queue_max_packets) x packet_size_bytes x sending UEs), more "
                    f"than {MAX_QUEUED_BYTES:g}; lower the queue sizes or the packet size (docs/limits.md)")
+
+
+def spec_from_placement(scene_doc: Mapping[str, Any], placement: Mapping[str, Any],
+                        demands_mbps: Mapping[str, float], duration_s: float = 10.0,
+                        warmup_s: float = 1.0, channel_width_mhz: int | None = None,
+                        run: int = 1, seed: int = 1) -> dict[str, Any]:
+    """A run spec (vtopa-run/1) that simulates a placement (vtopa-placement/1): its
+    UAV, or its UAVs with their channels and UEs, the scene inline, the demands.
+    Checked as ``./vtopa simulate`` would check it, so a spec written is a spec
+    that runs."""
+    spec: dict[str, Any] = {"format": SPEC_FORMAT, "scene": dict(scene_doc)}
+    uavs = placement.get("uavs") or []
+    if len(uavs) > 1:
+        spec["uavs"] = [{"position": [float(v) for v in u["position"]], "channel": int(u["channel"]),
+                         "ues": list(u["ues"])} for u in uavs]
+        if (placement.get("channel_plan") or {}).get("co_channel"):
+            spec["co_channel"] = True
+    else:
+        spec["uav"] = [float(v) for v in placement["position"]]
+    spec.update({"demands_mbps": {str(k): float(v) for k, v in demands_mbps.items()},
+                 "run": int(run), "seed": int(seed), "duration_s": float(duration_s),
+                 "warmup_s": float(warmup_s)})
+    if channel_width_mhz is not None and int(channel_width_mhz) != 160:
+        spec["radio"] = {"channel_width_mhz": int(channel_width_mhz)}
+        if "uav" in spec and uavs and "channel" in uavs[0]:
+            spec["radio"]["channel_number"] = int(uavs[0]["channel"])
+    spec["metadata"] = {"from": "./vtopa optimize --spec-out", "method": placement.get("method"),
+                        "model": (placement.get("model") or {}).get("name"),
+                        "objective": placement.get("objective")}
+    return check_spec(spec, "--spec-out")

@@ -9,6 +9,7 @@ import os
 import sys
 from pathlib import Path
 
+from harness.campaign import CampaignError
 from scenes import SceneError, cases_path_for, load_cases, load_scene
 
 from . import mcs
@@ -67,6 +68,14 @@ def _parser() -> argparse.ArgumentParser:
                                               "--method rltopa also the training curve, "
                                               "as <name>-training.png")
     ap.add_argument("--json", action="store_true", help="print vtopa-placement/1 JSON")
+    sim = ap.add_argument_group("simulating the answer")
+    sim.add_argument("--spec-out", type=Path, default=None, metavar="FILE",
+                     help="also write a run spec (vtopa-run/1) of the placement, its UAV or "
+                          "UAVs with their channels and UEs, for ./vtopa simulate FILE")
+    sim.add_argument("--duration", type=bounded(float, 0.001, 3600.0), default=10.0,
+                     help="with --spec-out: simulated seconds, warm-up included (default 10)")
+    sim.add_argument("--warmup", type=bounded(float, 0.0, 3600.0), default=1.0,
+                     help="with --spec-out: warm-up seconds (default 1)")
     mu = ap.add_argument_group("several UAVs (docs/optimizer.md, 'Several UAVs')")
     mu.add_argument("--uavs", default=None, metavar="K|auto",
                     help="place K UAVs, each on its own channel, or 'auto': the fewest (up to "
@@ -266,6 +275,21 @@ def _demands(args: argparse.Namespace, scene) -> dict[str, float]:
     return cases[args.case].demands_mbps
 
 
+def _write_spec(args: argparse.Namespace, demands: dict[str, float], placement: dict) -> None:
+    """--spec-out: the placement as a run spec, checked, written atomically."""
+    from harness.runspec import spec_from_placement
+    from harness.store import write_json_atomic  # StoreError is a CampaignError
+    from scenes.jsonfile import read_json
+
+    if args.duration <= args.warmup:
+        raise ValueError(f"--duration {args.duration:g} must be greater than --warmup {args.warmup:g}")
+    scene_doc = read_json(args.scene, "scene", SceneError)
+    spec = spec_from_placement(scene_doc, placement, demands, args.duration, args.warmup,
+                               args.channel_width)
+    write_json_atomic(args.spec_out, spec)
+    print(f"run spec: {args.spec_out} (./vtopa simulate {args.spec_out})", file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
@@ -298,8 +322,14 @@ def main(argv: list[str] | None = None) -> int:
         result.extra["case"] = args.case
     if result.extra.get("channel_plan", {}).get("co_channel"):
         print("warning: --co-channel: UAVs share channels "
-              f"{result.extra['channel_plan']['channels']}; co-channel interference is neither "
-              "modelled here nor simulated by ns-3 yet", file=sys.stderr)
+              f"{result.extra['channel_plan']['channels']}; the optimiser does not model their "
+              "interference (ns-3 simulates it: --spec-out, then ./vtopa simulate)", file=sys.stderr)
+    if args.spec_out is not None:
+        try:
+            _write_spec(args, demands, result.to_dict())
+        except (SceneError, ValueError, OSError, CampaignError) as exc:
+            print(f"error: --spec-out {args.spec_out}: {exc}", file=sys.stderr)
+            return 2
     if args.plot is not None:
         from .plotting import plot_placement
         plot_placement(scene, result, args.plot)
