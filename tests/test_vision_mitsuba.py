@@ -21,7 +21,7 @@ from vision.views import read_views  # noqa: E402
 def sets(tmp_path_factory):
     base = tmp_path_factory.mktemp("mitsuba")
     opt = RenderOptions(seed=4, trees=1)
-    render_scene_mitsuba(small_scene(), base / "mitsuba", opt, spp=4)
+    render_scene_mitsuba(small_scene(), base / "mitsuba", opt, spp=2)
     render_scene(small_scene(), base / "raster", opt)
     return base
 
