@@ -29,9 +29,14 @@ DEMAND_MBPS = 20.0
 
 def _scene(doc: Mapping | str):
     """The scene as the optimiser loads it; its errors as VisionError (file, field, fix)."""
-    from scenes import SceneError, load_scene
-
     from .errors import VisionError
+    try:
+        from scenes import SceneError, load_scene
+    except ImportError:
+        raise VisionError(doc if isinstance(doc, str) else "<scene>",
+                          "the end-to-end score needs the project's scenes and optimizer "
+                          "packages", "run it from the project, or score with "
+                          "--no-end-to-end") from None
     try:
         return load_scene(doc)
     except SceneError as exc:
