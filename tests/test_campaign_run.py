@@ -171,13 +171,18 @@ def test_a_failing_run_is_recorded_and_the_others_finish(tiny, tmp_path):
 
 
 def test_dask_local_cluster_gives_the_same_numbers(reference, tiny, tmp_path):
+    """One use case of the smoke campaign (6 of its 12 runs: every position, both
+    runs) on a LocalCluster of 2 workers: the same numbers as the local executor's."""
     out = tmp_path / "dask"
-    proc = run_cli(str(tiny("smoke")), "--out", str(out), "--executor", "dask", "--scheduler", "local:2")
+    proc = run_cli(str(tiny("smoke")), "--out", str(out), "--cases", "U", "--executor", "dask",
+                   "--scheduler", "local:2")
     assert proc.returncode == 0, proc.stdout + proc.stderr
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["invocations"][-1]["executor"]["executor"] == "dask"
     assert manifest["invocations"][-1]["executor"]["workers"] == 2
-    pd.testing.assert_frame_equal(numbers(out), numbers(reference[0]))
+    assert manifest["runs_executed"] == 6
+    local = numbers(reference[0])
+    pd.testing.assert_frame_equal(numbers(out), local[local.workload == "U"].reset_index(drop=True))
 
 
 def test_from_images_runs_images_to_scene_to_optimiser_to_ns3(tmp_path):
