@@ -57,7 +57,7 @@ def cli_simulate(spec_path: Path, out: Path, *extra: str) -> subprocess.Complete
     """``python -m harness simulate`` as a user runs it."""
     return subprocess.run(
         [sys.executable, "-m", "harness", "simulate", str(spec_path), "-o", str(out), *extra],
-        capture_output=True, text=True, cwd=REPO,
+        capture_output=True, text=True, cwd=REPO, timeout=1800,  # a hang fails, never blocks CI
     )
 
 

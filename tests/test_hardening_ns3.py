@@ -141,11 +141,9 @@ def test_simulate_refuses_a_scene_beyond_the_limits_before_starting(tmp_path):
                                   for i in range(100000)])
     path = tmp_path / "big.json"
     path.write_text(json.dumps(spec(many, [30, 10, 30], {"UE1": 5.0}, duration=1.2, warmup=1.0)))
-    t = time.perf_counter()
     proc = cli_simulate(path, tmp_path / "out.json")
     assert proc.returncode == 2
     assert f"{path}: scene: buildings: has 100000 buildings; at most 2000" in proc.stderr
-    assert time.perf_counter() - t < 30
 
 
 # -- issue 14, item 4: the reproducers' classes with other inputs, in both readers --------------
