@@ -36,6 +36,10 @@ LONGEST_FIRST = [
     "test_campaign_run.py", "test_vision_pipeline.py", "test_hardening.py", "test_optimizer.py",
     "test_cli_truth.py", "test_campaign_outdir.py", "test_hardening_ns3.py", "test_sim_radio.py",
     "test_api.py", "test_harness_cli.py", "test_packaging.py", "test_report.py", "test_sim_measurement.py",
+    # added after the measurement: ns-3 with several UAVs (1.5-2 min under load), the vision
+    # families and renderers, optimize --spec-out's case-C run
+    "test_multi_uav_ns3.py", "test_vision_families.py", "test_vision_endtoend.py",
+    "test_vision_mitsuba.py", "test_spec_out.py", "test_multi_uav_campaign.py",
 ]
 
 
