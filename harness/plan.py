@@ -210,6 +210,30 @@ def _predictor(campaign: Campaign, scene_obj, radio: dict[str, Any],
         return opt["model"]
 
 
+def _predict_uavs(scene_obj, demands: dict[str, float], entries: list[dict[str, Any]], predictor,
+                  nlos_loss_db: float, plan: dict[str, Any] | None) -> dict[str, Any]:
+    """The prediction of a multi-UAV position: each UAV on its own channel is its own
+    cell, so each is predicted alone (the campaign's model, e.g. airtime) with its
+    assigned UEs, and the UEs' predictions are put together.  UAVs that share a
+    channel interfere, which no model here represents: then the optimiser's own
+    placement is kept (the prediction table shows which model made each row).
+    The cells use the model's frequency (channel 50's); the others differ by < 1 dB."""
+    from optimizer import evaluate_at
+
+    if len({e["channel"] for e in entries}) < len(entries):
+        return {}
+    ues, model = [], None
+    for k, e in enumerate(entries):
+        cell = evaluate_at(scene_obj, {u: demands[u] for u in e["ues"] if u in demands},
+                           e["position"], model=predictor, nlos_loss_db=nlos_loss_db).to_dict()
+        model = model or cell.get("model")
+        ues += [dict(u, uav=k) for u in cell["ues"] if u["id"] in e["ues"]]
+    return {"format": "vtopa-placement/1", "method": "at", "position": entries[0]["position"],
+            "uavs": entries, "model": model, "ues": ues,
+            "aggregate_mbps": round(sum(u["rate_mbps"] for u in ues), 6),
+            **({"channel_plan": plan} if plan else {})}
+
+
 def _where(group: Group, name: str, xyz: list[float], radio: dict[str, Any]) -> dict[str, Any]:
     """The spec's UAV fields of a position: ``uav``, or ``uavs`` (and ``co_channel``)."""
     if name not in group.uavs:
@@ -286,7 +310,17 @@ def make_plan(campaign: Campaign, sim_id: str,
                             group.uavs[pos.name] = moved
                     group.positions[pos.name] = [float(v) for v in xyz]
                 for name, xyz in group.positions.items():
-                    if name in group.uavs:  # the optimiser's own prediction, or none for an offset
+                    if name in group.uavs:  # every UAV's cell predicted alone, as one UAV is
+                        own = group.predictions.get(name) or {}
+                        try:
+                            cells = _predict_uavs(scene_obj, demands, group.uavs[name], predictor,
+                                                  float(opt.get("nlos_loss_db", 20.0)),
+                                                  own.get("channel_plan"))
+                        except ValueError as exc:
+                            raise CampaignError(f"{scene_path}: {workload.name}: position {name}: "
+                                                f"{exc}") from exc
+                        if cells:
+                            group.predictions[name] = cells
                         continue
                     try:
                         group.predictions[name] = evaluate_at(scene_obj, demands, xyz, model=predictor,

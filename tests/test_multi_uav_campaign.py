@@ -58,7 +58,21 @@ def test_a_multi_uav_position_runs_uavs_specs_and_its_offset_moves_every_uav(sce
         check_spec(doc)
     assert "uav" in by[("demands-1", "optimal")], "single-UAV positions keep today's spec"
     group = next(g for g in plan.groups if g.workload == "demands-1")
-    assert group.predictions["multi"]["multi_uav"]["uavs"] == 2, "the optimiser's own prediction"
+    # each UAV's cell predicted alone with the campaign's model, as a one-UAV position is
+    from optimizer import evaluate_at
+    model = group.predictions["optimal"]["model"]["name"]
+    for name, spec_doc in (("multi", multi), ("multi-down", up)):
+        pred = group.predictions[name]
+        assert pred["model"]["name"] == model
+        assert sorted(u["id"] for u in pred["ues"]) == ["UE1", "UE2", "UE3", "UE4"]
+        total = 0.0
+        for k, u in enumerate(spec_doc["uavs"]):
+            cell = evaluate_at(SCENE | {"venue": {"x": [0, 100], "y": [0, 100], "z": [0, 40]}},
+                               {ue: 20.0 for ue in u["ues"]}, u["position"], model=model)
+            total += cell.aggregate_mbps
+            assert {p["id"] for p in pred["ues"] if p["uav"] == k} == set(u["ues"])
+        assert pred["aggregate_mbps"] == pytest.approx(total, rel=1e-6)
+    assert group.predictions["multi"]["channel_plan"]["channels"] == [50, 114]
 
 
 def test_an_offset_that_puts_a_uav_out_of_the_venue_is_named(scene_file):
