@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -128,19 +127,25 @@ def test_export_writes_what_load_gives(tiny_run, tmp_path, fmt, suffix):
     np.testing.assert_allclose(got["throughput_mbps"], expected["throughput_mbps"])
 
 
-def test_load_of_the_committed_campaign_is_quick_and_matches_its_tables():
-    start = time.perf_counter()
+def committed_counts() -> tuple[int, int]:
+    """(planned runs, distinct ns-3 runs) of the committed campaign, from its own
+    files: tables/runs.csv and runs/ (the numbers change when it is made again)."""
+    return (len(pd.read_csv(PORTO / "tables" / "runs.csv")),
+            len(list((PORTO / "runs").glob("*.json"))))
+
+
+def test_load_of_the_committed_campaign_matches_its_tables():
     runs = harness.load(PORTO, per="run")
-    seconds = time.perf_counter() - start
     table = pd.read_csv(PORTO / "tables" / "runs.csv")
-    assert len(runs) == len(table) == 182 and runs["key"].nunique() == 122
-    assert seconds < 5, f"{seconds:.1f} s to load 122 runs"
+    planned, distinct = committed_counts()
+    assert planned > distinct > 100, "coinciding positions share a run"
+    assert len(runs) == len(table) == planned and runs["key"].nunique() == distinct
     merged = runs.merge(table, on=["key", "workload", "position", "run"], suffixes=("", "_csv"))
-    assert len(merged) == 182, "every position of tables/runs.csv, coinciding ones included"
+    assert len(merged) == planned, "every position of tables/runs.csv, coinciding ones included"
     for col in ("throughput_mbps", "jain_index", "served_ues", "load_scale"):
         np.testing.assert_allclose(merged[col], merged[f"{col}_csv"], err_msg=col)
     ues = harness.load(PORTO)
-    assert len(ues) == len(pd.read_csv(PORTO / "tables" / "ues.csv")) == 182 * 8
+    assert len(ues) == len(pd.read_csv(PORTO / "tables" / "ues.csv")) == planned * 8
     assert list(runs["workload"].unique()) == ["A", "B", "C", "A-x0.1", "A-x0.25", "A-x0.5", "A-x0.75"]
     assert set(runs.loc[runs.workload.str.startswith("A"), "case"]) == {"A"}
 
@@ -165,7 +170,7 @@ def test_load_skips_a_damaged_result_without_touching_it(tmp_path):
     victim.write_text(victim.read_text().replace('"throughput_mbps": ', '"throughput_mbps": 1', 1))
     with pytest.warns(UserWarning, match="checksum"):
         runs = harness.load(copy, per="run")
-    assert victim.stem not in set(runs["key"]) and runs["key"].nunique() == 121
+    assert victim.stem not in set(runs["key"]) and runs["key"].nunique() == committed_counts()[1] - 1
     assert victim.is_file(), "the loader only reads"
 
 

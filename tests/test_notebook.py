@@ -6,11 +6,13 @@ from __future__ import annotations
 import base64
 import os
 
+import pandas as pd
 import pytest
 
 from simkit import REPO
 
 NOTEBOOK = REPO / "examples" / "load-results.ipynb"
+PORTO_TABLES = REPO / "results" / "paper-porto" / "tables"
 
 
 def test_the_example_notebook_loads_the_results_and_draws_a_figure(monkeypatch):
@@ -25,7 +27,10 @@ def test_the_example_notebook_loads_the_results_and_draws_a_figure(monkeypatch):
     outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
     assert not [o for o in outputs if o.output_type == "error"]
     text = "".join(o.get("text", "") for o in outputs if o.output_type == "stream")
-    assert "182 runs (122 distinct ns-3 runs), 1456 rows" in text, text
+    planned = len(pd.read_csv(PORTO_TABLES / "runs.csv"))
+    distinct = len(list((PORTO_TABLES.parent / "runs").glob("*.json")))
+    ue_rows = len(pd.read_csv(PORTO_TABLES / "ues.csv"))
+    assert f"{planned} runs ({distinct} distinct ns-3 runs), {ue_rows} rows" in text, text
     images = [o["data"]["image/png"] for o in outputs if "image/png" in o.get("data", {})]
     assert len(images) == 1 and len(base64.b64decode(images[0])) > 10_000, "the figure is drawn"
     tables = [o["data"]["text/html"] for o in outputs if "text/html" in o.get("data", {})]
