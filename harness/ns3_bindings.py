@@ -13,7 +13,7 @@ from pathlib import Path
 from types import ModuleType
 
 from .ns3_install import installed_prefix
-from .project_build import SCRIPTS_SOURCE, models_library
+from .project_build import SCRIPTS_SOURCE, models_library, scenario_library
 
 #: Where ns' loader looks for the system libraries that ns-3 links to.  It
 #: globs every directory of PATH and LD_LIBRARY_PATH recursively, so both are
@@ -61,4 +61,31 @@ def load_vtopa_models() -> ModuleType:
     cppyy.add_include_path(str(SCRIPTS_SOURCE / "model"))
     cppyy.load_library(str(library))
     cppyy.include("obstacle-aware-propagation-loss-model.h")
+    return ns
+
+
+@functools.lru_cache(maxsize=None)
+def load_vtopa_scenario() -> ModuleType:
+    """``ns`` with the project's scenario library (``ns.vtopa.ScenarioNetwork``, the
+    network vtopa-scenario simulates) loaded from build/ns3-scripts: the
+    co-simulation builds and steps it in this process."""
+    ns = load_vtopa_models()
+    import cppyy  # noqa: PLC0415
+
+    library = scenario_library()
+    if not library.is_file():
+        raise RuntimeError(f"{library} is missing: run ./setup.sh")
+    cppyy.add_include_path(str(SCRIPTS_SOURCE / "scenario"))
+    cppyy.load_library(str(library))
+    cppyy.include("scenario-network.h")
+    # ns-3's CreateObject<T> as a plain function: cppyy cannot instantiate it from Python.
+    cppyy.cppdef("""
+        namespace vtopa_cosim {
+        ns3::Ptr<ns3::vtopa::ScenarioNetwork> NewScenarioNetwork(bool mobile) {
+            ns3::Ptr<ns3::vtopa::ScenarioNetwork> net = ns3::CreateObject<ns3::vtopa::ScenarioNetwork>();
+            net->SetAttribute("MobileNodes", ns3::BooleanValue(mobile));
+            net->SetAttribute("AssignStackStreams", ns3::BooleanValue(true));
+            return net;
+        }
+        }""")
     return ns

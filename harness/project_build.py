@@ -19,6 +19,7 @@ SCRIPTS_SOURCE = REPO_ROOT / "ns3-scripts"
 SCRIPTS_BUILD = REPO_ROOT / "build" / "ns3-scripts"
 SCENARIO_NAME = "vtopa-scenario"
 MODELS_LIBRARY = "libvtopa-models.so"
+SCENARIO_LIBRARY = "libvtopa-scenario-core.so"
 
 
 def scenario_binary() -> Path:
@@ -29,6 +30,12 @@ def scenario_binary() -> Path:
 def models_library() -> Path:
     """Path of the shared library with the project's ns-3 models."""
     return SCRIPTS_BUILD / MODELS_LIBRARY
+
+
+def scenario_library() -> Path:
+    """Path of the shared library with the scenario (spec reader, network, ledger) that
+    the scenario program and the co-simulation both use."""
+    return SCRIPTS_BUILD / SCENARIO_LIBRARY
 
 
 def _configured_prefix() -> str | None:

@@ -42,17 +42,30 @@ file(READ "${VTOPA_RUN_SCHEMA}" VTOPA_RUN_SCHEMA_TEXT)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${VTOPA_SCENE_SCHEMA}" "${VTOPA_RUN_SCHEMA}")
 configure_file(scenario/input-schemas.h.in "${CMAKE_CURRENT_BINARY_DIR}/generated/input-schemas.h" @ONLY)
 
-add_executable(vtopa-scenario
-  scenario/vtopa-scenario.cc
+# The scenario itself (the spec reader, the network, the traffic ledger), as a
+# shared library: the scenario program runs it in one go, the co-simulation
+# (harness/cosim, through cppyy) loads it and steps it slot by slot.
+add_library(vtopa-scenario-core SHARED
+  scenario/scenario-network.cc
   scenario/run-spec.cc
   scenario/input-schema.cc
   scenario/itu-parameters.cc
   scenario/traffic-ledger.cc
 )
+target_include_directories(vtopa-scenario-core
+  PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/scenario
+  PRIVATE "${CMAKE_CURRENT_BINARY_DIR}/generated")
+target_link_libraries(vtopa-scenario-core
+  PUBLIC vtopa-models ns3::libwifi ns3::libinternet ns3::libapplications ns3::libtraffic-control
+  PRIVATE nlohmann_json::nlohmann_json
+)
+
+add_executable(vtopa-scenario
+  scenario/vtopa-scenario.cc
+)
 target_compile_definitions(vtopa-scenario PRIVATE VTOPA_NS3_VERSION="${ns3_VERSION}")
 target_include_directories(vtopa-scenario PRIVATE "${CMAKE_CURRENT_BINARY_DIR}/generated")
 target_link_libraries(vtopa-scenario PRIVATE
-  vtopa-models
-  ns3::libwifi ns3::libinternet ns3::libapplications ns3::libtraffic-control
+  vtopa-scenario-core
   nlohmann_json::nlohmann_json
 )
