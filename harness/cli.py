@@ -14,6 +14,7 @@ usage: vtopa COMMAND [ARGS]   (vtopa COMMAND --help for a command's options)
 
   run [CAMPAIGN] [--quick]    a campaign of ns-3 runs (run_experiments.py) -> results/<name>/
   simulate SPEC [-o RESULT]   one ns-3 run of a run spec
+  cosim SPEC -o DIR           co-simulation in time: moving UEs, a UAV that re-plans, ns-3 in the loop
   optimize SCENE ...          the VTOPA optimiser
   vision ...                  images -> scene
   calibrate [-o FILE]         measure the airtime model's constants on ns-3
@@ -26,7 +27,7 @@ the Python API: import harness; harness.load(DIR) (docs/api.md).
 """
 
 #: Commands that run the ns-3 scenario program.
-NEEDS_NS3 = {"run", "simulate", "calibrate"}
+NEEDS_NS3 = {"run", "simulate", "calibrate"}  # cosim checks itself: its model backend needs no ns-3
 
 
 def _run(argv: list[str]) -> int:
@@ -59,6 +60,7 @@ COMMANDS: dict[str, Callable[[list[str]], int]] = {
     "optimise": _module("optimizer.cli"),
     "vision": _module("vision.__main__"),
     "calibrate": _module("harness.calibrate"),
+    "cosim": _module("harness.cosim.cli"),
     "export": _module("harness.export"),
     "report": _module("harness.report"),
 }

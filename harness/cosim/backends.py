@@ -125,6 +125,8 @@ class Ns3Backend:
             raise CosimError(f"ns-3's stations {stations} are not the co-simulation's UEs {ue_ids}")
         self.n = len(stations)
         self.run_seconds = 0.0
+        #: ns-3's own UAV position at each slot's end (the mobility model, read back)
+        self.uav_readback: list[list[float]] = []
 
     def run_slot(self, segments: list[Segment], demands: np.ndarray) -> Measurement:
         net, V = self.net, self.Vector
@@ -144,6 +146,8 @@ class Ns3Backend:
             net.RunUntil(float(s.t1))
             self.run_seconds += time.perf_counter() - t
         stats = net.EndSlot()
+        p = net.GetUavPosition()
+        self.uav_readback.append([float(segments[-1].t1), float(p.x), float(p.y), float(p.z)])
         length = segments[-1].t1 - segments[0].t0
         thr = np.array([stats[i].rxBytes * 8.0 / length / 1e6 for i in range(self.n)])
         delay = np.array([stats[i].meanDelayMs if stats[i].meanDelayMs >= 0 else np.nan

@@ -137,7 +137,10 @@ def run_policy(cs: CosimSpec, policy: str, backend: str | None = None, workdir: 
         "controller_reset_s": reset_s, "simulation_s": sim.run_seconds, "wall_s": wall,
         "simulated_s": cs.duration_s, "slots": cs.n_slots, "slot_s": cs.slot_s,
     })
-    return {"rows": rows, "uav_track": track, "summary": summary}
+    result = {"rows": rows, "uav_track": track, "summary": summary}
+    if getattr(sim, "uav_readback", None) is not None:
+        result["uav_track_ns3"] = sim.uav_readback
+    return result
 
 
 def jain(x: np.ndarray) -> float:

@@ -126,43 +126,77 @@ class StaticPolicy(_Optimising):
 
 
 class ReplanPolicy(_Optimising):
-    """The optimiser every slot, on the current UE positions and demands; the UAV
-    turns to the new position only when, under the current state and the
-    optimiser's model, it beats the current target by more than
-    ``optimizer.replan_hysteresis`` (served-throughput: a UE more served, or as many
-    and that much more throughput; paper: that much more throughput;
-    proportional-fair: that much more geometric-mean throughput).  Without it the
-    UAV chases the optimiser's near-ties across the venue, and serves less while
-    it flies."""
+    """The optimiser every slot, on the current UE positions and demands, weighed
+    against the flight it costs.
+
+    Each slot three targets compete: the optimiser's new position, the current
+    target, and the best position within one slot's flight of the UAV (a 2 m
+    grid).  Each is scored by flying there from the UAV's position for
+    ``optimizer.replan_horizon_s`` (the UAV's position at every slot start on the
+    way, the current UEs and demands held, the optimiser's model and objective:
+    served-throughput sums served UE-slots then Mbit/s, paper sums Mbit/s,
+    proportional-fair sums log throughputs).  The UAV turns away from its
+    current target only for a gain above ``optimizer.replan_hysteresis``.
+    Without this it chases the optimiser's near-ties across the venue and serves
+    less while it flies (measured on the shipped example, docs/cosim.md)."""
 
     def reset(self, context: CosimContext) -> None:
+        from .flight import FlightPlanner
+
         super().reset(context)
         self.triangles = scene_triangles(context.scene)
+        self.planner = FlightPlanner(context.scene, context.uav_max_speed_mps)
         self.target: np.ndarray | None = None
 
-    def _better(self, new: np.ndarray, obs: Observation) -> bool:
-        on = obs.demands_mbps > 0
-        pr = predict(self.model, self.triangles, np.vstack([self.target, new]), obs.ue_positions[on],
-                     obs.demands_mbps[on])
-        h = float(self.ctx.optimizer["replan_hysteresis"])
-        served, rate = pr["served"].sum(axis=1), pr["rate"].sum(axis=1)
+    def _flown(self, start: np.ndarray, target: np.ndarray, slots: int) -> np.ndarray:
+        """(slots, 3): the UAV's position at each slot start flying from start to target."""
+        path, out, dt = self.planner.path(start, target), [], self.ctx.slot_s
+        for h in range(slots):
+            out.append(path[0])
+            _, path = self.planner.legs(path, h * dt, (h + 1) * dt)
+        return np.array(out)
+
+    def _local(self, obs: Observation, on: np.ndarray) -> np.ndarray:
+        """The best position (by this slot's score) within one slot's flight of the UAV."""
+        from optimizer.geometry import inside_buildings
+
+        r = self.ctx.uav_max_speed_mps * self.ctx.slot_s
+        ax = np.arange(-r, r + 1e-9, max(2.0, r / 5))
+        pts = np.stack(np.meshgrid(ax, ax, ax, indexing="ij"), -1).reshape(-1, 3) + obs.uav_position
+        pts = pts[np.linalg.norm(pts - obs.uav_position, axis=1) <= r + 1e-9]
+        pts = pts[np.all((pts >= self.planner.lo) & (pts <= self.planner.hi), axis=1) & (pts[:, 2] > 0)]
+        pts = pts[~inside_buildings(pts, self.ctx.scene)]
+        pts = np.vstack([obs.uav_position[None, :], pts])
+        return pts[int(np.argmax(self._value(pts, obs, on)))]
+
+    def _value(self, pts: np.ndarray, obs: Observation, on: np.ndarray) -> np.ndarray:
+        """A scalar per position, larger is better, ordering as the objective does."""
+        pr = predict(self.model, self.triangles, pts, obs.ue_positions[on], obs.demands_mbps[on])
+        rate = pr["rate"].sum(axis=1)
         objective = self.ctx.optimizer["objective"]
         if objective == "served-throughput":
-            return bool(served[1] > served[0] or (served[1] == served[0] and rate[1] > rate[0] * (1 + h)))
+            return pr["served"].sum(axis=1) * 1e6 + rate
         if objective == "proportional-fair":
             with np.errstate(divide="ignore"):
-                pf = np.log(pr["rate"]).mean(axis=1)
-            return bool(pf[1] > pf[0] + np.log1p(h) or (np.isfinite(pf[1]) and not np.isfinite(pf[0])))
-        return bool(rate[1] > rate[0] * (1 + h))
+                return np.log(np.maximum(pr["rate"], 1e-3)).sum(axis=1)
+        return rate
 
     def decide(self, obs: Observation) -> np.ndarray | None:
         new = self.plan(obs)
         if new is None:
             return None
-        if self.target is None or self._better(new, obs):
-            self.target = new
-            return new
-        return None
+        on = obs.demands_mbps > 0
+        slots = max(1, int(round(float(self.ctx.optimizer["replan_horizon_s"]) / self.ctx.slot_s)))
+        options = [new, self._local(obs, on)] + ([self.target] if self.target is not None else [])
+        values = [float(self._value(self._flown(obs.uav_position, c, slots), obs, on).sum()) for c in options]
+        best = int(np.argmax(values))
+        if self.target is not None:
+            h = float(self.ctx.optimizer["replan_hysteresis"])
+            keep = values[-1]
+            if values[best] <= keep + abs(keep) * h:
+                return None
+        self.target = np.asarray(options[best], float)
+        return self.target
 
 
 def predict(model: LinkModel, triangles: np.ndarray, points: np.ndarray, ue_pos: np.ndarray,
@@ -237,6 +271,18 @@ class OracleStaticPolicy:
 
     def decide(self, obs: Observation) -> np.ndarray | None:
         return self.position if obs.slot == 0 else None
+
+
+class Hold:
+    """A controller that never moves the UAV from its start (``controller.class``:
+    ``harness.cosim.policies:Hold``): a fixed position, e.g. to compare with one
+    ns-3 run of ``./vtopa simulate``; also the smallest example of the interface."""
+
+    def reset(self, context: CosimContext) -> None:
+        pass
+
+    def decide(self, observation: Observation) -> None:
+        return None
 
 
 def load_controller_class(ref: str, base: Path, label: str) -> type:
