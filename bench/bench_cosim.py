@@ -52,7 +52,7 @@ net.BuildFromFile(spec)
 n = net.GetNUes()
 pos = [net.GetUePosition(i) for i in range(n)]
 p0 = [(p.x, p.y, p.z) for p in pos]
-u = net.GetUavPosition(); uav = (u.x, u.y, u.z)
+u = net.GetUavPosition(0); uav = (u.x, u.y, u.z)
 dem = [net.GetDemand(i) for i in range(n)]
 net.RunUntil(0.0)     # initialise before timing
 c, w = time.process_time(), time.perf_counter()
@@ -60,7 +60,7 @@ if mode == "once":
     net.RunUntil(duration)
 else:
     for k in range(int(duration)):
-        net.SetUavMotion(V(*uav), V(0, 0, 0))
+        net.SetUavMotion(0, V(*uav), V(0, 0, 0))
         for i in range(n):
             if mode == "moving":
                 # walk east-west along x, 1.5 m/s, turning every slot (stays within +-1.5 m)

@@ -135,7 +135,7 @@ class Ns3Backend:
         los = np.zeros(self.n, bool)
         snr = np.zeros(self.n)
         for k, s in enumerate(segments):
-            net.SetUavMotion(V(*map(float, s.uav)), V(*map(float, s.uav_v)))
+            net.SetUavMotion(0, V(*map(float, s.uav)), V(*map(float, s.uav_v)))
             for i in range(self.n):
                 net.SetUeMotion(i, V(*map(float, s.ues[i])), V(*map(float, s.ues_v[i])))
             if k == 0:
@@ -146,7 +146,7 @@ class Ns3Backend:
             net.RunUntil(float(s.t1))
             self.run_seconds += time.perf_counter() - t
         stats = net.EndSlot()
-        p = net.GetUavPosition()
+        p = net.GetUavPosition(0)
         self.uav_readback.append([float(segments[-1].t1), float(p.x), float(p.y), float(p.z)])
         length = segments[-1].t1 - segments[0].t0
         thr = np.array([stats[i].rxBytes * 8.0 / length / 1e6 for i in range(self.n)])

@@ -110,6 +110,69 @@ ConnectLedger(TrafficLedger* ledger, std::size_t ue, Ptr<NetDevice> device, Ptr<
         MakeCallback(&TrafficLedger::NotifyArpDrop, ledger));
 }
 
+/// The obstacle-aware loss model of every link, at the centre of one channel.
+Ptr<ObstacleAwarePropagationLossModel>
+MakeLossModel(const RunSpec& spec, const ItuParameters& itu, uint16_t centreMhz)
+{
+    const RadioSpec& radio = spec.radio;
+    Ptr<ObstacleAwarePropagationLossModel> loss = CreateObject<ObstacleAwarePropagationLossModel>();
+    // The links' loss at the frequency the PHY really uses.
+    loss->SetAttribute("Frequency", DoubleValue(centreMhz * 1e6));
+    loss->SetAttribute("RooftopLevel", DoubleValue(itu.rooftopLevelM));
+    loss->SetAttribute("StreetsWidth", DoubleValue(itu.streetWidthM));
+    loss->SetAttribute("BuildingSeparation", DoubleValue(itu.buildingSeparationM));
+    loss->SetAttribute("StreetsOrientation", DoubleValue(itu.streetOrientationDeg));
+    loss->SetAttribute("BuildingsExtend", DoubleValue(itu.buildingsExtendM));
+    loss->SetAttribute("Environment", StringValue(radio.environment));
+    loss->SetAttribute("CitySize", StringValue(radio.citySize));
+    for (const auto& b : spec.buildings)
+    {
+        loss->AddBuilding(b);
+    }
+    return loss;
+}
+
+/// The PHY of a device on \p channelNumber, attached to \p channel.
+YansWifiPhyHelper
+MakePhy(const RadioSpec& radio, Ptr<YansWifiChannel> channel, uint16_t channelNumber)
+{
+    // 802.11ac, e.g. channel 50 = 160 MHz at 5250 MHz (ChannelSettings: since
+    // ns-3.36 ChannelNumber/ChannelWidth alone are ignored).
+    YansWifiPhyHelper phy;
+    phy.SetChannel(channel);
+    std::string channelSettings = "{" + std::to_string(channelNumber) + ", " +
+                                  std::to_string(radio.channelWidthMhz) + ", BAND_5GHZ, 0}";
+    phy.Set("ChannelSettings", StringValue(channelSettings));
+    phy.Set("TxPowerStart", DoubleValue(radio.txPowerDbm));
+    phy.Set("TxPowerEnd", DoubleValue(radio.txPowerDbm));
+    phy.Set("TxGain", DoubleValue(radio.txGainDbi));
+    phy.Set("RxGain", DoubleValue(radio.rxGainDbi));
+    phy.Set("RxNoiseFigure", DoubleValue(radio.rxNoiseFigureDb));
+    return phy;
+}
+
+/// The UAV a UE receives strongest (the loss model of the UAV's channel; ties: the lowest index).
+std::size_t
+StrongestUav(const RunSpec& spec,
+             const std::vector<Ptr<ObstacleAwarePropagationLossModel>>& uavLoss,
+             const NodeContainer& uavs,
+             Ptr<MobilityModel> ueMob)
+{
+    std::size_t best = 0;
+    double bestLoss = std::numeric_limits<double>::infinity();
+    for (std::size_t k = 0; k < spec.uavs.size(); ++k)
+    {
+        // Uplink: the UE transmits (as the link's loss below).
+        double l = uavLoss[k]->GetLoss(ueMob, uavs.Get(k)->GetObject<MobilityModel>());
+        if (l < bestLoss)
+        {
+            bestLoss = l;
+            best = k;
+        }
+    }
+    return best;
+}
+
 /// The most frequent key of \p counts, -1 when empty (ties: the lowest MCS).
 int
 MostUsed(const std::map<uint8_t, uint64_t>& counts)
@@ -128,6 +191,12 @@ MostUsed(const std::map<uint8_t, uint64_t>& counts)
 }
 
 } // namespace
+
+Ssid
+UavSsid(std::size_t k)
+{
+    return Ssid(k == 0 ? std::string("vtopa") : "vtopa-" + std::to_string(k));
+}
 
 TypeId
 ScenarioNetwork::GetTypeId()
@@ -171,7 +240,9 @@ ScenarioNetwork::~ScenarioNetwork()
 void
 ScenarioNetwork::DoDispose()
 {
-    m_loss = nullptr;
+    m_uavLoss.clear();
+    m_losses.clear();
+    m_channels.clear();
     m_clients.clear();
     m_ledger.reset();
     Object::DoDispose();
@@ -214,27 +285,27 @@ ScenarioNetwork::Build(const RunSpec& spec)
     m_itu.streetOrientationDeg = radio.streetOrientationDeg.value_or(m_itu.streetOrientationDeg);
     m_itu.buildingsExtendM = radio.buildingsExtendM.value_or(m_itu.buildingsExtendM);
 
-    m_loss = CreateObject<ObstacleAwarePropagationLossModel>();
-    // The links' loss at the frequency the PHY really uses.
-    m_loss->SetAttribute("Frequency", DoubleValue(radio.centreFrequencyMhz * 1e6));
-    m_loss->SetAttribute("RooftopLevel", DoubleValue(m_itu.rooftopLevelM));
-    m_loss->SetAttribute("StreetsWidth", DoubleValue(m_itu.streetWidthM));
-    m_loss->SetAttribute("BuildingSeparation", DoubleValue(m_itu.buildingSeparationM));
-    m_loss->SetAttribute("StreetsOrientation", DoubleValue(m_itu.streetOrientationDeg));
-    m_loss->SetAttribute("BuildingsExtend", DoubleValue(m_itu.buildingsExtendM));
-    m_loss->SetAttribute("Environment", StringValue(radio.environment));
-    m_loss->SetAttribute("CitySize", StringValue(radio.citySize));
-    for (const auto& b : m_spec.buildings)
+    // One YansWifiChannel per channel number, its loss model at that channel's
+    // centre. ns-3.37's YansWifiChannel::Send delivers a frame only to PHYs on
+    // the sender's channel number (no adjacent-channel interference), so UAVs
+    // on different channels never hear each other; UAVs sharing a channel
+    // (co_channel) share its YansWifiChannel: their BSSs contend and collide.
+    for (const auto& u : m_spec.uavs)
     {
-        m_loss->AddBuilding(b);
+        if (!m_channels.count(u.channelNumber))
+        {
+            m_losses[u.channelNumber] = MakeLossModel(m_spec, m_itu, u.centreFrequencyMhz);
+            Ptr<YansWifiChannel> channel = CreateObject<YansWifiChannel>();
+            channel->SetPropagationDelayModel(CreateObject<ConstantSpeedPropagationDelayModel>());
+            channel->SetPropagationLossModel(m_losses[u.channelNumber]);
+            m_channels[u.channelNumber] = channel;
+        }
+        m_uavLoss.push_back(m_losses[u.channelNumber]);
     }
 
-    Ptr<YansWifiChannel> channel = CreateObject<YansWifiChannel>();
-    channel->SetPropagationDelayModel(CreateObject<ConstantSpeedPropagationDelayModel>());
-    channel->SetPropagationLossModel(m_loss);
-
-    // Nodes: 0 = the UAV (AP), then one STA per UE with a demand.
-    m_uav.Create(1);
+    // Nodes: 0 .. K-1 = the UAVs (APs), then one STA per UE with a demand.
+    const std::size_t nUavs = m_spec.uavs.size();
+    m_uav.Create(nUavs);
     m_stas.Create(m_active.size());
 
     MobilityHelper mobility;
@@ -242,36 +313,77 @@ ScenarioNetwork::Build(const RunSpec& spec)
                                             : "ns3::ConstantPositionMobilityModel");
     mobility.Install(m_uav);
     mobility.Install(m_stas);
-    m_uav.Get(0)->GetObject<MobilityModel>()->SetPosition(m_spec.uav);
+    for (std::size_t k = 0; k < nUavs; ++k)
+    {
+        m_uav.Get(k)->GetObject<MobilityModel>()->SetPosition(m_spec.uavs[k].position);
+    }
     for (std::size_t i = 0; i < m_active.size(); ++i)
     {
         m_stas.Get(i)->GetObject<MobilityModel>()->SetPosition(m_active[i]->position);
     }
 
-    // 802.11ac, channel 50 = 160 MHz at 5250 MHz (ChannelSettings: since
-    // ns-3.36 ChannelNumber/ChannelWidth alone are ignored).
-    YansWifiPhyHelper phy;
-    phy.SetChannel(channel);
-    std::string channelSettings = "{" + std::to_string(radio.channelNumber) + ", " +
-                                  std::to_string(radio.channelWidthMhz) + ", BAND_5GHZ, 0}";
-    phy.Set("ChannelSettings", StringValue(channelSettings));
-    phy.Set("TxPowerStart", DoubleValue(radio.txPowerDbm));
-    phy.Set("TxPowerEnd", DoubleValue(radio.txPowerDbm));
-    phy.Set("TxGain", DoubleValue(radio.txGainDbi));
-    phy.Set("RxGain", DoubleValue(radio.rxGainDbi));
-    phy.Set("RxNoiseFigure", DoubleValue(radio.rxNoiseFigureDb));
+    // Each UE's UAV: the spec's assignment, or the strongest.
+    m_ueUav.resize(m_active.size());
+    for (std::size_t i = 0; i < m_active.size(); ++i)
+    {
+        m_ueUav[i] =
+            m_active[i]->uav >= 0
+                ? static_cast<std::size_t>(m_active[i]->uav)
+                : StrongestUav(m_spec, m_uavLoss, m_uav, m_stas.Get(i)->GetObject<MobilityModel>());
+        NS_LOG_INFO(m_active[i]->id << " -> UAV " << m_ueUav[i] << " (channel "
+                                    << m_spec.uavs[m_ueUav[i]].channelNumber << ", "
+                                    << m_spec.association << ")");
+    }
 
     WifiHelper wifi;
     wifi.SetStandard(WIFI_STANDARD_80211ac);
     wifi.SetRemoteStationManager(radio.stationManager);
     wifi.ConfigHtOptions("ShortGuardIntervalSupported", BooleanValue(radio.guardIntervalNs == 400));
 
+    // The STAs of each UAV on its channel and SSID (UAV by UAV, in UE order);
+    // then the APs.
     WifiMacHelper mac;
-    Ssid ssid("vtopa");
-    mac.SetType("ns3::StaWifiMac", "Ssid", SsidValue(ssid), "ActiveProbing", BooleanValue(false));
-    m_staDevices = wifi.Install(phy, mac, m_stas);
-    mac.SetType("ns3::ApWifiMac", "Ssid", SsidValue(ssid));
-    m_uavDevices = wifi.Install(phy, mac, m_uav);
+    std::vector<Ptr<NetDevice>> staDevice(m_active.size());
+    for (std::size_t k = 0; k < nUavs; ++k)
+    {
+        NodeContainer group;
+        std::vector<std::size_t> members;
+        for (std::size_t i = 0; i < m_active.size(); ++i)
+        {
+            if (m_ueUav[i] == k)
+            {
+                group.Add(m_stas.Get(i));
+                members.push_back(i);
+            }
+        }
+        if (members.empty())
+        {
+            continue;
+        }
+        const uint16_t ch = m_spec.uavs[k].channelNumber;
+        YansWifiPhyHelper phy = MakePhy(radio, m_channels[ch], ch);
+        mac.SetType("ns3::StaWifiMac",
+                    "Ssid",
+                    SsidValue(UavSsid(k)),
+                    "ActiveProbing",
+                    BooleanValue(false));
+        NetDeviceContainer devices = wifi.Install(phy, mac, group);
+        for (std::size_t j = 0; j < members.size(); ++j)
+        {
+            staDevice[members[j]] = devices.Get(j);
+        }
+    }
+    for (const auto& d : staDevice)
+    {
+        m_staDevices.Add(d);
+    }
+    for (std::size_t k = 0; k < nUavs; ++k)
+    {
+        const uint16_t ch = m_spec.uavs[k].channelNumber;
+        YansWifiPhyHelper phy = MakePhy(radio, m_channels[ch], ch);
+        mac.SetType("ns3::ApWifiMac", "Ssid", SsidValue(UavSsid(k)));
+        m_uavDevices.Add(wifi.Install(phy, mac, m_uav.Get(k)));
+    }
     int64_t stream = 1;
     stream += wifi.AssignStreams(m_uavDevices, stream);
     stream += wifi.AssignStreams(m_staDevices, stream);
@@ -284,9 +396,14 @@ ScenarioNetwork::Build(const RunSpec& spec)
     internet.Install(m_stas);
     InstallQueueDiscs(m_uavDevices, radio.tcQueueMaxPackets);
     InstallQueueDiscs(m_staDevices, radio.tcQueueMaxPackets);
+    // One subnet: a UE's ARP requests reach only its own BSS, so it resolves its UAV alone.
     Ipv4AddressHelper addresses("10.1.0.0", "255.255.0.0");
-    addresses.Assign(m_uavDevices);
+    Ipv4InterfaceContainer uavIf = addresses.Assign(m_uavDevices);
     addresses.Assign(m_staDevices);
+    for (std::size_t k = 0; k < nUavs; ++k)
+    {
+        m_uavAddresses.push_back(uavIf.GetAddress(k));
+    }
 
     // UDP CBR uplink: each UE sends packetSize-byte datagrams at its demand.
     Ptr<UniformRandomVariable> jitter = CreateObject<UniformRandomVariable>();
@@ -303,12 +420,12 @@ ScenarioNetwork::Build(const RunSpec& spec)
     m_demands.resize(m_active.size());
     for (std::size_t i = 0; i < m_active.size(); ++i)
     {
-        // One sink (port) per UE, so that what it receives is that UE's.
+        // One sink (port) per UE, at its UAV, so that what it receives is that UE's.
         uint16_t port = static_cast<uint16_t>(9000 + i);
         m_ports.push_back(port);
         PacketSinkHelper sink("ns3::UdpSocketFactory",
                               InetSocketAddress(Ipv4Address::GetAny(), port));
-        ApplicationContainer sinkApp = sink.Install(m_uav.Get(0));
+        ApplicationContainer sinkApp = sink.Install(m_uav.Get(m_ueUav[i]));
         sinkApp.Start(Seconds(0.0));
         ConnectLedger(m_ledger.get(), i, m_staDevices.Get(i), sinkApp.Get(0));
         m_demands[i] = m_active[i]->demandMbps;
@@ -333,9 +450,7 @@ ScenarioNetwork::Build(const RunSpec& spec)
 Ptr<Application>
 ScenarioNetwork::InstallClient(std::size_t i, double demandMbps, Time start, Time stop)
 {
-    Ptr<Ipv4> ip = m_uav.Get(0)->GetObject<Ipv4>();
-    Ipv4Address uavAddress = ip->GetAddress(ip->GetInterfaceForDevice(m_uavDevices.Get(0)), 0)
-                                 .GetLocal();
+    Ipv4Address uavAddress = m_uavAddresses[m_ueUav[i]];
     double interval = m_spec.radio.packetSizeBytes * 8.0 / (demandMbps * 1e6);
     UdpClientHelper client(uavAddress, m_ports[i]);
     client.SetAttribute("MaxPackets", UintegerValue(std::numeric_limits<uint32_t>::max()));
@@ -428,9 +543,9 @@ ScenarioNetwork::SetUeMotion(std::size_t i, const Vector& position, const Vector
 }
 
 void
-ScenarioNetwork::SetUavMotion(const Vector& position, const Vector& velocity)
+ScenarioNetwork::SetUavMotion(std::size_t k, const Vector& position, const Vector& velocity)
 {
-    SetMotion(m_uav.Get(0), position, velocity, m_mobileNodes);
+    SetMotion(m_uav.Get(k), position, velocity, m_mobileNodes);
 }
 
 Vector
@@ -440,9 +555,21 @@ ScenarioNetwork::GetUePosition(std::size_t i) const
 }
 
 Vector
-ScenarioNetwork::GetUavPosition() const
+ScenarioNetwork::GetUavPosition(std::size_t k) const
 {
-    return m_uav.Get(0)->GetObject<MobilityModel>()->GetPosition();
+    return m_uav.Get(k)->GetObject<MobilityModel>()->GetPosition();
+}
+
+std::size_t
+ScenarioNetwork::GetNUavs() const
+{
+    return m_uav.GetN();
+}
+
+std::size_t
+ScenarioNetwork::GetUeUav(std::size_t i) const
+{
+    return m_ueUav.at(i);
 }
 
 void
@@ -511,16 +638,18 @@ ScenarioNetwork::GetNoiseDbm() const
 LinkState
 ScenarioNetwork::GetLink(std::size_t i) const
 {
-    Ptr<MobilityModel> uavMob = m_uav.Get(0)->GetObject<MobilityModel>();
+    const std::size_t k = m_ueUav.at(i);
+    Ptr<ObstacleAwarePropagationLossModel> loss = m_uavLoss[k];
+    Ptr<MobilityModel> uavMob = m_uav.Get(k)->GetObject<MobilityModel>();
     Ptr<MobilityModel> ueMob = m_stas.Get(i)->GetObject<MobilityModel>();
     const RadioSpec& radio = m_spec.radio;
     LinkState link;
     // Uplink: the UE transmits (ns-3 passes the sender first; it matters for
     // ItuR1411NlosOverRooftop when the UAV is below the rooftop level).
-    link.pathLossDb = m_loss->GetLoss(ueMob, uavMob);
+    link.pathLossDb = loss->GetLoss(ueMob, uavMob);
     link.rxPowerDbm = radio.txPowerDbm + radio.txGainDbi + radio.rxGainDbi - link.pathLossDb;
     link.snrDb = link.rxPowerDbm - GetNoiseDbm();
-    link.los = m_loss->IsLineOfSight(uavMob, ueMob);
+    link.los = loss->IsLineOfSight(uavMob, ueMob);
     link.distanceM = uavMob->GetDistanceFrom(ueMob);
     return link;
 }
@@ -572,9 +701,20 @@ ScenarioNetwork::GetWindowMcs(std::size_t i) const
 }
 
 Ptr<ObstacleAwarePropagationLossModel>
-ScenarioNetwork::GetLossModel() const
+ScenarioNetwork::GetUavLossModel(std::size_t k) const
 {
-    return m_loss;
+    return m_uavLoss.at(k);
+}
+
+uint64_t
+ScenarioNetwork::GetLosDecisionCount() const
+{
+    uint64_t n = 0;
+    for (const auto& [ch, loss] : m_losses)
+    {
+        n += loss->GetDecisionCount();
+    }
+    return n;
 }
 
 NodeContainer

@@ -1,8 +1,8 @@
 /*
  * SPDX-License-Identifier: GPL-2.0-only
  *
- * The network of one VTOPA run, built from a run spec: the UAV access point,
- * one station per UE with a demand, the obstacle-aware channel, UDP CBR
+ * The network of one VTOPA run, built from a run spec: the UAV access points
+ * (one, or several on their own channels and SSIDs), one station per UE with a demand, the obstacle-aware channel, UDP CBR
  * uplink and the traffic ledger. The scenario program (vtopa-scenario) runs
  * it in one go; the co-simulation (harness/cosim, through cppyy) steps it
  * slot by slot, moving the nodes and changing the demands in between.
@@ -16,10 +16,13 @@
 #include "traffic-ledger.h"
 
 #include "ns3/application-container.h"
+#include "ns3/ipv4-address.h"
 #include "ns3/net-device-container.h"
 #include "ns3/node-container.h"
 #include "ns3/object.h"
 #include "ns3/phy-entity.h"
+#include "ns3/ssid.h"
+#include "ns3/yans-wifi-channel.h"
 #include "ns3/vector.h"
 #include "ns3/wifi-tx-vector.h"
 
@@ -54,6 +57,9 @@ struct LinkState
     double rxPowerDbm = 0;
     double snrDb = 0;
 };
+
+/// UAV \p k's SSID: "vtopa" for the first (as with one UAV), then "vtopa-1", ...
+Ssid UavSsid(std::size_t k);
 
 /**
  * \brief Builds and runs the network of one run spec; a run can be stepped.
@@ -106,12 +112,16 @@ class ScenarioNetwork : public Object
      * unless the velocity is zero).
      */
     void SetUeMotion(std::size_t i, const Vector& position, const Vector& velocity);
-    /// Put the UAV at \p position moving at \p velocity (m/s).
-    void SetUavMotion(const Vector& position, const Vector& velocity);
+    /// Put UAV \p k at \p position moving at \p velocity (m/s).
+    void SetUavMotion(std::size_t k, const Vector& position, const Vector& velocity);
     /// \return UE \p i's position now
     Vector GetUePosition(std::size_t i) const;
-    /// \return the UAV's position now
-    Vector GetUavPosition() const;
+    /// \return UAV \p k's position now
+    Vector GetUavPosition(std::size_t k) const;
+    /// \return the number of UAVs
+    std::size_t GetNUavs() const;
+    /// \return the UAV station \p i belongs to (the spec's assignment, or the strongest at the start)
+    std::size_t GetUeUav(std::size_t i) const;
 
     /**
      * \brief Change UE \p i's sending rate from now on (0: stop sending).
@@ -127,7 +137,7 @@ class ScenarioNetwork : public Object
     /// \return UE \p i's current demand (Mbit/s)
     double GetDemand(std::size_t i) const;
 
-    /// \return UE \p i's link to the UAV at the current positions (uplink loss)
+    /// \return UE \p i's link to its UAV at the current positions (uplink loss)
     LinkState GetLink(std::size_t i) const;
 
     /**
@@ -144,9 +154,11 @@ class ScenarioNetwork : public Object
     /// \return the channel's noise power (dBm) at the PHY's width and noise figure
     double GetNoiseDbm() const;
 
-    /// \return the loss model of every link
-    Ptr<ObstacleAwarePropagationLossModel> GetLossModel() const;
-    /// \return the UAV's node (0) and the stations
+    /// \return the loss model of UAV \p k's channel
+    Ptr<ObstacleAwarePropagationLossModel> GetUavLossModel(std::size_t k) const;
+    /// \return the LoS decisions of every channel's loss model so far
+    uint64_t GetLosDecisionCount() const;
+    /// \return the UAVs' nodes (0 .. K-1) and the stations
     NodeContainer GetUavNodes() const;
     NodeContainer GetUeNodes() const;
     NetDeviceContainer GetUavDevices() const;
@@ -171,7 +183,11 @@ class ScenarioNetwork : public Object
     std::vector<const UeSpec*> m_active;
     std::vector<std::string> m_idle;
     ItuParameters m_itu;
-    Ptr<ObstacleAwarePropagationLossModel> m_loss;
+    std::map<uint16_t, Ptr<YansWifiChannel>> m_channels; //!< channel number -> its channel
+    std::map<uint16_t, Ptr<ObstacleAwarePropagationLossModel>> m_losses; //!< ... and loss model
+    std::vector<Ptr<ObstacleAwarePropagationLossModel>> m_uavLoss; //!< per UAV
+    std::vector<std::size_t> m_ueUav;          //!< each station's UAV
+    std::vector<Ipv4Address> m_uavAddresses;   //!< each UAV's address
     NodeContainer m_uav;
     NodeContainer m_stas;
     NetDeviceContainer m_uavDevices;
