@@ -101,8 +101,9 @@ def test_a_demand_schedule_steps_at_its_rows(tmp_path):
     assert cs.demands.peak()[i] == 30
 
 
-def _walkers(tmp_path, seed=3, policy="replan", speed=12.0, duration=8.0):
+def _walkers(tmp_path, seed=3, policy="replan", speed=12.0, duration=8.0, method="pso"):
     return load_spec(spec(tmp_path, duration_s=duration, policy=policy, uav_max_speed_mps=speed,
+                          optimizer={"model": "paper", "objective": "paper", "method": method},
                           uav_start=[10.0, 45.0, 15.0],
                           demands_mbps={"UE1": 10, "UE3": 10, "UE5": 10, "UE8": 10},
                           mobility={"type": "random-waypoint", "ues": ["UE1", "UE5", "UE8"],
@@ -123,7 +124,7 @@ def test_random_waypoint_walks_outside_buildings_and_is_seeded(tmp_path):
 
 def test_the_uav_never_exceeds_its_speed_nor_enters_a_building(tmp_path):
     """Along the whole flight, sampled every 20 ms: speed <= max, outside buildings, in the venue."""
-    cs = _walkers(tmp_path, speed=12.0, duration=10.0)
+    cs = _walkers(tmp_path, speed=12.0, duration=10.0, method="centroid")
     res = run_policy(cs, "replan", backend="model", progress=None)
     track = np.array(res["uav_track"])
     assert res["summary"]["flight_distance_m"] > 20        # it does fly
@@ -221,7 +222,7 @@ def test_a_controller_that_is_not_one_is_refused(tmp_path):
 
 
 def test_the_command_writes_the_series_the_summary_the_figures_and_the_comparison(tmp_path, capsys):
-    path = spec(tmp_path, duration_s=2.0)
+    path = spec(tmp_path, duration_s=2.0, optimizer={"method": "centroid", "model": "paper"})
     out = tmp_path / "out"
     assert main([str(path), "-o", str(out), "--compare", "static,replan", "-q"]) == 0
     head = (out / "timeseries.csv").read_text().splitlines()

@@ -106,7 +106,7 @@ def test_a_constant_scenario_gives_what_vtopa_simulate_gives(tmp_path):
     """Fixed UAV, UEs and demands: the co-simulation's slot [1, 2) s against one
     ./vtopa simulate run of the same spec with a 1 s warm-up (UE4, behind B2, served
     by neither)."""
-    demands = {"UE1": 60.0, "UE2": 60.0, "UE3": 60.0, "UE4": 60.0}
+    demands = {"UE1": 30.0, "UE2": 30.0, "UE3": 30.0, "UE4": 30.0}
     uav = [52.0, 58.0, 30.0]
     cs = cosim(tmp_path, "constant", demands_mbps=demands, duration_s=2.0, uav_start=uav,
                policy="python", controller={"class": "harness.cosim.policies:Hold"})
@@ -117,7 +117,7 @@ def test_a_constant_scenario_gives_what_vtopa_simulate_gives(tmp_path):
     window = {u["id"]: u["throughput_mbps"] for u in ref["ues"]}
     got = {u: float(np.mean(by_ue(res["rows"], u, "throughput_mbps")[1:])) for u in demands}
     agg_ref, agg = sum(window.values()), sum(got.values())
-    assert window["UE4"] < 6.0 and got["UE4"] < 6.0            # not served in either
+    assert window["UE4"] < 3.0 and got["UE4"] < 3.0            # not served in either
     assert agg == pytest.approx(agg_ref, rel=0.03)
     for u in demands:
         assert got[u] == pytest.approx(window[u], rel=0.10, abs=1.0), (u, got, window)
