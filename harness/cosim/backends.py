@@ -125,6 +125,7 @@ class Ns3Backend:
             raise CosimError(f"ns-3's stations {stations} are not the co-simulation's UEs {ue_ids}")
         self.n = len(stations)
         self.run_seconds = 0.0
+        self.run_cpu_seconds = 0.0
         #: ns-3's own UAV position at each slot's end (the mobility model, read back)
         self.uav_readback: list[list[float]] = []
 
@@ -142,9 +143,10 @@ class Ns3Backend:
                 for i in range(self.n):
                     link = net.GetLink(i)
                     los[i], snr[i] = bool(link.los), float(link.snrDb)
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             net.RunUntil(float(s.t1))
             self.run_seconds += time.perf_counter() - t
+            self.run_cpu_seconds += time.process_time() - c
         stats = net.EndSlot()
         p = net.GetUavPosition(0)
         self.uav_readback.append([float(segments[-1].t1), float(p.x), float(p.y), float(p.z)])

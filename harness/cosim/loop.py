@@ -69,7 +69,7 @@ def run_policy(cs: CosimSpec, policy: str, backend: str | None = None, workdir: 
                        uav_start=cs.uav_start.copy(), uav_max_speed_mps=cs.uav_max_speed_mps,
                        optimizer=dict(cs.optimizer),
                        options=dict((cs.controller or {}).get("options") or {}), hindsight=hindsight)
-    wall0 = time.perf_counter()
+    wall0, cpu0 = time.perf_counter(), time.process_time()
     c0 = time.perf_counter()
     if hasattr(ctrl, "reset"):
         ctrl.reset(ctx)
@@ -127,14 +127,15 @@ def run_policy(cs: CosimSpec, policy: str, backend: str | None = None, workdir: 
                 _progress_line(policy, k + 1, cs.n_slots, start, progress)
     finally:
         sim.close()
-    wall = time.perf_counter() - wall0
+    wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
     summary = summarise(rows, cs.slot_s, ue_ids)
     summary.update({
         "policy": policy, "backend": sim.name, "idle_ues": idle,
         "flight_distance_m": round(flown, 6), "max_speed_mps": round(top_speed, 9),
         "controller_s_per_slot": {"mean": float(np.mean(decide_s)), "max": float(np.max(decide_s)),
                                   "total": float(np.sum(decide_s))},
-        "controller_reset_s": reset_s, "simulation_s": sim.run_seconds, "wall_s": wall,
+        "controller_reset_s": reset_s, "simulation_s": sim.run_seconds,
+        "simulation_cpu_s": getattr(sim, "run_cpu_seconds", sim.run_seconds), "wall_s": wall, "cpu_s": cpu,
         "simulated_s": cs.duration_s, "slots": cs.n_slots, "slot_s": cs.slot_s,
     })
     result = {"rows": rows, "uav_track": track, "summary": summary}
