@@ -39,7 +39,7 @@ LONGEST_FIRST = [
     # added after the measurement: ns-3 with several UAVs (1.5-2 min under load), the vision
     # families and renderers, optimize --spec-out's case-C run
     "test_multi_uav_ns3.py", "test_vision_families.py", "test_vision_endtoend.py",
-    "test_vision_mitsuba.py", "test_spec_out.py", "test_multi_uav_campaign.py",
+    "test_vision_mitsuba.py", "test_spec_out.py", "test_multi_uav_campaign.py", "test_cosim_ns3.py",
 ]
 
 
