@@ -545,6 +545,31 @@ def view_cameras(world: World, opt: RenderOptions) -> tuple[OrthoCamera, list[Or
     return top, obl
 
 
+def view_names(top, obliques, ext: str) -> list[tuple[str, object]]:
+    """(file name, camera) of every view: ``top.<ext>``, then ``oblique_<azimuth>.<ext>``."""
+    return [(f"top.{ext}", top)] + [(f"oblique_{int(round(c.azimuth_deg)) % 360:03d}.{ext}", c)
+                                    for c in obliques]
+
+
+def view_entry(name: str, index: int, cam, opt: RenderOptions) -> dict:
+    """The views.json entry of one rendered image; without ``write_gsd`` the camera
+    omits its scale (the extractor then takes it from the cars)."""
+    camd = cam.to_dict()
+    if not opt.write_gsd:
+        camd.pop("gsd_m")
+        camd.pop("look_at")
+    return {"file": name, "kind": "top" if index == 0 else "oblique", "camera": camd}
+
+
+def finish_views(out: Path, entries: list[dict], scene, opt: RenderOptions) -> Path:
+    """views.json of an image set, the same for every renderer (the extractor must
+    not know which one made it)."""
+    venue = {k: [float(v[0]), float(v[1])] for k, v in scene.venue.items()}
+    return write_views(out, entries, venue if opt.write_gsd else None,
+                       generator={"tool": "python -m vision render", "seed": opt.seed,
+                                  "scene": scene.name})
+
+
 def render_scene(scene_src: str | Path | dict, out_dir: str | Path,
                  opt: RenderOptions | None = None) -> Path:
     """Render a scene into out_dir (images + views.json); returns views.json's path."""
@@ -555,18 +580,9 @@ def render_scene(scene_src: str | Path | dict, out_dir: str | Path,
     out.mkdir(parents=True, exist_ok=True)
     top, obliques = view_cameras(world, opt)
     entries = []
-    for i, (name, cam) in enumerate([("top.png", top)] +
-                                    [(f"oblique_{int(round(c.azimuth_deg)) % 360:03d}.png", c)
-                                     for c in obliques]):
+    for i, (name, cam) in enumerate(view_names(top, obliques, "png")):
         rng = np.random.default_rng([opt.seed, 1000 + i])
         img = render_view(world, cam, opt.supersample, opt.noise_sigma, rng)
         cv2.imwrite(str(out / name), cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
-        camd = cam.to_dict()
-        if not opt.write_gsd:
-            camd.pop("gsd_m")
-            camd.pop("look_at")
-        entries.append({"file": name, "kind": "top" if i == 0 else "oblique", "camera": camd})
-    venue = {k: [float(v[0]), float(v[1])] for k, v in scene.venue.items()}
-    return write_views(out, entries, venue if opt.write_gsd else None,
-                       generator={"tool": "python -m vision render", "seed": opt.seed,
-                                  "scene": scene.name})
+        entries.append(view_entry(name, i, cam, opt))
+    return finish_views(out, entries, scene, opt)

@@ -36,10 +36,9 @@ import numpy as np
 from .errors import VisionError
 from .geometry import ccw, outward_normals
 from .render import (CAR_COLOURS, MARGIN_M, RenderOptions, _place_cars, _place_equipment,
-                     _place_trees, view_cameras)
+                     _place_trees, finish_views, view_cameras, view_entry, view_names)
 from .scene_io import load_truth
 from .textures import DARK_ROOFS, STREET_ROOF, value_noise
-from .views import write_views
 
 SPP = 6
 OUTER_M = 400.0            # plain ground beyond the textured part, so no view sees the sky
@@ -286,20 +285,11 @@ def render_scene_mitsuba(scene_src, out_dir: str | Path, opt: RenderOptions | No
         d, max_z = build_scene_dict(scene, opt, Path(tmp))
         top, obliques = view_cameras(SimpleNamespace(scene=scene, max_z=max_z), opt)
         entries = []
-        for i, (name, cam) in enumerate([("top.jpg", top)] +
-                                        [(f"oblique_{int(round(c.azimuth_deg)) % 360:03d}.jpg", c)
-                                         for c in obliques]):
+        for i, (name, cam) in enumerate(view_names(top, obliques, "jpg")):
             sc = mi.load_dict({**d, "sensor": _sensor(mi, cam, spp, opt.seed * 97 + i)})
             hdr = np.array(mi.render(sc))[:, ::-1, :3]      # Mitsuba's image x runs along -right
             img = _camera_effects(hdr, np.random.default_rng([opt.seed, 2000 + i]))
             cv2.imwrite(str(out / name), cv2.cvtColor(img, cv2.COLOR_RGB2BGR),
                         [cv2.IMWRITE_JPEG_QUALITY, jpeg_quality])
-            camd = cam.to_dict()
-            if not opt.write_gsd:
-                camd.pop("gsd_m")
-                camd.pop("look_at")
-            entries.append({"file": name, "kind": "top" if i == 0 else "oblique", "camera": camd})
-    venue = {k: [float(v[0]), float(v[1])] for k, v in scene.venue.items()}
-    return write_views(out, entries, venue if opt.write_gsd else None,
-                       generator={"tool": "python -m vision render", "seed": opt.seed,
-                                  "scene": scene.name})
+            entries.append(view_entry(name, i, cam, opt))
+    return finish_views(out, entries, scene, opt)
