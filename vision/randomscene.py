@@ -93,14 +93,10 @@ def random_scene(seed: int, n_buildings: tuple[int, int] = (2, 4), n_ues: tuple[
                 continue
         else:
             pos = rng.uniform(5, venue_m - 5, size=2)
-            if any(points_in_polygon(pos[None], p)[0]
-                   or point_polygon_distance(pos[None], p)[0] < CAR_CLEAR_M for p in polys):
+            if not _clear_of_buildings(pos, polys):
                 continue
-        if not (5 <= pos[0] <= venue_m - 5 and 5 <= pos[1] <= venue_m - 5):
-            continue
-        if any(np.linalg.norm(pos - u) < CAR_SPACING_M for u in ues):
-            continue
-        ues.append(pos)
+        if _fits(pos, ues, venue_m):
+            ues.append(pos)
     return scene_dict(
         f"random-{seed}", venue,
         [{"id": f"B{i + 1}", "footprint": p, "height": float(h)}
@@ -167,6 +163,18 @@ def _scene_from(name: str, venue: dict, polys: list[np.ndarray], heights, ues) -
          for i, u in enumerate(ues)])
 
 
+def _clear_of_buildings(pos: np.ndarray, polys: list[np.ndarray]) -> bool:
+    """A free-standing car: outside every footprint, CAR_CLEAR_M from every wall."""
+    return not any(points_in_polygon(pos[None], p)[0]
+                   or point_polygon_distance(pos[None], p)[0] < CAR_CLEAR_M for p in polys)
+
+
+def _fits(pos: np.ndarray, ues: list[np.ndarray], venue_m: float) -> bool:
+    """Inside the venue's 5 m margin and CAR_SPACING_M from every car placed."""
+    return (5 <= pos[0] <= venue_m - 5 and 5 <= pos[1] <= venue_m - 5
+            and not any(np.linalg.norm(pos - u) < CAR_SPACING_M for u in ues))
+
+
 def _place_ues(rng: np.random.Generator, polys: list[np.ndarray], want: int, venue_m: float,
                wall_car_prob: float, shade_dir: np.ndarray | None = None) -> list[np.ndarray]:
     """Car centres on the ground: free standing or against one wall.
@@ -198,14 +206,10 @@ def _place_ues(rng: np.random.Generator, polys: list[np.ndarray], want: int, ven
                 continue
         else:
             pos = rng.uniform(5, venue_m - 5, size=2)
-            if any(points_in_polygon(pos[None], p)[0]
-                   or point_polygon_distance(pos[None], p)[0] < CAR_CLEAR_M for p in polys):
+            if not _clear_of_buildings(pos, polys):
                 continue
-        if not (5 <= pos[0] <= venue_m - 5 and 5 <= pos[1] <= venue_m - 5):
-            continue
-        if any(np.linalg.norm(pos - u) < CAR_SPACING_M for u in ues):
-            continue
-        ues.append(pos)
+        if _fits(pos, ues, venue_m):
+            ues.append(pos)
     return ues
 
 
