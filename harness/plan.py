@@ -160,14 +160,15 @@ def _uav_entries(placement: dict[str, Any], radio: dict[str, Any]) -> tuple[list
     width, else gets the k-th channel of the run's width (optimizer/channels.py)."""
     from optimizer.channels import ChannelError, assign_channels
 
+    from .runspec import placement_uavs
+
     plan = placement.get("channel_plan") or {}
     co = bool(plan.get("co_channel"))
     if len(placement["uavs"]) > 1 and "channel_number" in radio:
         raise CampaignError("radio: channel_number: a multi-UAV position gives each UAV its own channel; "
                             "drop channel_number from the radio variant (channel_width_mhz picks the plan)")
     width = int(radio.get("channel_width_mhz", 160))
-    entries = [{"position": [float(v) for v in u["position"]], "channel": int(u["channel"]),
-                "ues": list(u["ues"])} for u in placement["uavs"]]
+    entries = placement_uavs(placement)
     if plan.get("width_mhz") != width:
         try:
             chans = assign_channels(len(entries), width, co)

@@ -256,6 +256,12 @@ def _check_load(fail, demands: Mapping[str, float], radio: Mapping[str, Any], du
                    f"than {MAX_QUEUED_BYTES:g}; lower the queue sizes or the packet size (docs/limits.md)")
 
 
+def placement_uavs(placement: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """A placement's ``uavs`` as the run spec takes them: position, channel, UEs."""
+    return [{"position": [float(v) for v in u["position"]], "channel": int(u["channel"]),
+             "ues": list(u["ues"])} for u in placement["uavs"]]
+
+
 def spec_from_placement(scene_doc: Mapping[str, Any], placement: Mapping[str, Any],
                         demands_mbps: Mapping[str, float], duration_s: float = 10.0,
                         warmup_s: float = 1.0, channel_width_mhz: int | None = None,
@@ -267,8 +273,7 @@ def spec_from_placement(scene_doc: Mapping[str, Any], placement: Mapping[str, An
     spec: dict[str, Any] = {"format": SPEC_FORMAT, "scene": dict(scene_doc)}
     uavs = placement.get("uavs") or []
     if len(uavs) > 1:
-        spec["uavs"] = [{"position": [float(v) for v in u["position"]], "channel": int(u["channel"]),
-                         "ues": list(u["ues"])} for u in uavs]
+        spec["uavs"] = placement_uavs(placement)
         if (placement.get("channel_plan") or {}).get("co_channel"):
             spec["co_channel"] = True
     else:
