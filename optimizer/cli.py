@@ -9,7 +9,6 @@ import os
 import sys
 from pathlib import Path
 
-from harness.campaign import CampaignError
 from scenes import SceneError, cases_path_for, load_cases, load_scene
 
 from . import mcs
@@ -278,7 +277,7 @@ def _demands(args: argparse.Namespace, scene) -> dict[str, float]:
 def _write_spec(args: argparse.Namespace, demands: dict[str, float], placement: dict) -> None:
     """--spec-out: the placement as a run spec, checked, written atomically."""
     from harness.runspec import spec_from_placement
-    from harness.store import write_json_atomic  # StoreError is a CampaignError
+    from harness.store import write_json_atomic
     from scenes.jsonfile import read_json
 
     if args.duration <= args.warmup:
@@ -327,7 +326,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.spec_out is not None:
         try:
             _write_spec(args, demands, result.to_dict())
-        except (SceneError, ValueError, OSError, CampaignError) as exc:
+        except (SceneError, ValueError, OSError) as exc:  # StoreError is a ValueError
             print(f"error: --spec-out {args.spec_out}: {exc}", file=sys.stderr)
             return 2
     if args.plot is not None:
