@@ -43,9 +43,9 @@ from harness.calibrate import simulator_identity  # noqa: E402
 from harness.executors import LocalExecutor  # noqa: E402
 from optimizer import evaluate_at, place  # noqa: E402
 from optimizer.airtime import AirtimeModel, Queues, check_calibration, load_calibration  # noqa: E402
+from optimizer.service import served_mask  # noqa: E402
 from scenes import SCENES_DIR, load_cases, load_scene  # noqa: E402
 
-SERVED_SHARE = 0.1
 OFFSETS = {"left": (0, -10, 0), "right": (0, 10, 0), "front": (10, 0, 0), "back": (-10, 0, 0),
            "up": (0, 0, 10)}
 
@@ -141,7 +141,9 @@ def run_all(cases: list[dict], duration: float, warmup: float, jobs: int | None,
         if error is not None:
             raise SystemExit(f"run {key} failed: {error['message']}")
         c, pname, xyz, r = meta[key]
-        for u in result["ues"]:
+        ok = served_mask(np.array([float(u["throughput_mbps"]) for u in result["ues"]]),
+                         np.array([float(u["offered_mbps"]) for u in result["ues"]]))
+        for u, is_served in zip(result["ues"], ok):
             dmd = float(u["offered_mbps"])
             rows.append({
                 "set": c["set"], "scene": c["scene"], "load": c["load"], "position": pname,
@@ -149,7 +151,7 @@ def run_all(cases: list[dict], duration: float, warmup: float, jobs: int | None,
                 "duration_s": duration, "warmup_s": warmup,
                 "ue": u["id"], "demand_mbps": dmd, "los": u["los"],
                 "measured_mbps": float(u["throughput_mbps"]),
-                "measured_served": float(u["throughput_mbps"]) >= SERVED_SHARE * dmd,
+                "measured_served": bool(is_served),
                 "measured_mcs": u.get("mcs"), "measured_delay_ms": u.get("mean_delay_ms"),
             })
         if partial is not None:
@@ -179,7 +181,7 @@ def predict(df: pd.DataFrame, docs: dict[str, dict], duration: float, warmup: fl
     against the same simulations."""
     queues = Queues(warmup_s=warmup, duration_s=duration)
     out = df.copy()
-    cols = {k: [] for k in ("predicted_mbps", "predicted_served", "predicted_mcs",
+    cols = {k: [] for k in ("measured_served", "predicted_mbps", "predicted_served", "predicted_mcs",
                             "predicted_delay_ms", "saturated", "paper_mbps")}
     index = []
     for (scene, load, pos, run), g in out.groupby(["scene", "load", "position", "run"], sort=False):
@@ -192,6 +194,9 @@ def predict(df: pd.DataFrame, docs: dict[str, dict], duration: float, warmup: fl
         paper = evaluate_at(sc, demands, xyz)
         pred = {u["id"]: u for u in air.ues}
         pap = {u["id"]: u for u in paper.ues}
+        # the service rule of the code, not of the CSV (optimizer.service)
+        cols["measured_served"] += list(served_mask(g.measured_mbps.to_numpy(float),
+                                                    g.demand_mbps.to_numpy(float)))
         for i, ue in zip(g.index, g.ue):
             p = pred[ue]
             index.append(i)
@@ -203,7 +208,7 @@ def predict(df: pd.DataFrame, docs: dict[str, dict], duration: float, warmup: fl
             cols["paper_mbps"].append(pap[ue]["rate_mbps"])
     pred = pd.DataFrame(cols, index=index)
     for k in pred:
-        if not (suffix and k == "paper_mbps"):
+        if not (suffix and k in ("paper_mbps", "measured_served")):
             out[k + suffix] = pred[k]
     return out
 
@@ -341,7 +346,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--calibration", type=Path, default=None, metavar="TABLE",
                     help="the calibration table to predict with (default: the shipped one), "
                          "e.g. a re-fit to compare with the shipped table on the same runs")
+    ap.add_argument("--no-timing", action="store_true",
+                    help="skip the optimiser timing (PSO and exhaustive per porto case)")
     args = ap.parse_args(argv)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
     cal = load_calibration(args.calibration)
     warnings = check_calibration(cal, AirtimeModel().mac, simulator_identity())
     for w in warnings:
@@ -385,7 +393,8 @@ def main(argv: list[str] | None = None) -> int:
              f"one ns-3 run of {dur:g} s ({wup:g} s warm-up) each; "
              f"calibration `{cal.source}` ({cal.simulator.get('simulator_id')}).",
              "Errors: aggregate |sum pred - sum meas| / sum meas per position; per-UE "
-             "|pred - meas| / meas over the UEs ns-3 serves (>= 10 % of demand); served and "
+             "|pred - meas| / meas over the UEs ns-3 serves (optimizer.service: >= 10 % of "
+             "min(demand, the best-off UE's throughput)); served and "
              "MCS exact per UE-position (MCS where both serve the UE).", "",
              to_markdown(table, ".1f"), "",
              "Contention: Bianchi's model with three scales fitted by `./vtopa calibrate` "
@@ -394,7 +403,8 @@ def main(argv: list[str] | None = None) -> int:
              *(["ns-3 against itself (the floor of any per-UE error against one run): "
                 "random saturated positions run twice, and the model against the mean of "
                 "the two runs:", "", to_markdown(noise, ".1f"), ""] if len(noise) else []),
-             "Optimiser time with the airtime model (one core):", "", *timing(), "",
+             *([] if args.no_timing else
+               ["Optimiser time with the airtime model (one core):", "", *timing(), ""]),
              f"Targets (issue 10): aggregate MAE <= 3 %, max <= 10 %; per-UE MAE <= 8 %; served "
              f"and MCS exact >= 99 %.", "",
              f"Figure: `{png.resolve().relative_to(ROOT) if png.resolve().is_relative_to(ROOT) else png}`; "

@@ -6,7 +6,10 @@ Besides throughput and delay, every run gets service and fairness metrics
 over the UEs with a demand (offered_mbps > 0), on the demand-normalised
 throughputs x_i = throughput_i / demand_i (the satisfaction, not capped):
 
-* ``served_ues``: UEs with x_i >= 0.1 (:data:`SERVED_FRACTION`);
+* ``served_ues``: UEs that carry at least 10 % (:data:`SERVED_FRACTION`) of
+  min(demand, fair share), the fair share being the max-min fair level of
+  what their UAV's channel carried (:mod:`optimizer.service`; below
+  saturation simply x_i >= 0.1);
 * ``jain_index``: Jain's index (sum x)^2 / (n sum x^2), n = UEs with a
   demand; 1 when every UE gets the same share of its demand, 1/n when one UE
   gets everything, and 0 by definition when no UE receives anything (so that
@@ -25,7 +28,7 @@ from typing import Any, Iterable
 import numpy as np
 import pandas as pd
 
-from optimizer.airtime import SERVED_SHARE, jain_index
+from optimizer.service import SERVED_SHARE, jain_index, served_in_cells
 
 #: The paper's headline results (Section 5.2): improvement of VTOPA's
 #: position over the offsets, "up to", in % (throughput gain, delay reduction).
@@ -79,7 +82,17 @@ def satisfaction(offered: np.ndarray, throughput: np.ndarray) -> np.ndarray:
     return throughput[has] / offered[has]
 
 
-def service_metrics(offered: np.ndarray, throughput: np.ndarray,
+def served_ue_mask(offered: np.ndarray, throughput: np.ndarray, cells: np.ndarray | None = None,
+                   served_fraction: float = SERVED_FRACTION) -> np.ndarray:
+    """(n,) bool: which UEs of one run are served, with one fair share per UAV
+    (``cells``: the UAV each UE is associated with, -1 or NaN for none; None: one UAV)."""
+    offered = np.asarray(offered, float)
+    c = np.zeros(len(offered), int) if cells is None else np.where(
+        np.isfinite(np.asarray(cells, float)), np.asarray(cells, float), -1).astype(int)
+    return served_in_cells(np.asarray(throughput, float), offered, c, served_fraction)
+
+
+def service_metrics(offered: np.ndarray, throughput: np.ndarray, cells: np.ndarray | None = None,
                     served_fraction: float = SERVED_FRACTION) -> dict[str, float]:
     """demand_ues, served_ues, jain_index and min_satisfaction of one run (see
     the module docstring); NaN index and minimum when no UE has a demand."""
@@ -88,8 +101,7 @@ def service_metrics(offered: np.ndarray, throughput: np.ndarray,
     if n == 0:
         return {"demand_ues": 0, "served_ues": 0, "jain_index": float("nan"),
                 "min_satisfaction": float("nan")}
-    # A relative tolerance: 5.85 of 58.5 Mbit/s is served, whatever the rounding.
-    served = int(np.sum(x >= served_fraction * (1 - 1e-9)))
+    served = int(served_ue_mask(offered, throughput, cells, served_fraction).sum())
     return {"demand_ues": n, "served_ues": served, "jain_index": float(jain_index(x)),
             "min_satisfaction": float(np.min(x))}
 
@@ -105,6 +117,10 @@ def run_rows(labelled: Iterable[tuple[Any, dict[str, Any]]]) -> tuple[pd.DataFra
         agg = result["aggregate"]
         offered = np.array([number(u.get("offered_mbps")) for u in result["ues"]])
         thr = np.array([number(u.get("throughput_mbps")) for u in result["ues"]])
+        # the UAV ns-3 associated each UE with (0 with one UAV; NaN: none)
+        cells = np.array([number(u.get("uav", 0 if "uavs" not in result else None))
+                          for u in result["ues"]])
+        served = served_ue_mask(offered, thr, cells)
         runs.append({**labels,
                      "uav_x": result["uav"][0], "uav_y": result["uav"][1], "uav_z": result["uav"][2],
                      "throughput_mbps": number(agg.get("throughput_mbps")),
@@ -112,24 +128,23 @@ def run_rows(labelled: Iterable[tuple[Any, dict[str, Any]]]) -> tuple[pd.DataFra
                      "tx_packets": agg.get("tx_packets"), "rx_packets": agg.get("rx_packets"),
                      "lost_packets": agg.get("lost_packets"),
                      **{f: number(agg.get(f)) for f in DROP_FIELDS},
-                     **service_metrics(offered, thr),
+                     **service_metrics(offered, thr, cells),
                      "los_ues": sum(1 for u in result["ues"] if u["los"]), "ues": len(result["ues"]),
                      "events": result.get("events"), "wall_seconds": result.get("wall_seconds"),
                      "ns3_version": result.get("ns3_version"),
                      # a multi-UAV run: uav_x/y/z are its first UAV's
                      "uavs": len(result.get("uavs") or [result["uav"]])})
-        for ue, o, t in zip(result["ues"], offered, thr):
+        for ue, o, t, c, s in zip(result["ues"], offered, thr, cells, served):
             x = t / o if o > 0 else float("nan")
             ues.append({**labels, "ue": ue["id"], "los": ue["los"], "distance_m": ue.get("distance_m"),
                         "offered_mbps": o, "throughput_mbps": t, "satisfaction": x,
-                        "served": bool(x >= SERVED_FRACTION * (1 - 1e-9)), **delays(ue),
+                        "served": bool(s), **delays(ue),
                         "tx_packets": ue.get("tx_packets"), "rx_packets": ue.get("rx_packets"),
                         "lost_packets": ue.get("lost_packets"),
                         **{f: number(ue.get(f)) for f in DROP_FIELDS},
                         "path_loss_db": ue.get("path_loss_db"), "snr_db": ue.get("snr_db"),
                         "mcs": ue.get("mcs"),
-                        # the UAV ns-3 associated the UE with (0 with one UAV; NaN: none)
-                        "uav": number(ue.get("uav", 0 if "uavs" not in result else None))})
+                        "uav": c})
     return pd.DataFrame(runs, columns=RUN_COLUMNS), pd.DataFrame(ues)
 
 

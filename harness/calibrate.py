@@ -16,9 +16,11 @@ from the standard; three things it takes from the simulator:
   ARP): from the mean delay of those runs and the queue build-up formula;
 * the **served threshold**: one UE whose received power steps across the
   expected preamble-detection floor (ns-3 detects no preamble below -82 dBm
-  or below 4 dB of SNR over the PPDU's width: -80.96 dBm at 160 MHz) by the
-  transmit power; the threshold is the midpoint between the weakest served
-  and the strongest unserved power.
+  or below 4 dB of SNR over the PPDU's width: -80.935 dBm at 160 MHz) by the
+  transmit power, down to 0.005 dB on either side.  When the weakest served
+  and the strongest unserved power bracket the expected floor, the table
+  keeps the expected (exact) value; otherwise their midpoint, and says so
+  (``fit.served_threshold``).
 
 Nothing here uses an evaluation scene: the table is made once per simulator
 build and radio, stored as data with the simulator's identity, and the
@@ -56,7 +58,7 @@ MCS = tuple(range(10))
 #: UAV height and UE antenna height of the calibration geometry (m).
 UAV_Z, UE_Z = 30.0, 1.5
 #: Received powers tried for the served threshold, relative to the expected one (dB).
-RX_PROBE_OFFSETS_DB = (1.0, 0.5, 0.2, 0.05, -0.05, -0.2, -0.5, -1.0)
+RX_PROBE_OFFSETS_DB = (1.0, 0.5, 0.2, 0.05, 0.005, -0.005, -0.05, -0.2, -0.5, -1.0)
 VENUE_M = 2000.0
 #: ns-3's default ThresholdPreambleDetectionModel: MinimumRssi (dBm) and Threshold
 #: (SNR, dB, over the PPDU's width): a frame below either is never received.
@@ -66,7 +68,7 @@ PREAMBLE_MIN_SNR_DB = 4.0
 
 def expected_threshold_dbm(noise_dbm: float) -> float:
     """The received power below which ns-3 detects no preamble (the binding one of the
-    two rules: at 160 MHz the 4 dB SNR, -80.96 dBm; at 20 MHz the -82 dBm RSSI)."""
+    two rules: at 160 MHz the 4 dB SNR, -80.935 dBm; at 20 MHz the -82 dBm RSSI)."""
     return max(PREAMBLE_MIN_RSSI_DBM, noise_dbm + PREAMBLE_MIN_SNR_DB)
 
 
@@ -196,7 +198,12 @@ def fit(results: list[tuple[dict[str, Any], dict[str, Any]]], mac: MacConfig,
     if not served_rx or not unserved_rx:
         raise RuntimeError("calibration: the served-threshold probes were all served or all "
                            f"unserved (served at {served_rx}, not at {unserved_rx})")
-    threshold = (min(served_rx) + max(unserved_rx)) / 2.0
+    expected = expected_threshold_dbm(ns3_noise_dbm(mac.channel_width_mhz * 1e6))
+    if max(unserved_rx) < expected <= min(served_rx):
+        threshold, how = expected, "expected floor, bracketed by the probes"
+    else:
+        threshold, how = (min(served_rx) + max(unserved_rx)) / 2.0, (
+            f"midpoint of the probes: the expected floor {expected:.4f} dBm is outside them")
     dcf = dcf_fit_of_runs(rows, mac)
     contention = {}
     for n, xs in sorted(per_n.items()):
@@ -211,7 +218,8 @@ def fit(results: list[tuple[dict[str, Any], dict[str, Any]]], mac: MacConfig,
                     "access_us_per_mcs": {str(n): [round(v, 3) for v in xs]
                                           for n, xs in sorted(access.items())},
                     "queue_start_estimates_s": [round(s, 4) for s in starts],
-                    "served_rx_dbm": sorted(served_rx), "unserved_rx_dbm": sorted(unserved_rx)}}
+                    "served_rx_dbm": sorted(served_rx), "unserved_rx_dbm": sorted(unserved_rx),
+                    "served_threshold": how}}
 
 
 def dcf_fit_of_runs(rows: list[dict[str, Any]], mac: MacConfig):
@@ -282,7 +290,7 @@ def calibrate(out: Path, mac: MacConfig | None = None, duration: float = 2.0,
                           for n, (a, b) in constants["contention"].items()},
            "dcf": constants["dcf"].to_dict(),
            "queue_start_s": round(constants["queue_start_s"], 4),
-           "min_rx_dbm": round(constants["min_rx_dbm"], 3),
+           "min_rx_dbm": round(constants["min_rx_dbm"], 4),
            "fit": constants["fit"], "runs": constants["runs"]}
     write_json_atomic(out, doc)
     cal = calibration_from_dict(doc, str(out))

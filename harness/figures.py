@@ -101,7 +101,7 @@ def _service(runs: pd.DataFrame, title: str):
     demand_ues = int(np.nanmax(runs["demand_ues"])) if runs["demand_ues"].notna().any() else 0
     fig, axes = plt.subplots(1, 2, figsize=(10.0, 4.2))
     rng = np.random.default_rng(0)
-    panels = (("served_ues", f"served UEs (\u2265 {SERVED_FRACTION:.0%} of demand)"),
+    panels = (("served_ues", f"served UEs (\u2265 {SERVED_FRACTION:.0%} of min(demand, best UE))"),
               ("jain_index", "Jain's index of throughput / demand"))
     for ax, (metric, ylabel) in zip(axes, panels):
         for i, position in enumerate(order):
@@ -143,13 +143,19 @@ def _service(runs: pd.DataFrame, title: str):
 
 def _per_ue(runs: pd.DataFrame, ues: pd.DataFrame, title: str):
     """Grouped bars: per UE (x), the median throughput over runs at each
-    position, its range as a whisker; the demand and 10 % of it marked."""
+    position, its range as a whisker; the demand marked, and a cross under
+    every UE that is not served (optimizer.service) in most runs there."""
     order = _position_order(runs)
     index = _others(order)
     ues = ues[ues["offered_mbps"] > 0]
     ue_order = list(dict.fromkeys(ues["ue"]))
     stats = (ues.groupby(["ue", "position"], sort=False)["throughput_mbps"]
              .agg(["median", "min", "max"]))
+    if "served" in ues:
+        served_most = ues.groupby(["ue", "position"], sort=False)["served"].mean() >= 0.5
+    else:  # an older table: the plain rule on the median
+        served_most = stats["median"] >= SERVED_FRACTION * ues.groupby(
+            ["ue", "position"], sort=False)["offered_mbps"].max() * (1 - 1e-9)
     demand = ues.groupby("ue", sort=False)["offered_mbps"].max().reindex(ue_order)
     width = 0.84 / max(len(order), 1)
     fig, ax = plt.subplots(figsize=(max(7.0, 1.0 + 0.9 * len(ue_order) * max(1, len(order) / 5)), 4.4))
@@ -172,19 +178,17 @@ def _per_ue(runs: pd.DataFrame, ues: pd.DataFrame, title: str):
         ax.bar(xs, med, width=width, label=label, **bar_style(position, index.get(position, 0)))
         ax.errorbar(xs, med, yerr=np.vstack([med - lo, hi - med]), fmt="none", ecolor="black", elinewidth=0.7,
                     capsize=1.5, zorder=6)
-        unserved.append((np.array(xs), med, np.array(demand.reindex(
-            [ue for ue in ue_order if (ue, position) in stats.index]))))
-    # A bar too low to see is not an absent one: a cross marks every median below the service line.
-    xs = np.concatenate([x[m < SERVED_FRACTION * d * (1 - 1e-9)] for x, m, d in unserved]) if unserved else []
+        unserved.append((np.array(xs), ~np.array(
+            [bool(served_most.loc[(ue, position)]) for ue in ue_order if (ue, position) in stats.index])))
+    # A bar too low to see is not an absent one: a cross marks every UE not served.
+    xs = np.concatenate([x[off] for x, off in unserved]) if unserved else []
     if len(xs):
         ax.scatter(xs, np.zeros(len(xs)), marker="x", s=22, color="black", linewidth=1.0, zorder=8,
-                   clip_on=False, label=f"median below {SERVED_FRACTION:.0%} of demand (not served)")
+                   clip_on=False, label="not served in most runs")
     for i, (ue, d) in enumerate(demand.items()):
         shown = min(d, ceiling * 0.97) if clip else d
         ax.hlines(shown, i - 0.45, i + 0.45, color="firebrick", linewidth=2.0, zorder=7,
                   label=("demand (\u2191 value: beyond the axis)" if clip else "demand") if i == 0 else None)
-        ax.hlines(SERVED_FRACTION * d, i - 0.45, i + 0.45, color="firebrick", linewidth=1.0,
-                  linestyle=":", zorder=7, label=f"{SERVED_FRACTION:.0%} of demand (served)" if i == 0 else None)
         if d > shown:
             ax.annotate(f"\u2191 {d:g}", (i, shown), xytext=(0, -3), textcoords="offset points",
                         ha="center", va="top", fontsize=7, color="firebrick")

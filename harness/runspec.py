@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from scenes import SceneError, load_scene
-from scenes.jsonfile import read_json
+from scenes.jsonfile import read_object
 from scenes.model import Scene
 from scenes.polygon import points_in_polygon, points_on_boundary
 from scenes.schema import check_object, check_value, default, load_schema, printable
@@ -181,19 +181,7 @@ def _check_assignment(fail, scene: Scene, uavs: list, demands: Mapping[str, floa
 def check_spec(spec: str | Path | Mapping[str, Any], label: str | None = None) -> dict[str, Any]:
     """The spec as a dict if it can be simulated, else a SpecError (scene
     problems as the scene loader words them)."""
-    base = None
-    if isinstance(spec, Mapping):
-        doc, label = spec, label or "<spec>"
-    else:
-        label = label or str(spec)
-        base = Path(spec).resolve().parent
-        doc = read_json(spec, "run spec", SpecError, label=label)
-
-    def fail(field: str, problem: str) -> SpecError:
-        return SpecError(f"{label}: {field}: {problem}")
-
-    if not isinstance(doc, Mapping):
-        raise fail("(top level)", f"expected a JSON object, got {type(doc).__name__}")
+    doc, label, base, fail = read_object(spec, "run spec", SpecError, "<spec>", label)
     check_object(SCHEMA, "spec", doc, "", fail)
     scene = _scene(label, doc["scene"], base)
     radio = doc.get("radio", {})

@@ -5,11 +5,13 @@ UEs contend for one channel under DCF, each at the MCS its SNR allows, so
 the model that predicts the simulator is an airtime model:
 
 1. **Links** as ns-3 computes them: ITU-R P.1411 loss (:class:`ItuModel`),
-   the UE transmitting, noise -174 dBm/Hz + 10 log10(W) + 7 dB
-   (ns-3's default RxNoiseFigure): -84.96 dBm at 160 MHz.
+   the UE transmitting, noise k T W times the noise figure with ns-3's own
+   constants (k = 1.3803e-23 J/K, T = 290 K, RxNoiseFigure 7 dB):
+   -84.935 dBm at 160 MHz (the textbook -174 dBm/Hz is 0.024 dB lower, enough
+   to put a link on the wrong side of an MCS threshold).
 2. **Served**: ns-3's ``ThresholdPreambleDetectionModel`` drops every frame
    below -82 dBm or below 4 dB of SNR over the PPDU's width (at 160 MHz the
-   SNR rule binds: -80.96 dBm).  A UE below it never gets an ARP reply or a
+   SNR rule binds: -80.935 dBm).  A UE below it never gets an ARP reply or a
    BlockAck through, so it sends nothing; the calibration measures this
    threshold.
 3. **MCS**: the fastest whose IdealWifiManager threshold the SNR meets
@@ -57,14 +59,17 @@ from . import mcs as mcs_table
 from .dcf import DcfFit, dcf_from_dict, mean_pairwise_max
 from .links import ItuModel, Radio
 from .mac80211ac import AccessTable, MacConfig
+from .service import SERVED_SHARE, jain_index  # noqa: F401  (re-exported: older imports)
 
 CALIBRATION_FORMAT = "vtopa-airtime-calibration/1"
 #: The calibration shipped with the project (made by ``./vtopa calibrate``).
 DEFAULT_CALIBRATION = Path(__file__).resolve().parent / "data" / "airtime-calibration.json"
-#: ns-3's thermal noise at 160 MHz with its default 7 dB noise figure (dBm).
+#: ns-3's default receiver noise figure (dB).
 NS3_NOISE_FIGURE_DB = 7.0
-#: A UE is "served" when it gets at least this share of its demand (as the harness counts).
-SERVED_SHARE = 0.1
+#: Boltzmann's constant as ns-3.37 writes it (``InterferenceHelper::CalculateSnr``), J/K.
+NS3_BOLTZMANN = 1.3803e-23
+#: The noise temperature ns-3 uses (K).
+NS3_NOISE_TEMPERATURE_K = 290.0
 
 
 class CalibrationError(ValueError):
@@ -72,8 +77,14 @@ class CalibrationError(ValueError):
 
 
 def ns3_noise_dbm(bandwidth_hz: float, noise_figure_db: float = NS3_NOISE_FIGURE_DB) -> float:
-    """ns-3's thermal noise: -174 dBm/Hz + 10 log10(W) + the receiver's noise figure."""
-    return -174.0 + 10.0 * math.log10(bandwidth_hz) + noise_figure_db
+    """ns-3's noise floor (dBm): k T W times the noise figure, with ns-3's own constants.
+
+    ``InterferenceHelper::CalculateSnr`` uses k = 1.3803e-23 and T = 290 K: -173.976
+    dBm/Hz, not the textbook -174.  The 0.024 dB matters: optimised positions sit on
+    MCS thresholds, and with -174 the model put 1.3 % of UE-positions one MCS too high.
+    """
+    kt_mw_per_hz = NS3_BOLTZMANN * NS3_NOISE_TEMPERATURE_K * 1e3
+    return 10.0 * math.log10(kt_mw_per_hz * bandwidth_hz) + noise_figure_db
 
 
 @dataclass(frozen=True)
@@ -453,13 +464,3 @@ def hidden_ue_pairs(model: AirtimeModel, ue_pos: np.ndarray, triangles: np.ndarr
     rx = model.radio.tx_power_dbm - model.path_loss_db(q, q + np.array([1e-3, 0.0, 0.0]), los)
     hidden = rx < model.calibration.min_rx_dbm
     return [(int(idx[a]), int(idx[b])) for a, b in zip(*np.nonzero(np.triu(hidden | hidden.T, 1)))]
-
-
-def jain_index(x: np.ndarray, axis: int = -1) -> np.ndarray:
-    """Jain's index (sum x)^2 / (n sum x^2) along ``axis``; 0 where every x is 0."""
-    x = np.asarray(x, float)
-    n = x.shape[axis]
-    s2 = (x ** 2).sum(axis=axis)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        j = x.sum(axis=axis) ** 2 / (n * s2)
-    return np.where(s2 > 0, j, 0.0)

@@ -51,7 +51,8 @@ from scenes import Scene
 
 from . import channels as chplan
 from . import mcs
-from .airtime import SERVED_SHARE, AirtimeModel, hidden_ue_pairs, jain_index
+from .airtime import AirtimeModel, hidden_ue_pairs
+from .service import SERVED_SHARE, jain_index, served_in_cells, served_mask
 from .api import _scene, build_problem, place
 from .links import LinkModel, Radio, capacity_mbps, distances
 from .los import line_of_sight
@@ -76,8 +77,8 @@ class MultiUavError(ValueError):
 def service_rule(model: LinkModel) -> str:
     """The rule that decides whether a UE is satisfied, in words."""
     if isinstance(model, AirtimeModel):
-        return (f"served by the airtime model (at least {SERVED_SHARE:.0%} of its demand "
-                "delivered on its UAV's channel)")
+        return (f"served by the airtime model (at least {SERVED_SHARE:.0%} of its demand, "
+                "or of its fair share of its UAV's channel when that is smaller)")
     return "LoS link to its UAV and the demand met (rate >= demand)"
 
 
@@ -243,7 +244,7 @@ class Context:
             cap = capacity_mbps(snr, f.model.radio.bandwidth_hz)
             rate = np.minimum(d[None, :], cap)
         share = rate / d[None, :]
-        served = share >= SERVED_SHARE - 1e-12
+        served = served_in_cells(rate, d[None, :], a)
         sat = _satisfied(f.model, los, rate, served, d[None, :])
         self.assignment_evaluations += m
         return Joint(assign=a, los=los, snr_db=snr, distance_m=dist, capacity_mbps=cap,
@@ -312,7 +313,7 @@ class Context:
             snr = np.full((self.n, self.n), _OFF_SNR_DB)
             np.fill_diagonal(snr, lk.snr_db[k])
             thr = np.diag(f.model.predict(snr, f.demands).throughput_mbps)
-            out[k] = thr >= SERVED_SHARE * f.demands - 1e-12
+            out[k] = served_mask(thr[:, None], f.demands[:, None])[:, 0]  # each UE alone
         return out
 
 
@@ -744,7 +745,7 @@ def _why_not(ctx: Context, cfg: Config, limit: int, width: int, co: bool) -> str
                        distances(pts, f.ue_pos[j:j + 1]), los)
             if isinstance(f.model, AirtimeModel):
                 thr = f.model.predict(lk.snr_db, f.demands[j:j + 1]).throughput_mbps[:, 0]
-                ok = thr >= SERVED_SHARE * f.demands[j] - 1e-12
+                ok = served_mask(thr[:, None], f.demands[j:j + 1])[:, 0]
             else:
                 cap = capacity_mbps(lk.snr_db, f.model.radio.bandwidth_hz)[:, 0]
                 ok = los[:, 0] & (cap >= f.demands[j] - R_TIE_MBPS)

@@ -34,7 +34,8 @@ from scenes import Scene
 from . import mcs
 from .geometry import scene_triangles
 from .grid import Grid, Snapper, make_grid, outside_buildings_mask
-from .airtime import SERVED_SHARE, AirtimeModel, jain_index
+from .airtime import AirtimeModel
+from .service import jain_index, served_mask
 from .links import LinkModel, capacity_mbps, distances
 from .los import line_of_sight
 from .spheres import Intersection, grid_coverage_masks, intersections
@@ -200,7 +201,7 @@ class Problem:
             mean_dist=dist[:, near].mean(axis=1),
             perfect=(np.all(rate[:, pa] >= self.demands[None, pa] - R_TIE_MBPS, axis=1)
                      & los.all(axis=1)),
-            served=share >= SERVED_SHARE - 1e-12, jain=jain_index(share, axis=1),
+            served=served_mask(rate, self.demands[None, :]), jain=jain_index(share, axis=1),
             pf=np.where(np.isfinite(pf), pf, -np.inf), headroom=headroom,
             objective=self.objective, airtime=air)
 

@@ -13,7 +13,7 @@ import math
 import re
 import stat
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Mapping
 
 from .schema import printable
 
@@ -142,3 +142,27 @@ def read_json(path: str | Path, what: str, fail: Callable[[str], Exception],
     except OSError as exc:
         raise fail(f"{label}: cannot read the {what} file: {exc.strerror or exc}") from None
     return decode_json(raw, label, fail)
+
+
+def read_object(source: "str | Path | Mapping[str, Any]", what: str,
+                error: Callable[[str], Exception], default_label: str,
+                label: str | None = None
+                ) -> "tuple[Mapping[str, Any], str, Path | None, Callable[[str, str], Exception]]":
+    """A JSON object given as a file or as an already-read mapping (a spec).
+
+    Returns (document, label, the file's folder or None for a mapping, fail) where
+    ``fail(field, problem)`` builds ``error("<label>: <field>: <problem>")``; a
+    document that is not an object is refused here, naming the file."""
+    if isinstance(source, Mapping):
+        doc, label, folder = source, label or default_label, None
+    else:
+        label = label or str(source)
+        folder = Path(source).resolve().parent
+        doc = read_json(source, what, error, label=label)
+
+    def fail(field_name: str, problem: str) -> Exception:
+        return error(f"{label}: {field_name}: {problem}")
+
+    if not isinstance(doc, Mapping):
+        raise fail("(top level)", f"expected a JSON object, got {type(doc).__name__}")
+    return doc, label, folder, fail

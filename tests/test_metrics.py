@@ -42,12 +42,48 @@ def test_two_ues_one_at_half_its_demand():
                  "min_satisfaction": pytest.approx(0.5)}
 
 
-def test_a_ue_at_five_percent_of_its_demand_is_not_served():
-    m = aggregate.service_metrics([100, 100, 58.5], [5, 50, 5.85])  # 0.05, 0.5, exactly 0.1
+def test_a_ue_at_four_percent_of_its_demand_beside_one_at_half_is_not_served():
+    m = aggregate.service_metrics([100, 100, 58.5], [4, 50, 5.85])  # 0.04, 0.5, exactly 0.1
     assert m["served_ues"] == 2
-    assert m["min_satisfaction"] == pytest.approx(0.05)
-    x = np.array([0.05, 0.5, 0.1])
+    assert m["min_satisfaction"] == pytest.approx(0.04)
+    x = np.array([0.04, 0.5, 0.1])
     assert m["jain_index"] == pytest.approx(x.sum() ** 2 / (3 * (x ** 2).sum()))
+
+
+def test_below_a_tenth_of_a_light_demand_is_not_served():
+    # nobody is short of the channel: UE2's 0.9 of 10 Mbit/s is a lost UE, not a share
+    assert aggregate.service_metrics([10, 10], [10, 0.9])["served_ues"] == 1
+    assert aggregate.service_metrics([10, 10], [10, 1.0])["served_ues"] == 2
+
+
+def test_at_saturation_every_ue_with_its_dcf_share_is_served():
+    # 4 UEs asking 350 Mbit/s each share a 110 Mbit/s channel; one never associates.
+    # Every associated UE is far below 10 % of its demand, but gets its turn: served.
+    m = aggregate.service_metrics([350] * 4, [30, 28, 25, 0])
+    assert m["served_ues"] == 3
+    # one starved to under a tenth of what the best-off UE carries is not
+    assert aggregate.service_metrics([350] * 3, [30, 28, 2.9])["served_ues"] == 2
+
+
+def test_dropping_a_ue_never_raises_the_served_count_at_saturation():
+    # the perverse incentive of "10 % of demand": with the UE dropped, the others'
+    # shares rise; the served count must not
+    kept = aggregate.service_metrics([300] * 5, [24, 24, 24, 24, 24])["served_ues"]
+    dropped = aggregate.service_metrics([300] * 5, [30, 30, 30, 30, 0])["served_ues"]
+    assert kept == 5 and dropped == 4
+
+
+def test_each_uav_is_its_own_channel():
+    # UE3 shares UAV 1 with UE4, both far below their demands: served there (equal
+    # shares of a slow channel); on UAV 0's channel beside UE1 UE3 would not be
+    offered, thr = [100, 100, 100, 100], [80, 70, 2, 2.5]
+    assert aggregate.service_metrics(offered, thr, cells=[0, 0, 1, 1])["served_ues"] == 4
+    assert aggregate.service_metrics(offered, thr)["served_ues"] == 2
+    # a UE alone on its UAV is held to its demand
+    assert aggregate.service_metrics(offered, thr, cells=[0, 0, 1, 2])["served_ues"] == 2
+    assert aggregate.service_metrics([100, 100], [80, 10], cells=[0, 1])["served_ues"] == 2
+    # a UE associated with no UAV (NaN) is never served
+    assert aggregate.service_metrics(offered, thr, cells=[0, 0, np.nan, 1])["served_ues"] == 2
 
 
 def test_nobody_receives_anything():

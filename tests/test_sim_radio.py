@@ -34,7 +34,7 @@ def test_phy_really_operates_on_channel_50_at_160_mhz(mixed_result):
     assert phy["frequency_mhz"] == 5250
     assert phy["guard_interval_ns"] == 800
     assert phy["tx_power_dbm"] == 20
-    assert phy["noise_dbm"] == pytest.approx(-84.96, abs=0.01)
+    assert phy["noise_dbm"] == pytest.approx(-84.935, abs=0.001)
 
 
 def test_path_loss_is_what_ns3s_itu_models_give(ns, mixed_result):

@@ -28,13 +28,13 @@ import numpy as np
 
 from optimizer.geometry import scene_triangles
 from optimizer.links import make_model
+from optimizer.service import served_mask
 
 from .errors import CosimError
 from .policies import Measurement, predict
 from .spec import CosimSpec
 
 #: A UE counts as served in a slot when it receives this share of its demand (harness/aggregate.py).
-SERVED_SHARE = 0.1
 
 
 @dataclass(frozen=True)
@@ -51,7 +51,8 @@ class Segment:
 
 
 def served(throughput: np.ndarray, demands: np.ndarray) -> np.ndarray:
-    return (demands > 0) & (throughput >= SERVED_SHARE * demands * (1 - 1e-9))
+    """Served UEs of a slot (optimizer.service: 10 % of min(demand, fair share))."""
+    return served_mask(throughput, demands)
 
 
 class ModelBackend:

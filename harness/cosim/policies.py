@@ -30,7 +30,8 @@ from typing import Any, Callable, Mapping, Protocol, Sequence
 
 import numpy as np
 
-from optimizer.airtime import SERVED_SHARE, AirtimeModel
+from optimizer.airtime import AirtimeModel
+from optimizer.service import served_mask
 from optimizer.geometry import scene_triangles
 from optimizer.grid import make_grid, outside_buildings_mask
 from optimizer.links import LinkModel, capacity_mbps, make_model
@@ -212,7 +213,7 @@ def predict(model: LinkModel, triangles: np.ndarray, points: np.ndarray, ue_pos:
         cap = capacity_mbps(snr, model.radio.bandwidth_hz)
         rate = np.minimum(demands[None, :], cap)
         mcs, delay = np.full(rate.shape, -1), np.full(rate.shape, np.nan)
-    served = rate / demands[None, :] >= SERVED_SHARE - 1e-12
+    served = served_mask(rate, demands[None, :])
     return {"rate": rate, "served": served, "los": los, "snr_db": snr, "mcs": mcs, "delay_ms": delay}
 
 

@@ -19,7 +19,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from scenes import Scene, SceneError, load_scene
-from scenes.jsonfile import read_json
+from scenes.jsonfile import read_object
 from scenes.schema import check_object, default, load_schema, printable
 
 from .demand import DemandSchedule, load_schedule
@@ -116,19 +116,10 @@ def _check_uav(fail, scene: Scene, p: np.ndarray) -> None:
 def load_spec(spec: str | Path | Mapping[str, Any], label: str | None = None,
               base: Path | None = None) -> CosimSpec:
     """A validated :class:`CosimSpec` from a file or dict, else a CosimError."""
-    if isinstance(spec, Mapping):
-        doc, label = dict(spec), label or "<cosim spec>"
-        base = base or Path.cwd()
-    else:
-        label = label or str(spec)
-        base = Path(spec).resolve().parent
-        doc = read_json(spec, "co-simulation spec", CosimError, label=label)
-
-    def fail(fld: str, problem: str) -> CosimError:
-        return CosimError(f"{label}: {fld}: {problem}")
-
-    if not isinstance(doc, Mapping):
-        raise fail("(top level)", f"expected a JSON object, got {type(doc).__name__}")
+    doc, label, folder, fail = read_object(spec, "co-simulation spec", CosimError,
+                                           "<cosim spec>", label)
+    doc = dict(doc)
+    base = folder or base or Path.cwd()
     if doc.get("format") != FORMAT and isinstance(doc.get("format"), str):
         raise fail("format", f"unknown format {printable(doc['format'][:60])!r}; this program reads {FORMAT!r}")
     check_object(SCHEMA, "spec", doc, "", fail)

@@ -630,9 +630,13 @@ ScenarioNetwork::GetDemand(std::size_t i) const
 double
 ScenarioNetwork::GetNoiseDbm() const
 {
+    // InterferenceHelper::CalculateSnr's own constants: k = 1.3803e-23 J/K, T = 290 K
+    // (-173.976 dBm/Hz, not the textbook -174), so that snr_db is the SNR ns-3 decides on
+    static const double kBoltzmann = 1.3803e-23;
+    static const double kTemperatureK = 290.0;
     Ptr<WifiPhy> apPhy = DynamicCast<WifiNetDevice>(m_uavDevices.Get(0))->GetPhy();
-    return -174.0 + 10.0 * std::log10(apPhy->GetChannelWidth() * 1e6) +
-           m_spec.radio.rxNoiseFigureDb;
+    const double thermalW = kBoltzmann * kTemperatureK * apPhy->GetChannelWidth() * 1e6;
+    return 10.0 * std::log10(thermalW * 1e3) + m_spec.radio.rxNoiseFigureDb;
 }
 
 LinkState

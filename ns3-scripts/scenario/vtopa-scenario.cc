@@ -51,8 +51,38 @@ NS_LOG_COMPONENT_DEFINE("VtopaScenario");
 namespace
 {
 
-/// A UE counts as served when it receives this share of its demand (harness/aggregate.py).
+/// A UE counts as served when it receives this share of min(its demand, what the best-off
+/// other UE of its UAV receives); alone on its UAV, of its demand (optimizer/service.py).
 const double kServedFraction = 0.1;
+
+/// How many of one UAV's UEs, given as (received, demand) in Mbit/s, are served.
+uint64_t
+CountServed(const std::vector<std::pair<double, double>>& ues)
+{
+    uint64_t served = 0;
+    for (std::size_t i = 0; i < ues.size(); ++i)
+    {
+        const double got = ues[i].first;
+        const double demand = ues[i].second;
+        if (demand <= 0.0 || got <= 0.0)
+        {
+            continue;
+        }
+        bool hasOther = false;
+        double bestOther = 0.0;
+        for (std::size_t j = 0; j < ues.size(); ++j)
+        {
+            if (j != i && ues[j].second > 0.0)
+            {
+                bestOther = hasOther ? std::max(bestOther, ues[j].first) : ues[j].first;
+                hasOther = true;
+            }
+        }
+        const double reference = hasOther ? std::min(demand, std::max(bestOther, 0.0)) : demand;
+        served += got >= kServedFraction * reference * (1 - 1e-9) ? 1 : 0;
+    }
+    return served;
+}
 
 /// Round to a fixed number of decimals so results print stably.
 double
@@ -212,8 +242,7 @@ Run(const vtopa::RunSpec& spec)
     // The PHY as it really operates, read back from the (first) UAV's device.
     Ptr<WifiNetDevice> apDev = DynamicCast<WifiNetDevice>(uavDevices.Get(0));
     Ptr<WifiPhy> apPhy = apDev->GetPhy();
-    const double widthMhz = apPhy->GetChannelWidth();
-    const double noiseDbm = -174.0 + 10.0 * std::log10(widthMhz * 1e6) + radio.rxNoiseFigureDb;
+    const double noiseDbm = net->GetNoiseDbm();
     json phyJson = {
         {"standard", "802.11ac"},
         {"channel_number", apPhy->GetChannelNumber()},
@@ -237,7 +266,7 @@ Run(const vtopa::RunSpec& spec)
     std::vector<double> offeredByUav(nUavs, 0.0);
     std::vector<json> assignedIds(nUavs, json::array());
     std::vector<json> associatedIds(nUavs, json::array());
-    std::vector<uint64_t> servedByUav(nUavs, 0);
+    std::vector<std::vector<std::pair<double, double>>> receivedByUav(nUavs);
     double totalOffered = 0.0;
     for (size_t i = 0; i < active.size(); ++i)
     {
@@ -276,7 +305,7 @@ Run(const vtopa::RunSpec& spec)
                 associatedIds[associated.get<std::size_t>()].push_back(active[i]->id);
             }
             const double got = measurement["throughput_mbps"].get<double>();
-            servedByUav[k] += got >= kServedFraction * active[i]->demandMbps * (1 - 1e-9) ? 1 : 0;
+            receivedByUav[k].emplace_back(got, active[i]->demandMbps);
         }
         ues.push_back(ue);
         all.push_back(&ledger.Get(i));
@@ -346,7 +375,7 @@ Run(const vtopa::RunSpec& spec)
                 {"propagation_frequency_hz", net->GetUavLossModel(k)->GetFrequency()},
                 {"assigned_ues", assignedIds[k]},
                 {"associated_ues", associatedIds[k]},
-                {"served_ues", servedByUav[k]},
+                {"served_ues", CountServed(receivedByUav[k])},
                 {"aggregate", MeasurementJson(byUav[k], offeredByUav[k], window)},
             });
             uavsJson.push_back(u);
@@ -362,7 +391,9 @@ Run(const vtopa::RunSpec& spec)
                  : "the UAV whose uavs[k].ues names the UE"},
             {"uav", "the UAV ns-3's StaWifiMac is associated with at the end of the run (by "
                     "BSSID), null if none"},
-            {"served", "received at least 10 % of its demand in the window"},
+            {"served", "received at least 10 % of min(its demand, what the best-off other UE "
+                       "assigned to its UAV received) in the window; alone on its UAV, of its "
+                       "demand"},
         };
     }
     Simulator::Destroy();
