@@ -102,7 +102,9 @@ def test_heights_come_from_the_edge_method_with_spread(runs):
         assert b["height_method"] == "edges"
         views = [v for v in he.per_view_m if v is not None]
         assert len(views) >= 1 and len(he.per_view_m) == 4
-        assert np.isclose(b["top_corners"][0][2], np.median(views), atol=1e-3)
+        # the median of the views' edge heights and the plane sweep's one vote
+        votes = views + [b["stereo_height_m"]]
+        assert np.isclose(b["top_corners"][0][2], np.median(votes), atol=0.01)
         assert b["height_std_m"] is not None and b["height_std_m"] >= 0
 
 

@@ -35,8 +35,20 @@ MERGE_ANGLE_DEG = 6.0
 MIN_CORNER_M2 = 0.6       # corners cutting off less area than this are noise
 SURE_ROOF_RATIO = 0.75     # ... and surely roof when this much better
 SHADOW_DL = 25.0          # Lab lightness below the roof's that marks its shadow
-NEAR_M = 1.5              # the sharp roof mask stays this close to the coarse one
+NEAR_M = 1.5              # unconfirmed roof pixels stay this close to the coarse region
+GROW_M = 12.0            # parallax-confirmed roof pixels may reach this far beyond it
+#: mean disagreement at the ground over that at roof height, on the roof:
+#: below this the region looks the same at the ground (a shadow, a marking)
+MIN_PARALLAX = 2.0
+BAND_M = 2.5
 ROOF_RATIO = 0.75        # a pixel is roof when it matches at roof height this much better
+#: a pixel confirmed as roof matches the views at roof height within this
+#: factor of the roof's own typical disagreement (its noise floor) ...
+CONFIRM_FACTOR = 1.8
+#: ... and one that disagrees more than this factor is ground (or a wall's
+#: foot), whatever it does at the ground: shadows, shaded walls and streets
+#: no view sees are never roof
+REJECT_FACTOR = 3.0
 
 
 @dataclass
@@ -107,6 +119,14 @@ def _fill_holes(mask: np.ndarray) -> np.ndarray:
     return out
 
 
+def _noise_floor(d_roof: np.ndarray, roofish: np.ndarray, core: np.ndarray) -> float:
+    """Typical disagreement at roof height on the roof's interior: the level a
+    confirmed roof pixel reaches, whatever the renderer's noise and texture."""
+    inner = cv2.erode((roofish & core).astype(np.uint8), np.ones((9, 9), np.uint8)) > 0
+    vals = d_roof[inner] if inner.sum() >= 50 else d_roof[roofish]
+    return float(np.median(vals)) + 1e-3
+
+
 def _best_half(per_view: list[np.ndarray]) -> np.ndarray:
     """Mean of the better-matching half of the views, per pixel.
 
@@ -117,50 +137,87 @@ def _best_half(per_view: list[np.ndarray]) -> np.ndarray:
     return d[: max(1, (len(per_view) + 1) // 2)].mean(axis=0)
 
 
-def sharpen_mask(top: np.ndarray, top_cam: OrthoCamera, views, cams, mask: np.ndarray,
-                 z: float) -> np.ndarray:
-    """Full-resolution roof mask near a coarse region: roof where the obliques
-    re-projected to the roof's height agree with the top view better than
-    re-projected to the ground."""
+def roof_disagreement(top: np.ndarray, top_cam: OrthoCamera, views, cams, z: float,
+                      x0: int, y0: int, w: int, h: int) -> tuple[np.ndarray, np.ndarray]:
+    """(d_roof, d_ground) on a top-view window: the better half of the views'
+    colour disagreement with the top view, re-projected to height z and to
+    the ground, smoothed over 1 m."""
     gsd = top_cam.gsd_m
-    pad = int(round(3.0 / gsd))
-    ys, xs = np.nonzero(mask)
-    x0, y0 = max(xs.min() - pad, 0), max(ys.min() - pad, 0)
-    x1, y1 = min(xs.max() + pad + 1, top.shape[1]), min(ys.max() + pad + 1, top.shape[0])
-    w, h = x1 - x0, y1 - y0
-    tl = _lab(np.ascontiguousarray(top[y0:y1, x0:x1]))
+    tl = _lab(np.ascontiguousarray(top[y0:y0 + h, x0:x0 + w]))
     k = max(int(round(1.0 / gsd)) | 1, 3)
 
     def dis(zz: float) -> np.ndarray:
         d = _best_half([np.abs(_warped_lab(v, top_cam, c, zz, x0, y0, w, h) - tl).sum(-1)
                         for v, c in zip(views, cams)])
         return cv2.boxFilter(d, -1, (k, k))
-    d_roof, d_ground = dis(z), dis(0.0)
-    r = int(round(NEAR_M / gsd))
-    near = cv2.dilate(mask[y0:y1, x0:x1], cv2.getStructuringElement(cv2.MORPH_ELLIPSE,
-                                                                     (2 * r + 1, 2 * r + 1)))
-    # markers: surely roof, surely ground; the watershed on the top view's
-    # colours settles the rest at the strongest edge in between (shadowed,
-    # texture-poor ground matches no height well and stays undecided)
-    sure_roof = ((d_roof < SURE_ROOF_RATIO * d_ground) & (near > 0)).astype(np.uint8)
-    sure_roof = cv2.morphologyEx(sure_roof, cv2.MORPH_OPEN, np.ones((5, 5), np.uint8))
-    n, lab, _, _ = cv2.connectedComponentsWithStats(sure_roof, connectivity=4)
+    return dis(z), dis(0.0)
+
+
+def _disc(mask: np.ndarray, radius_px: int) -> np.ndarray:
+    se = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius_px + 1,) * 2)
+    return cv2.dilate(mask.astype(np.uint8), se)
+
+
+def _component_on(cand: np.ndarray, core: np.ndarray) -> np.ndarray:
+    """The connected component of cand that overlaps core the most (bool)."""
+    n, lab, _, _ = cv2.connectedComponentsWithStats(cand.astype(np.uint8), connectivity=4)
+    if n <= 1:
+        return np.zeros(cand.shape, bool)
+    ov = np.bincount(lab[core], minlength=n)
+    ov[0] = 0
+    return lab == int(np.argmax(ov)) if ov.max() > 0 else np.zeros(cand.shape, bool)
+
+
+def sharpen_mask(top: np.ndarray, top_cam: OrthoCamera, views, cams, mask: np.ndarray,
+                 z: float) -> tuple[np.ndarray, float]:
+    """Full-resolution roof mask of a coarse region, and its parallax ratio.
+
+    Roof where the obliques re-projected to the roof's height agree with the
+    top view better than re-projected to the ground *and* about as well as
+    on the roof's core (its noise floor): a parallax confirmation that a
+    shadow, a shaded wall's foot or a street no view sees never passes.
+    Confirmed pixels may reach GROW_M beyond the coarse region, so a roof
+    the plane sweep only found in pieces (dark, texture-poor) comes back
+    whole.  The ratio is the mean disagreement at the ground over that at
+    roof height on the mask: a roof is far worse at the ground, a shadow or
+    anything else painted on the ground is not (``MIN_PARALLAX``).
+    """
+    gsd = top_cam.gsd_m
+    pad = int(round(max(3.0, GROW_M + 1.0) / gsd))
+    ys, xs = np.nonzero(mask)
+    x0, y0 = max(xs.min() - pad, 0), max(ys.min() - pad, 0)
+    x1, y1 = min(xs.max() + pad + 1, top.shape[1]), min(ys.max() + pad + 1, top.shape[0])
+    w, h = x1 - x0, y1 - y0
+    tl = _lab(np.ascontiguousarray(top[y0:y1, x0:x1]))
+    k = max(int(round(1.0 / gsd)) | 1, 3)
+    d_roof, d_ground = roof_disagreement(top, top_cam, views, cams, z, x0, y0, w, h)
     core = mask[y0:y1, x0:x1] > 0
-    best, best_ov = 0, 0
-    for i in range(1, n):
-        ov = int(np.count_nonzero((lab == i) & core))
-        if ov > best_ov:
-            best, best_ov = i, ov
+    near = _disc(core, int(round(NEAR_M / gsd))) > 0
+    reach = _disc(core, int(round(GROW_M / gsd))) > 0
     out = np.zeros_like(mask)
-    if not best:
-        return out
-    sure_roof = cv2.erode((lab == best).astype(np.uint8), np.ones((k, k), np.uint8))
-    sure_ground = (d_ground < ROOF_RATIO * d_roof) | (near == 0)
+    # markers: surely roof, surely ground; the watershed on the top view's
+    # colours settles the rest at the strongest edge in between
+    roofish = ((d_roof < SURE_ROOF_RATIO * d_ground) & reach).astype(np.uint8)
+    roofish = cv2.morphologyEx(roofish, cv2.MORPH_OPEN, np.ones((5, 5), np.uint8)) > 0
+    roofish = _component_on(roofish, core)
+    if not roofish.any():
+        return out, 0.0
+    # parallax confirmation, relative to the roof's own noise floor (so it
+    # holds for any renderer's noise and texture)
+    floor = _noise_floor(d_roof, roofish, core)
+    confirmed = (roofish & (d_roof < CONFIRM_FACTOR * floor)).astype(np.uint8)
+    confirmed = cv2.morphologyEx(confirmed, cv2.MORPH_OPEN, np.ones((5, 5), np.uint8)) > 0
+    confirmed = _component_on(confirmed, core | near)
+    allowed = near | (_disc(confirmed, int(round(NEAR_M / gsd))) > 0)
+    sure_roof = cv2.erode(confirmed.astype(np.uint8), np.ones((k, k), np.uint8))
+    sure_ground = (d_ground < ROOF_RATIO * d_roof) | ~allowed | (d_roof > REJECT_FACTOR * floor)
     # undecided pixels far darker than the roof are its shadow on the ground
     # (texture-poor, so the obliques cannot place them)
     if sure_roof.any():
         roof_l = np.median(tl[..., 0][sure_roof > 0])
         sure_ground |= (tl[..., 0] < roof_l - SHADOW_DL) & (sure_roof == 0)
+    else:
+        return out, 0.0
     markers = np.zeros((h, w), np.int32)
     markers[sure_ground] = 1
     markers[sure_roof > 0] = 2
@@ -169,10 +226,23 @@ def sharpen_mask(top: np.ndarray, top_cam: OrthoCamera, views, cams, mask: np.nd
     m = (markers == 2).astype(np.uint8)
     m = cv2.morphologyEx(m, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
     n, lab, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=4)
-    if n > 1:
-        big = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-        out[y0:y1, x0:x1] = _fill_holes((lab == big).astype(np.uint8))
-    return out
+    if n <= 1:
+        return out, 0.0
+    big = _fill_holes((lab == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))).astype(np.uint8))
+    out[y0:y1, x0:x1] = big
+    return out, _parallax(big, d_roof, d_ground, gsd)
+
+
+def _parallax(roof: np.ndarray, d_roof: np.ndarray, d_ground: np.ndarray, gsd: float) -> float:
+    """Mean disagreement at the ground over that at roof height, on the roof's
+    border band (BAND_M wide), where a roof at any height h >= MIN_HEIGHT_M
+    shifts between the views by more than the band (h / tan(e)); deep inside
+    a large uniform roof both heights agree and would only dilute it."""
+    inner = cv2.erode(roof, np.ones((3, 3), np.uint8), iterations=max(1, int(BAND_M / gsd)))
+    band = (roof > 0) & (inner == 0)
+    if band.sum() < 20:
+        band = roof > 0
+    return float(d_ground[band].mean() / max(d_roof[band].mean(), 1e-3))
 
 
 def _rough_polygon(mask: np.ndarray, gsd_m: float) -> np.ndarray:
@@ -434,11 +504,18 @@ def extract_footprints(top: np.ndarray, top_cam: OrthoCamera, views: list[np.nda
     from .geometry import is_simple
     gsd = top_cam.gsd_m
     out = []
-    for mask, zm in roof_regions(em, top, gsd):
+    taken = np.zeros(top.shape[:2], bool)          # roofs found so far
+    regions = sorted(roof_regions(em, top, gsd), key=lambda r: -int(r[0].sum()))
+    for mask, zm in regions:
+        if (taken & (mask > 0)).sum() > 0.5 * mask.sum():
+            continue                      # a piece of a roof already grown whole
         z, score = refine_height(top, top_cam, views, cams, mask, zm)
-        sharp = sharpen_mask(top, top_cam, views, cams, mask, z)
-        if sharp.sum() * gsd ** 2 >= MIN_AREA_M2:
-            mask = sharp
+        sharp, parallax = sharpen_mask(top, top_cam, views, cams, mask, z)
+        if parallax < MIN_PARALLAX or sharp.sum() * gsd ** 2 < MIN_AREA_M2:
+            continue                      # not confirmed by the views: on the ground
+        mask = sharp
+        if (taken & (mask > 0)).sum() > 0.5 * mask.sum():
+            continue
         core = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (int(MIN_WIDTH_M / gsd) | 1,) * 2)
         if not cv2.erode(mask, core).any():
             continue                      # a sliver beside a roof, not a building
@@ -467,6 +544,7 @@ def extract_footprints(top: np.ndarray, top_cam: OrthoCamera, views: list[np.nda
         if world is None:
             continue
         poly = top_cam.project(np.column_stack([world, np.zeros(len(world))]))
+        taken |= mask > 0
         out.append(Footprint(poly, world, z, score, abs(_area(world)), ok))
     return out
 

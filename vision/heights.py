@@ -137,7 +137,8 @@ def _corner_height(vl: ViewLines, foot_uv: np.ndarray) -> tuple[float, float, fl
 
 def estimate_height(footprint: np.ndarray, views: list[ViewLines], stereo_m: float | None,
                     z_max: float) -> HeightEstimate:
-    """Median over views of the per-view median corner height; see the module doc."""
+    """Median over views of the per-view median corner height, with the plane
+    sweep's height as one more vote; see the module doc."""
     fp = ccw(np.asarray(footprint, float))
     normals = outward_normals(fp)
     k = len(fp)
@@ -182,5 +183,10 @@ def estimate_height(footprint: np.ndarray, views: list[ViewLines], stereo_m: flo
     if len(vals) == 0:
         h = float(stereo_m) if stereo_m is not None else float("nan")
         return HeightEstimate(h, float("nan"), per_view, 0, "stereo", lines_all)
-    return HeightEstimate(float(np.median(vals)), float(np.std(vals)), per_view, used,
+    # the plane sweep's roof height is one more, independent vote: a corner's
+    # foot comes from the footprint, so a vertex 0.5 m off towards a camera
+    # moves that view's edge height by 0.5 m; the median of views and sweep
+    # keeps one such shift from deciding
+    votes = vals if stereo_m is None or not np.isfinite(stereo_m) else np.append(vals, stereo_m)
+    return HeightEstimate(float(np.median(votes)), float(np.std(vals)), per_view, used,
                           "edges", lines_all)
