@@ -266,6 +266,12 @@ def summarise(df: pd.DataFrame) -> pd.DataFrame:
             "data": name, "positions": len(p), "UE-positions": len(g),
             "aggregate MAE %": 100 * p.agg_err.mean(), "aggregate max %": 100 * p.agg_err.max(),
             "per-UE MAE %": 100 * sv.ue_err.mean() if len(sv) else np.nan,
+            # the UEs the model gives their demand, and those it saturates (DCF shares,
+            # where one run's 1-s window is itself noisy: see the run-twice table)
+            "per-UE MAE %, demand met": 100 * sv.ue_err[~sv.saturated.astype(bool)].mean()
+            if (~sv.saturated.astype(bool)).any() else np.nan,
+            "per-UE MAE %, saturated": 100 * sv.ue_err[sv.saturated.astype(bool)].mean()
+            if sv.saturated.astype(bool).any() else np.nan,
             "served exact %": 100 * (g.measured_served == g.predicted_served).mean(),
             "MCS exact %": 100 * (b.measured_mcs.astype(int) == b.predicted_mcs.astype(int)).mean()
             if len(b) else np.nan,
