@@ -1,5 +1,7 @@
 """Campaigns end to end with real ns-3 runs of tiny duration: every artefact,
-resume after a kill, a failing run, and the Dask executor."""
+resume after a kill, and the Dask executor, each against the same reference
+campaign (a failing run, the input flags and --from-images: test_campaign_inputs.py,
+so that the two files can run on two workers)."""
 
 from __future__ import annotations
 
@@ -9,49 +11,20 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pandas as pd
 import pytest
 
-from simkit import REPO, building, scene
+from campaignkit import numbers, run_cli, tiny_campaigns
+from simkit import REPO
 
 pytestmark = pytest.mark.ns3
-
-NUMBERS = ["throughput_mbps", "mean_delay_ms", "tx_packets", "rx_packets", "lost_packets", "events"]
 
 
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
     """A small scene with its cases file, and a campaign over it."""
-    root = tmp_path_factory.mktemp("tiny")
-    sc = scene([building("B1", [(20, 20), (35, 20), (35, 30), (27, 30), (27, 40), (20, 40)], 15.0)],
-               {"UE1": (15, 25, 1.5), "UE2": (40, 35, 1.5), "UE3": (30, 10, 1.5)}, size=60.0, name="tiny")
-    (root / "tiny.json").write_text(json.dumps(sc))
-    (root / "cases.json").write_text(json.dumps({
-        "format": "vtopa-cases/1",
-        "cases": {"T": {"mcs": {"UE1": 0, "UE2": 0, "UE3": 1}}, "U": {"demands_mbps": {"UE1": 20.0, "UE3": 30.0}}},
-    }))
-
-    def campaign(name: str, **extra) -> Path:
-        body = {"format": "vtopa-campaign/1", "name": name, "scenes": ["tiny.json"], "cases": ["T", "U"],
-                "positions": ["optimal", "left", "up"], "runs": 2, "duration_s": 1.3, "warmup_s": 1.0}
-        body.update(extra)
-        path = root / f"{name}.json"
-        path.write_text(json.dumps(body))
-        return path
-
-    return campaign
-
-
-def run_cli(*args: str, **kw) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, str(REPO / "run_experiments.py"), "--no-progress", *args],
-                          capture_output=True, text=True, cwd=REPO, **kw)
-
-
-def numbers(out: Path) -> pd.DataFrame:
-    runs = pd.read_csv(out / "tables" / "runs.csv")
-    return runs.sort_values(["workload", "position", "run"])[["workload", "position", "run", *NUMBERS]].reset_index(drop=True)
+    return tiny_campaigns(tmp_path_factory.mktemp("tiny"))
 
 
 @pytest.fixture(scope="module")
@@ -152,24 +125,6 @@ def test_killed_campaign_resumes_without_redoing_finished_runs(reference, tiny, 
     pd.testing.assert_frame_equal(numbers(out), numbers(reference[0]))
 
 
-def test_a_failing_run_is_recorded_and_the_others_finish(tiny, tmp_path):
-    out = tmp_path / "failing"
-    path = tiny("failing", cases=["T"], positions=["optimal"],
-                radio=[{}, {"channel_number": 42}])  # the scenario rejects the second variant (ns-3's
-    # channel table: 42 is an 80 MHz channel, not 160 MHz); a variant outside the run schema
-    # (channel_width_mhz 33) is refused when the campaign is read (test_hardening.py)
-    proc = run_cli(str(path), "--out", str(out))
-    assert proc.returncode == 1
-    manifest = json.loads((out / "manifest.json").read_text())
-    assert manifest["runs_total"] == 4 and manifest["runs_failed"] == 2
-    assert len(list((out / "runs").glob("*.json"))) == 2
-    failures = [json.loads(p.read_text()) for p in (out / "failures").glob("*.json")]
-    assert len(failures) == 2
-    for failure in failures:
-        assert failure["attempts"] == 2 and "radio.channel_number" in failure["stderr"]
-    assert "FAILED T/optimal/run" in proc.stdout
-
-
 def test_dask_local_cluster_gives_the_same_numbers(reference, tiny, tmp_path):
     """One use case of the smoke campaign (6 of its 12 runs: every position, both
     runs) on a LocalCluster of 2 workers: the same numbers as the local executor's."""
@@ -183,41 +138,3 @@ def test_dask_local_cluster_gives_the_same_numbers(reference, tiny, tmp_path):
     assert manifest["runs_executed"] == 6
     local = numbers(reference[0])
     pd.testing.assert_frame_equal(numbers(out), local[local.workload == "U"].reset_index(drop=True))
-
-
-def test_from_images_runs_images_to_scene_to_optimiser_to_ns3(tmp_path):
-    views = tmp_path / "views"
-    render = subprocess.run([sys.executable, "-m", "vision", "render", str(REPO / "scenes" / "porto.json"),
-                             "-o", str(views), "--seed", "1"], capture_output=True, text=True, cwd=REPO)
-    assert render.returncode == 0, render.stderr
-    out = tmp_path / "from-images"
-    proc = run_cli("--from-images", str(views), "--positions", "optimal", "--runs", "1",
-                   "--duration", "1.2", "--out", str(out))
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    scene = json.loads((out / "scene-from-images.json").read_text())
-    assert len(scene["buildings"]) == 3 and len(scene["ues"]) >= 6
-    manifest = json.loads((out / "manifest.json").read_text())
-    assert manifest["campaign"]["scenes"] == [str(out / "scene-from-images.json")]
-    assert manifest["runs_executed"] == 1
-    result = json.loads(next((out / "runs").glob("*.json")).read_text())
-    assert len(result["ues"]) == len(scene["ues"])
-
-
-def test_from_images_of_a_folder_without_views_is_a_clear_error(tmp_path):
-    proc = run_cli("--from-images", str(tmp_path), "--out", str(tmp_path / "o"))
-    assert proc.returncode == 2 and "views.json" in proc.stderr
-
-
-def test_demands_flag_and_load_scales_reach_the_simulator(tiny, tmp_path):
-    out = tmp_path / "scaled"
-    path = tiny("scaled", positions=["optimal"], runs=1, load_scales=[0.5, 1.0])
-    proc = run_cli(str(path), "--demands", "5,-,10", "--out", str(out))
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    runs = pd.read_csv(out / "tables" / "runs.csv").set_index("workload")
-    assert sorted(runs.index) == ["demands-5-0-10-x0.5", "demands-5-0-10-x1"]
-    assert runs.loc["demands-5-0-10-x0.5", "load_scale"] == 0.5
-    assert runs.loc["demands-5-0-10-x0.5", "offered_mbps"] == pytest.approx(7.5)
-    assert runs.loc["demands-5-0-10-x1", "offered_mbps"] == pytest.approx(15.0)
-    assert (runs["demand_ues"] == 2).all()
-    ues = pd.read_csv(out / "tables" / "ues.csv")
-    assert set(ues["ue"]) == {"UE1", "UE3"}
