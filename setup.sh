@@ -8,7 +8,11 @@
 #   3. ns-3 built from source into $VTOPA_CACHE (default ~/.cache/vtopa),
 #   4. the project's own ns-3 code (ns3-scripts/) built into build/ns3-scripts.
 # A second call finishes in seconds, and so does a second clone's first call
-# (it compiles nothing: every cache is outside the clone).
+# (it compiles nothing: every cache is outside the clone).  When .venv is made,
+# ns-3 (3) is built in the background beside the pip steps of (2): its build
+# needs only the venv's interpreter, not the packages pip installs (ns-3.37's
+# configure writes the same build.ninja and install rules with cppyy installed
+# or not: the bindings are one Python file, copied either way).
 # VTOPA_SETUP_TIMES=FILE appends each step's wall and CPU time to FILE
 # (./vtopa bench setup uses it).
 #
@@ -96,8 +100,26 @@ if [ -z "${VTOPA_NS3_SOURCE:-}" ] && ! grep -rqsE '^(deb-src|Types:.*deb-src)' /
 fi
 step_end
 
-# ---- 2. Python virtual environment ------------------------------------------
+# ---- 2. Python virtual environment (and 3, ns-3, beside it) -------------------
 PYTHON="${PYTHON:-python3}"
+export PYTHONPATH="$ROOT${PYTHONPATH:+:$PYTHONPATH}"
+# ns-3 in the background while pip works: the compile keeps the cores busy
+# while pip downloads and unpacks (its own process group, so that a failure or
+# an interrupt of this script stops the whole build, compilers included).
+NS3_PID=""
+ns3_background() {
+  local args=("${NS3_ARGS[@]}")
+  [ "$QUIET" = 1 ] && args+=(--quiet)
+  setsid .venv/bin/python -m harness.ns3_install "${args[@]}" &
+  NS3_PID=$!
+}
+stop_ns3_background() {
+  if [ -n "$NS3_PID" ] && kill -0 "$NS3_PID" 2>/dev/null; then
+    kill -TERM -- "-$NS3_PID" 2>/dev/null || kill -TERM "$NS3_PID" 2>/dev/null || true
+    wait "$NS3_PID" 2>/dev/null || true
+  fi
+}
+trap stop_ns3_background EXIT
 CACHE="${VTOPA_CACHE:-$HOME/.cache/vtopa}"
 stamp=".venv/.requirements.sha256"
 want="$(cat requirements.txt constraints.txt | sha256sum | cut -d' ' -f1)"
@@ -105,6 +127,7 @@ if [ ! -x .venv/bin/python ] || [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; th
   echo "setup: creating .venv with the pinned requirements (a few minutes the first time)"
   step_begin "venv (python -m venv, pip upgrade)"
   [ -x .venv/bin/python ] || "$PYTHON" -m venv .venv
+  ns3_background
   .venv/bin/python -m pip install -q --upgrade pip
   step_end
   # Packages that come only as source: built once per Python and platform,
@@ -138,8 +161,24 @@ if [ -n "${VTOPA_WITH_MITSUBA:-}" ] && ! .venv/bin/python -c 'import mitsuba' 2>
 fi
 
 # ---- 3 and 4. ns-3 and the project's ns-3 code -------------------------------
-export PYTHONPATH="$ROOT${PYTHONPATH:+:$PYTHONPATH}"
 BUILD_ARGS=("${NS3_ARGS[@]}")
+if [ -n "$NS3_PID" ]; then
+  # The background build of ns-3 (step 2): wait for it.  Its CPU time is this
+  # step's (a child's CPU is counted when it is waited for); its wall time is
+  # the part of the build that pip's steps did not hide.
+  step_begin "wait for the ns-3 build (run beside the venv and pip)"
+  ns3_status=0
+  wait "$NS3_PID" || ns3_status=$?
+  NS3_PID=""
+  step_end
+  if [ "$ns3_status" != 0 ]; then
+    echo "setup: the ns-3 build failed (above); run ./setup.sh again once it is fixed" >&2
+    exit 1
+  fi
+  # built (or rebuilt) by now: the call below must not rebuild it again
+  BUILD_ARGS=()
+  for a in "${NS3_ARGS[@]}"; do [ "$a" = --rebuild ] || BUILD_ARGS+=("$a"); done
+fi
 [ "$QUIET" = 1 ] && BUILD_ARGS+=(--quiet)
 step_begin "ns-3 and ns3-scripts (python -m harness build)"
 .venv/bin/python -m harness build "${BUILD_ARGS[@]}"

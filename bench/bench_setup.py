@@ -207,7 +207,7 @@ def second_clone(work: Path, env: dict, jobs: int) -> None:
 
 
 #: How setup.sh's own steps begin (the harness's sub-steps are indented).
-TOP_LEVEL = ("Debian", "venv", "pip ", "ns-3 and")
+TOP_LEVEL = ("Debian", "venv", "pip ", "wait for the ns-3", "ns-3 and")
 
 
 def report(work: Path, jobs: int, command: str, notes: list[str] | None = None) -> None:
@@ -252,6 +252,9 @@ def report(work: Path, jobs: int, command: str, notes: list[str] | None = None) 
         f"{cores} cores the whole machine (every process, ours and other people's) kept busy during the",
         "step (/proc/stat); where it is near the core count while our CPU / wall is well below it,",
         "other work slowed the step down and its CPU time is the figure to compare.",
+        "When setup.sh makes the .venv it builds ns-3 in the background beside the venv and pip steps:",
+        "ns-3's own lines (indented) then overlap those steps; 'wait for the ns-3 build' is the part of",
+        "its wall time that they did not hide, and its CPU is the whole background build's.",
         "",
         "| phase | step | wall | CPU (user+sys) | CPU / wall | machine busy (cores) | load avg (1 min) |",
         "|---|---|---|---|---|---|---|",

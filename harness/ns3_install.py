@@ -591,9 +591,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--ns3-source", help="an ns-3 source tree or release tarball (default: $VTOPA_NS3_SOURCE, else Debian's ns3 source package)")
     parser.add_argument("-j", "--jobs", type=int, default=None, help="parallel compile jobs (default: all cores)")
     parser.add_argument("--rebuild", action="store_true", help="build again even if the cache holds this install")
+    parser.add_argument("--quiet", action="store_true", help="say nothing when the cache already holds the install")
     args = parser.parse_args(argv)
     try:
-        ensure_ns3(args.ns3_source, args.jobs, args.rebuild)
+        ensure_ns3(args.ns3_source, args.jobs, args.rebuild, quiet=args.quiet)
     except BuildError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
