@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import logging
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any, Callable, Iterator
 
 import numpy as np
 import pandas as pd
@@ -226,6 +226,43 @@ def campaign_figure_objects(runs: pd.DataFrame, ues: pd.DataFrame | None = None)
             u = ues[(ues["scene"] == scene) & (ues["workload"] == workload) & (ues["radio"] == radio)]
             if not u.empty:
                 yield f"{stem}-per-ue", _per_ue(g, u, f"{what}: throughput per UE, {n} per position")
+
+
+#: Where :func:`drawn_once` keeps what the figures of a folder were drawn from.
+DRAWN_STAMP = ".drawn.json"
+
+
+def drawn_once(out_dir: Path, inputs: list[str], draw: "Callable[[], list[Path]]") -> list[Path]:
+    """The figures ``draw()`` makes in ``out_dir``, drawn again only when something
+    they depend on changed: the tables they are drawn from (``inputs``), the figure
+    code (this module and the style module) or matplotlib.  A resumed campaign with
+    nothing new, or one re-aggregated, keeps its figures without redrawing them
+    (drawing is most of the time of such a run)."""
+    import hashlib
+    import json
+    import os
+
+    import matplotlib
+    digest = hashlib.sha256()
+    for text in [*inputs, Path(__file__).read_text(), Path(plotstyle.__file__).read_text(),
+                 matplotlib.__version__]:
+        digest.update(text.encode())
+        digest.update(b"\0")
+    key = digest.hexdigest()
+    stamp = Path(out_dir) / DRAWN_STAMP
+    try:
+        old = json.loads(stamp.read_text())
+        files = [Path(out_dir) / name for name in old["files"]]
+        if old.get("key") == key and all(f.is_file() for f in files):
+            return files
+    except (OSError, ValueError, KeyError, TypeError):
+        pass
+    paths = draw()
+    Path(out_dir).mkdir(parents=True, exist_ok=True)
+    tmp = stamp.with_name(stamp.name + f".tmp{os.getpid()}")
+    tmp.write_text(json.dumps({"key": key, "files": [Path(q).name for q in paths]}))
+    os.replace(tmp, stamp)
+    return paths
 
 
 def campaign_figures(runs: pd.DataFrame, out_dir: Path, ues: pd.DataFrame | None = None) -> list[Path]:

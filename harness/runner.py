@@ -274,9 +274,16 @@ def write_outputs(plan: Plan, store: ResultStore, out_dir: Path, report: Report)
     (tables / "results.md").write_text("\n".join(md))
     (tables / "improvement.md").write_text(aggregate.to_markdown(_compact_improvement(improvement)))
     (tables / "prediction.md").write_text(aggregate.to_markdown(prediction, ".2f"))
-    report.figures = (figures.campaign_figures(runs, inside(out_dir, out_dir / "figures"), ues)
-                      if not runs.empty else [])
-    report.figures += figures.load_sweep_figures(runs, _offsets_of(plan), out_dir / "figures")
+    fig_dir = inside(out_dir, out_dir / "figures")
+    offsets = _offsets_of(plan)
+
+    def draw() -> list[Path]:
+        paths = figures.campaign_figures(runs, fig_dir, ues) if not runs.empty else []
+        return paths + figures.load_sweep_figures(runs, offsets, fig_dir)
+
+    report.figures = figures.drawn_once(
+        fig_dir, [runs.to_csv(index=False), ues.to_csv(index=False),
+                  canonical(offsets)], draw)
     for g in plan.groups:
         name = f"{g.scene}-{g.workload}" + (f"-radio{g.radio}" if len({x.radio for x in plan.groups}) > 1 else "")
         write_json_atomic(out_dir / "placements" / f"{slug(name)}.json",
