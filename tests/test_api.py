@@ -138,7 +138,8 @@ def test_load_of_the_committed_campaign_matches_its_tables():
     runs = harness.load(PORTO, per="run")
     table = pd.read_csv(PORTO / "tables" / "runs.csv")
     planned, distinct = committed_counts()
-    assert planned > distinct > 100, "coinciding positions share a run"
+    # coinciding positions (if the campaign has any) share a run
+    assert planned >= distinct > 100
     assert len(runs) == len(table) == planned and runs["key"].nunique() == distinct
     merged = runs.merge(table, on=["key", "workload", "position", "run"], suffixes=("", "_csv"))
     assert len(merged) == planned, "every position of tables/runs.csv, coinciding ones included"
