@@ -284,7 +284,8 @@ def prediction_table(groups, ues: pd.DataFrame) -> pd.DataFrame:
     measured = (ues.groupby(["scene", "workload", "radio", "position", "ue"], sort=False)
                 .agg(measured_mbps=("throughput_mbps", "mean"), measured_los=("los", "first"),
                      measured_snr_db=("snr_db", "mean"), measured_mcs=("mcs", "median"),
-                     measured_delay_ms=("mean_delay_ms", "median"), runs=("run", "count"))
+                     measured_delay_ms=("mean_delay_ms", "median"),
+                     measured_served_share=("served", "mean"), runs=("run", "count"))
                 if not ues.empty else None)
     for g in groups:
         for position, placement in g.predictions.items():
@@ -304,6 +305,8 @@ def prediction_table(groups, ues: pd.DataFrame) -> pd.DataFrame:
                     "measured_mbps": None if m is None else float(m["measured_mbps"]),
                     "measured_mcs": None if m is None else number(m["measured_mcs"]),
                     "measured_delay_ms": None if m is None else number(m["measured_delay_ms"]),
+                    # served (optimizer.service, per UAV) in at least half of the runs
+                    "measured_served": None if m is None else bool(m["measured_served_share"] >= 0.5),
                     "runs": 0 if m is None else int(m["runs"]),
                 })
     return pd.DataFrame(rows)
@@ -315,8 +318,7 @@ def prediction_summary(prediction: pd.DataFrame) -> pd.DataFrame:
     if prediction.empty or prediction["measured_mbps"].isna().all():
         return pd.DataFrame()
     p = prediction.dropna(subset=["measured_mbps"])
-    served_ok = (p["predicted_served"].astype(bool)
-                 == (p["measured_mbps"] >= SERVED_FRACTION * p["demand_mbps"]))
+    served_ok = p["predicted_served"].astype(bool) == p["measured_served"].astype(bool)
     out = (p.assign(served_ok=served_ok)
            .groupby(["scene", "workload", "radio", "position"], sort=False)
            .agg(model=("model", "first"), predicted_mbps=("predicted_mbps", "sum"),

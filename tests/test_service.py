@@ -5,6 +5,7 @@ real saturated two-UAV ns-3 run whose C++ count must equal the Python rule."""
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -99,3 +100,15 @@ def test_the_scenario_programs_per_uav_count_is_the_same_rule(tmp_path):
                              "position": "p", "run": 1})()
     runs, table = aggregate.run_rows([(planned, result)])
     assert runs["served_ues"].tolist() == [4] and table["served"].all()
+
+
+def test_the_prediction_summary_compares_with_the_measured_rule():
+    # UE2 carries 20 of 500 Mbit/s beside UE1's 25: served (its DCF share) though
+    # below 10 % of its demand; a prediction that says so is right
+    pred = pd.DataFrame({
+        "scene": "s", "workload": "C", "radio": 0, "position": "p", "model": "airtime",
+        "ue": ["UE1", "UE2", "UE3"], "demand_mbps": [500.0, 500.0, 500.0],
+        "predicted_mbps": [24.0, 24.0, 0.0], "predicted_served": [True, True, False],
+        "measured_mbps": [25.0, 20.0, 0.0], "measured_served": [True, True, False]})
+    out = aggregate.prediction_summary(pred)
+    assert out["served_right"].tolist() == [3] and out["ues"].tolist() == [3]
