@@ -57,10 +57,14 @@ def test_no_two_curves_differ_by_colour_only(porto_a):
 
 
 def test_coinciding_curves_both_show_their_markers(porto_a):
-    """VTOPA's and VTOPA-airtime's positions coincide in case A: both curves'
-    markers must be visible in the rendered image, not one hiding the other."""
+    """When two methods' positions coincide (VTOPA's and VTOPA-airtime's can: they
+    did in case A before 2026-12-16), their curves are the same: both curves'
+    markers must be visible in the rendered image, not one hiding the other.
+    The coincidence is made here from VTOPA's runs, whatever the committed
+    campaign's positions are."""
     runs, _ = porto_a
-    same = runs[runs["position"].isin(["optimal", "vtopa-airtime"])]
+    optimal = runs[runs["position"] == "optimal"]
+    same = pd.concat([optimal, optimal.assign(position="vtopa-airtime")], ignore_index=True)
     assert same.groupby("position")["throughput_mbps"].apply(lambda v: tuple(sorted(v))).nunique() == 1
     fig = figures._plot(same, "throughput_mbps", True, "aggregate throughput per run (Mbit/s)", "t", "t")
     ax = fig.axes[0]
