@@ -141,9 +141,7 @@ def run_all(cases: list[dict], duration: float, warmup: float, jobs: int | None,
         if error is not None:
             raise SystemExit(f"run {key} failed: {error['message']}")
         c, pname, xyz, r = meta[key]
-        ok = served_mask(np.array([float(u["throughput_mbps"]) for u in result["ues"]]),
-                         np.array([float(u["offered_mbps"]) for u in result["ues"]]))
-        for u, is_served in zip(result["ues"], ok):
+        for u in result["ues"]:
             dmd = float(u["offered_mbps"])
             rows.append({
                 "set": c["set"], "scene": c["scene"], "load": c["load"], "position": pname,
@@ -151,7 +149,6 @@ def run_all(cases: list[dict], duration: float, warmup: float, jobs: int | None,
                 "duration_s": duration, "warmup_s": warmup,
                 "ue": u["id"], "demand_mbps": dmd, "los": u["los"],
                 "measured_mbps": float(u["throughput_mbps"]),
-                "measured_served": bool(is_served),
                 "measured_mcs": u.get("mcs"), "measured_delay_ms": u.get("mean_delay_ms"),
             })
         if partial is not None:

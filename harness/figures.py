@@ -151,11 +151,7 @@ def _per_ue(runs: pd.DataFrame, ues: pd.DataFrame, title: str):
     ue_order = list(dict.fromkeys(ues["ue"]))
     stats = (ues.groupby(["ue", "position"], sort=False)["throughput_mbps"]
              .agg(["median", "min", "max"]))
-    if "served" in ues:
-        served_most = ues.groupby(["ue", "position"], sort=False)["served"].mean() >= 0.5
-    else:  # an older table: the plain rule on the median
-        served_most = stats["median"] >= SERVED_FRACTION * ues.groupby(
-            ["ue", "position"], sort=False)["offered_mbps"].max() * (1 - 1e-9)
+    served_most = ues.groupby(["ue", "position"], sort=False)["served"].mean() >= 0.5
     demand = ues.groupby("ue", sort=False)["offered_mbps"].max().reindex(ue_order)
     width = 0.84 / max(len(order), 1)
     fig, ax = plt.subplots(figsize=(max(7.0, 1.0 + 0.9 * len(ue_order) * max(1, len(order) / 5)), 4.4))

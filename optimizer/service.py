@@ -41,8 +41,9 @@ def served_mask(throughput: np.ndarray, demands: np.ndarray,
         return np.zeros(thr.shape, bool)
     t = np.where(has, thr, -np.inf)
     # the best-off other UE: the largest, or for the largest itself the second largest
-    top2 = -np.sort(-t, axis=-1)[..., :2] if n > 1 else np.concatenate(
-        [t, np.full(t.shape, -np.inf)], axis=-1)
+    # (a padding column of -inf makes "no other UE" the second largest of one)
+    padded = np.concatenate([t, np.full(t.shape[:-1] + (1,), -np.inf)], axis=-1)
+    top2 = -np.sort(-padded, axis=-1)[..., :2]
     first = np.argmax(t, axis=-1)[..., None]
     is_first = np.arange(n) == first
     other = np.where(is_first, top2[..., 1:2], top2[..., 0:1])

@@ -34,8 +34,6 @@ from .errors import CosimError
 from .policies import Measurement, predict
 from .spec import CosimSpec
 
-#: A UE counts as served in a slot when it receives this share of its demand (harness/aggregate.py).
-
 
 @dataclass(frozen=True)
 class Segment:
@@ -48,11 +46,6 @@ class Segment:
     uav_v: np.ndarray
     ues: np.ndarray
     ues_v: np.ndarray
-
-
-def served(throughput: np.ndarray, demands: np.ndarray) -> np.ndarray:
-    """Served UEs of a slot (optimizer.service: 10 % of min(demand, fair share))."""
-    return served_mask(throughput, demands)
 
 
 class ModelBackend:
@@ -92,7 +85,7 @@ class ModelBackend:
             pr = predict(self.model, self.triangles, s0.uav[None, :], s0.ues[~on], np.ones((~on).sum()))
             los[~on], snr[~on] = pr["los"][0], pr["snr_db"][0]
         self.run_seconds += time.perf_counter() - t
-        return Measurement(thr, served(thr, demands), los, snr, delay, mcs)
+        return Measurement(thr, served_mask(thr, demands), los, snr, delay, mcs)
 
     def close(self) -> None:
         pass
@@ -156,7 +149,7 @@ class Ns3Backend:
         delay = np.array([stats[i].meanDelayMs if stats[i].meanDelayMs >= 0 else np.nan
                           for i in range(self.n)])
         mcs = np.array([int(stats[i].mcs) for i in range(self.n)])
-        return Measurement(thr, served(thr, demands), los, snr, delay, mcs)
+        return Measurement(thr, served_mask(thr, demands), los, snr, delay, mcs)
 
     def close(self) -> None:
         self.net.Dispose()
