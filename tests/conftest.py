@@ -54,7 +54,7 @@ MEASURED_SECONDS = {
     "test_vision_camera.py": 3, "test_metrics_workloads.py": 2, "test_vision_views.py": 1,
     "test_campaign_aggregate.py": 0, "test_vision_backends.py": 0,
     # added since, measured alone on the loaded machine
-    "test_service.py": 95, "test_figures_cache.py": 19,
+    "test_service.py": 95, "test_figures_cache.py": 19, "test_mac_counters.py": 25,
 }
 UNMEASURED_SECONDS = 30
 #: The files by measured time, longest first (the order the workers get them in).
