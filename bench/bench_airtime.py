@@ -277,21 +277,31 @@ def summarise(df: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def _cpu_seconds(call, repeats: int = 3) -> tuple[float, object]:
+    """Median CPU seconds of ``call()`` in this process (one core: the search is
+    single-threaded numpy), and its last result; CPU time, not wall, so that other
+    work on the machine does not inflate it."""
+    times, out = [], None
+    for _ in range(repeats):
+        t = time.process_time()
+        out = call()
+        times.append(time.process_time() - t)
+    return float(np.median(times)), out
+
+
 def timing() -> list[str]:
-    """PSO and exhaustive with the airtime model per porto case, one core."""
+    """PSO and exhaustive with the airtime model per porto case, one core (CPU time)."""
     sc = load_scene(SCENES_DIR / "porto.json")
     cases = load_cases(SCENES_DIR / "cases.json", sc)
-    rows = ["| case | PSO (airtime, served-throughput) s | exhaustive s | same position | "
+    rows = ["| case | PSO (airtime, served-throughput) CPU s | exhaustive CPU s | same position | "
             "R_pso / R_exh |", "|---|---|---|---|---|"]
     for name in ("A", "B", "C"):
         d = cases[name].demands_mbps
         place(sc, d, method="pso", model="airtime", objective="served-throughput")  # warm
-        t = time.perf_counter()
-        p = place(sc, d, method="pso", model="airtime", objective="served-throughput")
-        tp = time.perf_counter() - t
-        t = time.perf_counter()
-        e = place(sc, d, method="exhaustive", model="airtime", objective="served-throughput")
-        te = time.perf_counter() - t
+        tp, p = _cpu_seconds(lambda: place(sc, d, method="pso", model="airtime",
+                                           objective="served-throughput"))
+        te, e = _cpu_seconds(lambda: place(sc, d, method="exhaustive", model="airtime",
+                                           objective="served-throughput"), repeats=1)
         rows.append(f"| {name} | {tp:.2f} | {te:.2f} | {list(p.position) == list(e.position)} | "
                     f"{p.aggregate_mbps / e.aggregate_mbps:.4f} |")
     return rows
@@ -407,7 +417,7 @@ def main(argv: list[str] | None = None) -> int:
                 "random saturated positions run twice, and the model against the mean of "
                 "the two runs:", "", to_markdown(noise, ".1f"), ""] if len(noise) else []),
              *([] if args.no_timing else
-               ["Optimiser time with the airtime model (one core):", "", *timing(), ""]),
+               ["Optimiser time with the airtime model: CPU seconds in one process (single-threaded), the median of 3 PSO runs after a warm-up, one exhaustive run:", "", *timing(), ""]),
              f"Targets (issue 10): aggregate MAE <= 3 %, max <= 10 %; per-UE MAE <= 8 %; served "
              f"and MCS exact >= 99 %.", "",
              f"Figure: `{png.resolve().relative_to(ROOT) if png.resolve().is_relative_to(ROOT) else png}`; "
