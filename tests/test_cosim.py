@@ -246,3 +246,31 @@ def test_every_option_has_help():
         if not isinstance(action, argparse._HelpAction):
             assert action.help, action.dest
     assert parser.prog == "./vtopa cosim"
+
+
+def test_the_manifest_names_the_commit_and_a_foreign_directory_is_refused(tmp_path, capsys):
+    path = spec(tmp_path, duration_s=2.0, optimizer={"method": "centroid", "model": "paper"})
+    out = tmp_path / "out"
+    assert main([str(path), "-o", str(out), "--compare", "static,replan", "-q"]) == 0
+    m = json.loads((out / "manifest.json").read_text())
+    assert m["format"] == "vtopa-cosim-manifest/1" and len(m["git"]["commit"]) == 40
+    assert isinstance(m["git"]["dirty"], bool) and m["simulator"] == {"backend": "model"}
+    assert m["policies"] == ["static", "replan"] and m["command"][:3] == ["./vtopa", "cosim", str(path)]
+    assert len(m["spec"]["sha256"]) == 16 and len(m["spec"]["scene_sha256"]) == 16
+    # one policy into the same directory: the comparison and the other trajectory go
+    assert main([str(path), "-o", str(out), "--compare", "replan", "-q"]) == 0
+    assert not (out / "compare.md").exists() and not (out / "figures" / "compare.png").exists()
+    assert not (out / "figures" / "trajectory-static.png").exists()
+    assert (out / "figures" / "trajectory-replan.png").is_file()
+    assert set(json.loads((out / "summary.json").read_text())["policies"]) == {"replan"}
+    # a directory of something else is refused before anything runs, unless --force
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "notes.txt").write_text("mine")
+    capsys.readouterr()
+    assert main([str(path), "-o", str(other), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert f"{other}: holds files but no co-simulation's results" in err and "--force" in err
+    assert sorted(p.name for p in other.iterdir()) == ["notes.txt"]
+    assert main([str(path), "-o", str(other), "-q", "--force"]) == 0
+    assert (other / "notes.txt").read_text() == "mine" and (other / "summary.json").is_file()

@@ -18,7 +18,10 @@ import time
 from pathlib import Path
 from typing import Any
 
+from harness.store import write_json_atomic
+
 from .errors import CosimError
+from .provenance import MANIFEST, check_output_dir, load_average, manifest, remove_stale
 from .spec import POLICIES, load_spec
 
 #: Exit status for a bad spec (as ./vtopa simulate).
@@ -39,6 +42,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=int, default=None,
                    help="policies simulated at a time with ns3 (default: min(policies, cores))")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
+    p.add_argument("--force", action="store_true",
+                   help="write into DIR even if it holds files that no co-simulation wrote")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
     p.add_argument("--worker", help=argparse.SUPPRESS)
     p.add_argument("--worker-out", help=argparse.SUPPRESS)
@@ -47,8 +52,6 @@ def _parser() -> argparse.ArgumentParser:
 
 def _worker(args: argparse.Namespace) -> int:
     """One policy in this process: the result as JSON into --worker-out."""
-    from harness.store import write_json_atomic
-
     from .loop import run_policy
     from .outputs import _json_safe
 
@@ -116,7 +119,9 @@ def main(argv: list[str] | None = None) -> int:
             return EXIT_BAD_SPEC
         backend = args.backend or cs.backend
         out = Path(args.output)
-        t0 = time.monotonic()
+        if not args.force:  # before anything runs: a refusal must not cost a simulation
+            check_output_dir(out)
+        t0, started, load0 = time.monotonic(), time.time(), load_average()
         if backend == "ns3":
             from harness.cli import ns3_missing
 
@@ -133,7 +138,11 @@ def main(argv: list[str] | None = None) -> int:
                     for p in policies]
         from .outputs import write_outputs
 
-        write_outputs(cs, runs, out, figures=not args.no_figures)
+        written = write_outputs(cs, runs, out, figures=not args.no_figures)
+        doc = manifest(cs, spec, out, ["./vtopa", "cosim", *(sys.argv[1:] if argv is None else argv)],
+                       policies, backend, started, time.monotonic() - t0, load0)
+        write_json_atomic(out / MANIFEST, doc)
+        remove_stale(out, [*written, out / MANIFEST])
     except CosimError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_SPEC if not str(exc).startswith("policy ") else 1
@@ -142,7 +151,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{s['policy']:<14} served {s['served_ue_seconds']:7.0f} UE-s of {s['demanding_ue_seconds']:.0f}, "
               f"mean aggregate {s['mean_aggregate_throughput_mbps']:7.1f} Mbit/s, Jain {s['jain_index_mean'] or 0:.3f}, "
               f"flight {s['flight_distance_m']:6.0f} m, controller {1e3 * s['controller_s_per_slot']['mean']:.1f} ms/slot")
-    print(f"written to {out}/ (timeseries.csv, summary.json, figures/) in {time.monotonic() - t0:.0f} s")
+    git = doc["git"]
+    print(f"written to {out}/ (timeseries.csv, summary.json, figures/, manifest.json) in "
+          f"{time.monotonic() - t0:.0f} s, from {(git['commit'] or 'no commit')[:10]}"
+          f"{' with uncommitted changes' if git['dirty'] else ''}")
     return 0
 
 
