@@ -51,6 +51,9 @@ def write(tmp_path: Path, name: str, text: str) -> Path:
     ({"mobility": {"type": "random-waypoint", "speed_mps": [2, 1]}}, "mobility.speed_mps", "lowest <= highest"),
     ({"optimizer": {"method": "annealing"}}, "optimizer.method", "must be one of"),
     ({"radio": {"channel_width_mhz": 30}}, "radio.channel_width_mhz", "must be one of"),
+    ({"controller_delay_s": -1}, "controller_delay_s", "latency (s) must be in [0, 3600]"),
+    ({"controller_delay_s": 4.0}, "controller_delay_s", "not less than duration_s"),
+    ({"controller_delay_s": "1 s"}, "controller_delay_s", "number"),
 ])
 def test_a_bad_spec_names_the_file_the_field_and_the_fix(tmp_path, capsys, over, field, fix):
     path = spec(tmp_path, **over)
@@ -274,3 +277,53 @@ def test_the_manifest_names_the_commit_and_a_foreign_directory_is_refused(tmp_pa
     assert sorted(p.name for p in other.iterdir()) == ["notes.txt"]
     assert main([str(path), "-o", str(other), "-q", "--force"]) == 0
     assert (other / "notes.txt").read_text() == "mine" and (other / "summary.json").is_file()
+
+
+GOTO = '''
+class Goto:
+    """Names targets[k] in slot k, then None (keep flying)."""
+
+    def __init__(self, targets):
+        self.targets = targets
+
+    def decide(self, obs):
+        return self.targets[obs.slot] if obs.slot < len(self.targets) else None
+'''
+
+
+def _uav_at_slots(res) -> list[float]:
+    return [r["uav_y"] for r in res["rows"] if r["ue"] == "UE1"]
+
+
+@pytest.mark.parametrize("delay, want_y", [
+    (0.0, [50, 40, 30, 20, 20]),
+    (1.5, [50, 50, 45, 35, 25]),          # holds until 1.5 s, then 10 m/s south
+    (2.5, [50, 50, 50, 45, 35]),          # a latency longer than a slot
+])
+def test_a_decision_takes_effect_after_the_controller_delay(tmp_path, delay, want_y):
+    write(tmp_path, "goto.py", GOTO)
+    cs = load_spec(spec(tmp_path, policy="python", duration_s=5.0, controller_delay_s=delay,
+                        controller={"class": "goto.py:Goto", "options": {"targets": [[50, 20, 40]]}}))
+    assert cs.controller_delay_s == delay
+    res = run_policy(cs, "python", backend="model", progress=None)
+    assert _uav_at_slots(res) == pytest.approx(want_y)
+    track = np.array(res["uav_track"])
+    still = np.interp([0.0, delay - 1e-6], track[:, 0], track[:, 2])
+    assert still == pytest.approx([50, 50])                          # not a metre before the delay
+    assert res["summary"]["controller_delay_s"] == delay
+
+
+def test_delayed_decisions_take_effect_in_order(tmp_path):
+    """Slot 0 names (50, 20), slot 1 (80, 50); with 1.5 s of latency the UAV heads
+    south from 1.5 s to 2.5 s, then turns east towards the second target."""
+    write(tmp_path, "goto.py", GOTO)
+    cs = load_spec(spec(tmp_path, policy="python", duration_s=4.0, controller_delay_s=1.5,
+                        controller={"class": "goto.py:Goto",
+                                    "options": {"targets": [[50, 20, 40], [80, 50, 40]]}}))
+    res = run_policy(cs, "python", backend="model", progress=None)
+    track = np.array(res["uav_track"])
+    at = [np.array([np.interp(t, track[:, 0], track[:, k]) for k in (1, 2, 3)]) for t in (1.5, 2.5, 4.0)]
+    assert at[0] == pytest.approx([50, 50, 40]) and at[1] == pytest.approx([50, 40, 40])
+    toward = np.array([80.0, 50.0, 40.0]) - at[1]
+    assert at[2] == pytest.approx(at[1] + 15.0 * toward / np.linalg.norm(toward))
+    assert res["summary"]["max_speed_mps"] <= 10.0 + 1e-9

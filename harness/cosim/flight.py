@@ -97,3 +97,25 @@ class FlightPlanner:
         if t < t1 - 1e-12:
             legs.append(Leg(t, t1, pos, np.zeros(3)))
         return legs, [pos] + rest
+
+
+def fly(planner: FlightPlanner, path: list[np.ndarray], pending: list[tuple[float, np.ndarray]],
+        t0: float, t1: float) -> tuple[list[Leg], list[np.ndarray], list[tuple[float, np.ndarray]]]:
+    """Fly [t0, t1] along ``path``, turning towards each pending (time, target) at its
+    time: a controller's decision takes effect only after its latency
+    (``controller_delay_s``), so until then the UAV keeps to its old path.  Returns the
+    legs flown, the path left, and the decisions still pending after t1."""
+    legs: list[Leg] = []
+    t = t0
+    later = []
+    for ta, target in pending:
+        if ta >= t1 - 1e-12:
+            later.append((ta, target))
+            continue
+        if ta > t + 1e-12:
+            part, path = planner.legs(path, t, ta)
+            legs += part
+            t = ta
+        path = planner.path(path[0], target)
+    part, path = planner.legs(path, t, t1)
+    return legs + part, path, later

@@ -20,7 +20,7 @@ import numpy as np
 
 from .backends import ModelBackend, Ns3Backend, Segment
 from .errors import CosimError
-from .flight import FlightPlanner, Leg
+from .flight import FlightPlanner, Leg, fly
 from .policies import CosimContext, Observation, make_controller
 from .spec import CosimSpec
 
@@ -68,7 +68,8 @@ def run_policy(cs: CosimSpec, policy: str, backend: str | None = None, workdir: 
     ctx = CosimContext(scene=cs.scene, ue_ids=ue_ids, slot_s=cs.slot_s, n_slots=cs.n_slots,
                        uav_start=cs.uav_start.copy(), uav_max_speed_mps=cs.uav_max_speed_mps,
                        optimizer=dict(cs.optimizer),
-                       options=dict((cs.controller or {}).get("options") or {}), hindsight=hindsight)
+                       options=dict((cs.controller or {}).get("options") or {}), hindsight=hindsight,
+                       controller_delay_s=cs.controller_delay_s)
     wall0, cpu0 = time.perf_counter(), time.process_time()
     c0 = time.perf_counter()
     if hasattr(ctrl, "reset"):
@@ -83,6 +84,7 @@ def run_policy(cs: CosimSpec, policy: str, backend: str | None = None, workdir: 
     planner = FlightPlanner(cs.scene, cs.uav_max_speed_mps)
     uav = cs.uav_start.astype(float).copy()
     path = [uav]
+    pending: list[tuple[float, np.ndarray]] = []     # decisions not yet in effect (controller_delay_s)
     rows: list[dict[str, Any]] = []
     track: list[list[float]] = [[0.0, *uav.tolist()]]
     decide_s: list[float] = []
@@ -101,8 +103,9 @@ def run_policy(cs: CosimSpec, policy: str, backend: str | None = None, workdir: 
             target = ctrl.decide(obs)
             decide_s.append(time.perf_counter() - c0)
             if target is not None:
-                path = planner.path(uav, planner.check_target(target, f"{cs.label}: {label}, slot {k}"))
-            legs, path = planner.legs(path, t0, t1)
+                pending.append((t0 + cs.controller_delay_s,
+                                planner.check_target(target, f"{cs.label}: {label}, slot {k}")))
+            legs, path, pending = fly(planner, path, pending, t0, t1)
             segs = _segments(cs, legs, t0, t1, rows_of)
             m = sim.run_slot(segs, demands)
             for leg in legs:
@@ -134,7 +137,7 @@ def run_policy(cs: CosimSpec, policy: str, backend: str | None = None, workdir: 
         "flight_distance_m": round(flown, 6), "max_speed_mps": round(top_speed, 9),
         "controller_s_per_slot": {"mean": float(np.mean(decide_s)), "max": float(np.max(decide_s)),
                                   "total": float(np.sum(decide_s))},
-        "controller_reset_s": reset_s, "simulation_s": sim.run_seconds,
+        "controller_reset_s": reset_s, "controller_delay_s": cs.controller_delay_s, "simulation_s": sim.run_seconds,
         "simulation_cpu_s": getattr(sim, "run_cpu_seconds", sim.run_seconds), "wall_s": wall, "cpu_s": cpu,
         "simulated_s": cs.duration_s, "slots": cs.n_slots, "slot_s": cs.slot_s,
     })

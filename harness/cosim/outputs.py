@@ -182,7 +182,7 @@ def write_outputs(cs: CosimSpec, runs: list[dict[str, Any]], out: Path, figures:
     summary: dict[str, Any] = {
         "format": SUMMARY_FORMAT, "spec": cs.label, "scene": cs.scene.name,
         "slot_s": cs.slot_s, "duration_s": cs.duration_s, "uav_max_speed_mps": cs.uav_max_speed_mps,
-        "optimizer": cs.optimizer, "mobility": cs.mobility.kind, "moving_ues": cs.mobility.moving(),
+        "controller_delay_s": cs.controller_delay_s, "optimizer": cs.optimizer, "mobility": cs.mobility.kind, "moving_ues": cs.mobility.moving(),
         "demand_changes_s": cs.demands.change_times(),
         "policies": {r["summary"]["policy"]: r["summary"] for r in runs},
     }

@@ -80,6 +80,8 @@ class CosimContext:
     options: Mapping[str, Any]
     #: hindsight(t) -> (ue_positions (n, 3), demands (n,)) at any time: for oracles only
     hindsight: Callable[[float], tuple[np.ndarray, np.ndarray]]
+    #: how long after a slot's start its decision takes effect (s; the spec's controller_delay_s)
+    controller_delay_s: float = 0.0
 
 
 class Controller(Protocol):

@@ -56,6 +56,7 @@ class CosimSpec:
     run: int
     seed: int
     radio: dict[str, Any] = field(default_factory=dict)
+    controller_delay_s: float = 0.0   #: a decision takes effect this long after its slot's start
 
     @property
     def n_slots(self) -> int:
@@ -161,6 +162,10 @@ def load_spec(spec: str | Path | Mapping[str, Any], label: str | None = None,
     if policy == "python" and controller is None:
         raise fail("controller", "missing; policy \"python\" needs {\"class\": \"module:Class\"} "
                                  "(docs/cosim.md, the controller interface)")
+    delay = float(doc.get("controller_delay_s", default(SCHEMA, "spec", "controller_delay_s")))
+    if delay >= duration:
+        raise fail("controller_delay_s", f"{delay:g} s is not less than duration_s ({duration:g} s): no "
+                                         "decision would take effect; shorten the delay")
     radio = doc.get("radio") or {}
     if not isinstance(radio, Mapping):
         raise fail("radio", f"expected an object, got {type(radio).__name__}")
@@ -172,7 +177,8 @@ def load_spec(spec: str | Path | Mapping[str, Any], label: str | None = None,
                    policy=policy, optimizer=opt, controller=dict(controller) if controller else None,
                    backend=doc.get("backend", default(SCHEMA, "spec", "backend")),
                    run=int(doc.get("run", default(SCHEMA, "spec", "run"))),
-                   seed=int(doc.get("seed", default(SCHEMA, "spec", "seed"))), radio=dict(radio))
+                   seed=int(doc.get("seed", default(SCHEMA, "spec", "seed"))), radio=dict(radio),
+                   controller_delay_s=delay)
     _check_run_spec(cs, fail)
     return cs
 
