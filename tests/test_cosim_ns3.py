@@ -139,3 +139,18 @@ def test_each_ues_sending_rate_follows_its_demand_schedule(tmp_path):
     assert thr["UE3"][1] == pytest.approx(10, rel=0.02) and thr["UE3"][3] == 0
     assert thr["UE2"][0] == 0 and thr["UE2"][2] == pytest.approx(20, rel=0.02)
     assert by_ue(res["rows"], "UE2", "demand_mbps") == [0, 20, 20, 20]
+
+
+def test_ns3_holds_the_uav_until_the_controller_delay_has_passed(tmp_path):
+    """controller_delay_s = 1.5: the UAV ns-3 moves stays at its start until 1.5 s, then
+    flies south at 10 m/s; UE5, in sight at (83.4, 18.7), is carried all along."""
+    (tmp_path / "goto.py").write_text("class Goto:\n    def decide(self, obs):\n"
+                                      "        return [60.0, 10.0, 20.0] if obs.slot == 0 else None\n")
+    cs = cosim(tmp_path, "delay", demands_mbps={"UE5": 5}, duration_s=3.0, uav_start=[60.0, 30.0, 20.0],
+               policy="python", controller={"class": "goto.py:Goto"}, controller_delay_s=1.5)
+    res = run_policy(cs, "python", workdir=tmp_path, progress=None)
+    ns3 = np.array(res["uav_track_ns3"])                    # ns-3's own position at each slot's end
+    assert ns3[:, 0].tolist() == [1.0, 2.0, 3.0]
+    assert np.allclose(ns3[:, 2], [30.0, 25.0, 15.0], atol=1e-6) and np.allclose(ns3[:, [1, 3]], [60.0, 20.0])
+    assert by_ue(res["rows"], "UE5", "uav_y") == pytest.approx([30.0, 30.0, 25.0])
+    assert min(by_ue(res["rows"], "UE5", "throughput_mbps")[1:]) > 4.5
