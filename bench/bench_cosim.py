@@ -200,7 +200,8 @@ def main(argv: list[str] | None = None) -> int:
                       f"| co-simulation, whole run (parent + worker: Python, cppyy's load of ns-3, the loop) | "
                       f"{cmp['cosim_cpu'] / n:.2f} | {cmp['cosim_wall'] / n:.2f} |", ""]
             lines += [f"## The example co-simulation ({source}): {d:g} s in {summary['slot_s']:g} s slots", "",
-                      "Wall times as measured during that run (three policies in parallel on a shared machine).", "",
+                      "Wall times as measured during that run (its policies side by side, as many at a time as "
+                      "cores, on a shared machine; its manifest.json gives the load).", "",
                       "| policy | wall s per simulated s | of which ns-3 | controller ms per slot (mean / max) | "
                       "hindsight search s |", "|---|---|---|---|---|"]
             for name, s in pol.items():
