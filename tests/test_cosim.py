@@ -327,3 +327,17 @@ def test_delayed_decisions_take_effect_in_order(tmp_path):
     toward = np.array([80.0, 50.0, 40.0]) - at[1]
     assert at[2] == pytest.approx(at[1] + 15.0 * toward / np.linalg.norm(toward))
     assert res["summary"]["max_speed_mps"] <= 10.0 + 1e-9
+
+
+def test_a_missing_or_broken_controller_is_refused_before_ns3_starts(tmp_path, capsys):
+    """--compare ...,python with the ns3 backend: the parent checks the controller,
+    so no policy's ns-3 process starts (exit 2 at once, nothing written)."""
+    path = spec(tmp_path, policy="replan")
+    out = tmp_path / "out"
+    assert main([str(path), "-o", str(out), "--compare", "static,python", "--backend", "ns3", "-q"]) == 2
+    assert 'controller: missing; policy "python" needs' in capsys.readouterr().err
+    write(tmp_path, "bad.py", "class Nope:\n    pass\n")
+    path = spec(tmp_path, policy="replan", controller={"class": "bad.py:Nope"})
+    assert main([str(path), "-o", str(out), "--compare", "static,python", "--backend", "ns3", "-q"]) == 2
+    assert "no class 'Nope' with a decide" in capsys.readouterr().err
+    assert not out.exists()

@@ -117,6 +117,10 @@ def main(argv: list[str] | None = None) -> int:
         if len(set(policies)) != len(policies):
             print("error: --compare: a policy is named twice", file=sys.stderr)
             return EXIT_BAD_SPEC
+        if "python" in policies:  # the parent checks it: a broken controller must not cost ns-3 runs
+            from .policies import python_controller_class
+
+            python_controller_class(cs.controller, cs.base, cs.label)
         backend = args.backend or cs.backend
         out = Path(args.output)
         if not args.force:  # before anything runs: a refusal must not cost a simulation

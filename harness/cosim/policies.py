@@ -319,6 +319,15 @@ def load_controller_class(ref: str, base: Path, label: str) -> type:
     return cls
 
 
+def python_controller_class(controller: Mapping[str, Any] | None, base: Path, label: str) -> type:
+    """The class of policy ``python``, or a CosimError: checked before any simulation
+    starts, so that a missing or broken controller costs no ns-3 run."""
+    if not controller:
+        raise CosimError(f"{label}: controller: missing; policy \"python\" needs "
+                         "{\"class\": \"module:Class\"}")
+    return load_controller_class(controller["class"], base, label)
+
+
 BUILTIN: dict[str, type] = {"static": StaticPolicy, "replan": ReplanPolicy,
                             "oracle-static": OracleStaticPolicy}
 
@@ -328,10 +337,7 @@ def make_controller(name: str, controller: Mapping[str, Any] | None, base: Path,
     if name in BUILTIN:
         return BUILTIN[name]()
     if name == "python":
-        if not controller:
-            raise CosimError(f"{label}: controller: missing; policy \"python\" needs "
-                             "{\"class\": \"module:Class\"}")
-        cls = load_controller_class(controller["class"], base, label)
+        cls = python_controller_class(controller, base, label)
         options = controller.get("options") or {}
         try:
             return cls(**options) if isinstance(options, Mapping) else cls()
