@@ -20,10 +20,7 @@ predicted-vs-measured figure.  Not a test: nothing asserts.
 
 from __future__ import annotations
 
-import os
-
-for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_v, "1")
+import _onecore  # noqa: F401 - pins BLAS threads to one before numpy loads
 
 import argparse  # noqa: E402
 import sys  # noqa: E402
@@ -33,9 +30,7 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "bench"))
+ROOT = _onecore.ROOT
 
 from _report import RESULTS, write_report  # noqa: E402
 from bench_optimizer import random_scene  # noqa: E402

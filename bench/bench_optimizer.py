@@ -9,10 +9,9 @@ Markdown report and copies it between the markers in docs/optimizer.md
 
 from __future__ import annotations
 
-import os
+import _onecore  # noqa: F401 - pins BLAS threads to one before numpy loads
 
-for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_v, "1")
+import os  # noqa: E402
 
 import argparse  # noqa: E402
 import math  # noqa: E402
@@ -24,8 +23,7 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+ROOT = _onecore.ROOT
 
 import optimizer  # noqa: E402
 from optimizer import los, mcs  # noqa: E402

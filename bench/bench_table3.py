@@ -13,10 +13,9 @@ nothing asserts.
 
 from __future__ import annotations
 
-import os
+import _onecore  # noqa: F401 - pins BLAS threads to one before numpy loads
 
-for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_v, "1")
+import os  # noqa: E402
 
 import argparse  # noqa: E402
 import platform  # noqa: E402
@@ -28,9 +27,7 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "bench"))
+ROOT = _onecore.ROOT
 
 from bench_optimizer import random_scene  # noqa: E402
 from optimizer.api import build_problem  # noqa: E402
