@@ -53,15 +53,20 @@ def load_vtopa_models() -> ModuleType:
     """``ns`` with the project's own models (ObstacleAwarePropagationLossModel,
     BuildingPrism) loaded from build/ns3-scripts."""
     ns = load_ns()
+    _load_project_library(models_library(), "model", "obstacle-aware-propagation-loss-model.h")
+    return ns
+
+
+def _load_project_library(library: Path, source_dir: str, header: str) -> None:
+    """Load one of build/ns3-scripts' libraries into cppyy with its header (from
+    ns3-scripts/<source_dir>); a clear error when it has not been built."""
     import cppyy  # noqa: PLC0415
 
-    library = models_library()
     if not library.is_file():
         raise RuntimeError(f"{library} is missing: run ./setup.sh")
-    cppyy.add_include_path(str(SCRIPTS_SOURCE / "model"))
+    cppyy.add_include_path(str(SCRIPTS_SOURCE / source_dir))
     cppyy.load_library(str(library))
-    cppyy.include("obstacle-aware-propagation-loss-model.h")
-    return ns
+    cppyy.include(header)
 
 
 @functools.lru_cache(maxsize=None)
@@ -72,12 +77,7 @@ def load_vtopa_scenario() -> ModuleType:
     ns = load_vtopa_models()
     import cppyy  # noqa: PLC0415
 
-    library = scenario_library()
-    if not library.is_file():
-        raise RuntimeError(f"{library} is missing: run ./setup.sh")
-    cppyy.add_include_path(str(SCRIPTS_SOURCE / "scenario"))
-    cppyy.load_library(str(library))
-    cppyy.include("scenario-network.h")
+    _load_project_library(scenario_library(), "scenario", "scenario-network.h")
     # ns-3's CreateObject<T> as a plain function: cppyy cannot instantiate it from Python.
     cppyy.cppdef("""
         namespace vtopa_cosim {
