@@ -77,6 +77,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                         "no override suffix is added to it)")
     parser.add_argument("--timeout", type=float, help="wall-time limit per run in seconds")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--no-figures", action="store_true",
+                        help="tables, manifest and report only, no figures (drawing them is most of "
+                             "a small campaign's time); figures/ is left as it was")
     parser.add_argument("--prune", action="store_true",
                         help="when every run is done, delete stored runs this campaign does not "
                              "name (results of an older simulator build or dropped parameters)")
@@ -294,7 +297,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         report = run_campaign(campaign, out, executor, show_progress=not args.no_progress,
                               log=lambda m: print(m, flush=True), command=[sys.argv[0], *(argv or sys.argv[1:])],
-                              prune=args.prune, force=args.force)
+                              prune=args.prune, force=args.force, figures=not args.no_figures)
     except CampaignError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -316,7 +319,8 @@ def main(argv: list[str] | None = None) -> int:
         print(aggregate.to_markdown(headline_view(report.headline)))
     for failure in report.failures:
         print(f"FAILED {failure['workload']}/{failure['position']}/run {failure['run']}: {failure['message']}")
-    print(f"tables: {out / 'tables'}   figures: {out / 'figures'}   manifest: {out / 'manifest.json'}")
+    drawn = "not drawn (--no-figures)" if args.no_figures else out / "figures"
+    print(f"tables: {out / 'tables'}   figures: {drawn}   manifest: {out / 'manifest.json'}")
     return 1 if report.runs_failed else 0
 
 

@@ -187,11 +187,12 @@ def to_xarray(df: pd.DataFrame):
 
 def run(campaign: str | Path | Mapping[str, Any], out: str | Path | None = None, jobs: int | None = None,
         force: bool = False, progress: bool = False,
-        log: Callable[[str], None] | None = None) -> pd.DataFrame:
+        log: Callable[[str], None] | None = None, figures: bool = True) -> pd.DataFrame:
     """Run a campaign (a file path or a ``vtopa-campaign/1`` dict) and return its
     summary table (``tables/summary.csv``).  ``out`` defaults to
     ``results/<name>/``; what is already stored there is reused.  A directory
-    holding another campaign's results is refused unless ``force``.
+    holding another campaign's results is refused unless ``force``; ``figures=False``
+    writes no figures (``--no-figures``).
     Raises CampaignError for an invalid campaign and RuntimeError when runs failed."""
     from .campaign import REPO_ROOT, load_campaign, parse_campaign
     from .executors import LocalExecutor
@@ -209,7 +210,7 @@ def run(campaign: str | Path | Mapping[str, Any], out: str | Path | None = None,
                               log=log or (lambda message: None),
                               command=["harness.run", "<campaign dict>" if isinstance(campaign, Mapping)
                                        else str(campaign), "--out", str(out_dir)],
-                              force=force)
+                              force=force, figures=figures)
     finally:
         executor.close()
     if report.interrupted:

@@ -22,7 +22,7 @@ import pandas as pd
 
 from scenes.names import slug
 
-from . import aggregate, figures
+from . import aggregate
 from .campaign import Campaign, CampaignError, campaign_identity, scene_digests
 from .executors import LocalExecutor, DaskExecutor, Outcome
 from .simulate import expected_cost
@@ -239,8 +239,9 @@ def _headline(plan: Plan, improvement: pd.DataFrame) -> pd.DataFrame:
             .reindex(columns=columns))
 
 
-def write_outputs(plan: Plan, store: ResultStore, out_dir: Path, report: Report) -> None:
-    """Consolidated tables, figures and the optimiser's placements."""
+def write_outputs(plan: Plan, store: ResultStore, out_dir: Path, report: Report,
+                  draw_figures: bool = True) -> None:
+    """Consolidated tables, figures (unless not ``draw_figures``) and the optimiser's placements."""
     labelled = [(run, store.load_result(run.key)) for run in plan.runs if store.has_result(run.key)]
     runs, ues = aggregate.run_rows(labelled)
     tables = inside(out_dir, out_dir / "tables")  # not a link that leads out of --out
@@ -274,6 +275,21 @@ def write_outputs(plan: Plan, store: ResultStore, out_dir: Path, report: Report)
     (tables / "results.md").write_text("\n".join(md))
     (tables / "improvement.md").write_text(aggregate.to_markdown(_compact_improvement(improvement)))
     (tables / "prediction.md").write_text(aggregate.to_markdown(prediction, ".2f"))
+    if draw_figures:
+        _draw_figures(plan, out_dir, report, runs, ues)
+    for g in plan.groups:
+        name = f"{g.scene}-{g.workload}" + (f"-radio{g.radio}" if len({x.radio for x in plan.groups}) > 1 else "")
+        write_json_atomic(out_dir / "placements" / f"{slug(name)}.json",
+                          {"positions": g.positions, "uavs": g.uavs, "placements": g.placements,
+                           "predictions": g.predictions},
+                          root=out_dir)
+
+
+def _draw_figures(plan: Plan, out_dir: Path, report: Report, runs: pd.DataFrame, ues: pd.DataFrame) -> None:
+    """The campaign's figures in out_dir/figures/, drawn again only when their tables changed.
+    (matplotlib is imported here: a campaign run without figures does not load it.)"""
+    from . import figures
+
     fig_dir = inside(out_dir, out_dir / "figures")
     offsets = _offsets_of(plan)
 
@@ -284,12 +300,6 @@ def write_outputs(plan: Plan, store: ResultStore, out_dir: Path, report: Report)
     report.figures = figures.drawn_once(
         fig_dir, [runs.to_csv(index=False), ues.to_csv(index=False),
                   canonical(offsets)], draw)
-    for g in plan.groups:
-        name = f"{g.scene}-{g.workload}" + (f"-radio{g.radio}" if len({x.radio for x in plan.groups}) > 1 else "")
-        write_json_atomic(out_dir / "placements" / f"{slug(name)}.json",
-                          {"positions": g.positions, "uavs": g.uavs, "placements": g.placements,
-                           "predictions": g.predictions},
-                          root=out_dir)
 
 
 def _compact_improvement(improvement: pd.DataFrame) -> pd.DataFrame:
@@ -422,12 +432,15 @@ def check_same_campaign(campaign: Campaign, out_dir: Path) -> None:
 
 def run_campaign(campaign: Campaign, out_dir: Path, executor: LocalExecutor | DaskExecutor,
                  show_progress: bool = True, log: Callable[[str], None] = print,
-                 command: list[str] | None = None, prune: bool = False, force: bool = False) -> Report:
+                 command: list[str] | None = None, prune: bool = False, force: bool = False,
+                 figures: bool = True) -> Report:
     """Plan, run what is missing, write the outputs and the manifest.
 
     prune: once every run is done, delete stored runs the plan does not name
     (an older simulator's or dropped parameters'); otherwise they are counted.
     force: run even into a directory that holds another campaign's results.
+    figures: draw the figures (False: the tables, manifest and report only, figures/ is
+    left as it was; drawing is most of a small campaign's time).
     """
     started = time.time()
     report = Report(out_dir)
@@ -438,7 +451,8 @@ def run_campaign(campaign: Campaign, out_dir: Path, executor: LocalExecutor | Da
     try:
         if not force:  # again under the lock: another runner may have written it meanwhile
             check_same_campaign(campaign, out_dir)
-        _run_locked(campaign, out_dir, executor, store, report, started, show_progress, log, command, prune)
+        _run_locked(campaign, out_dir, executor, store, report, started, show_progress, log, command, prune,
+                    figures)
         after_campaign(out_dir, report, log)  # the HTML report; a failure there only warns
     finally:
         store.unlock()
@@ -447,7 +461,8 @@ def run_campaign(campaign: Campaign, out_dir: Path, executor: LocalExecutor | Da
 
 def _run_locked(campaign: Campaign, out_dir: Path, executor: LocalExecutor | DaskExecutor,
                 store: ResultStore, report: Report, started: float, show_progress: bool,
-                log: Callable[[str], None], command: list[str] | None, prune: bool) -> None:
+                log: Callable[[str], None], command: list[str] | None, prune: bool,
+                figures: bool = True) -> None:
     """run_campaign's work, while this process holds the output directory's lock."""
     prefix = installed_prefix()
     plan = make_plan(campaign, simulator_id(str(prefix) if prefix else None), progress=log)
@@ -458,7 +473,9 @@ def _run_locked(campaign: Campaign, out_dir: Path, executor: LocalExecutor | Das
             f"({len(plan.groups)} scene/workload groups x {len(campaign.positions)} positions x {campaign.runs} runs)")
         execute(plan, store, executor, campaign.timeout_s, report, show_progress, log)
         if not report.interrupted:
-            write_outputs(plan, store, out_dir, report)
+            write_outputs(plan, store, out_dir, report, draw_figures=figures)
+            if not figures:
+                log(f"figures not drawn (--no-figures): {out_dir / 'figures'} is left as it was")
             keep = {r.key for r in plan.runs}
             if prune and not report.runs_failed:
                 removed = store.prune(keep)
