@@ -17,7 +17,9 @@ NUMBERS = ["throughput_mbps", "mean_delay_ms", "tx_packets", "rx_packets", "lost
 
 def tiny_campaigns(root: Path):
     """Write the tiny scene and its cases into ``root``; return ``campaign(name, **extra)``,
-    which writes a campaign over them (2 cases x 3 positions x 2 runs of 1.3 s by default)."""
+    which writes a campaign over them (2 cases x 3 positions x 2 runs of 0.5 s by default: the
+    clients start at 0.1-0.2 s, so the 0.2 s measured after a 0.3 s warm-up hold hundreds of
+    packets per UE, and a run costs about 1 CPU-second, a quarter of a 1.3 s run)."""
     sc = scene([building("B1", [(20, 20), (35, 20), (35, 30), (27, 30), (27, 40), (20, 40)], 15.0)],
                {"UE1": (15, 25, 1.5), "UE2": (40, 35, 1.5), "UE3": (30, 10, 1.5)}, size=60.0, name="tiny")
     (root / "tiny.json").write_text(json.dumps(sc))
@@ -28,7 +30,7 @@ def tiny_campaigns(root: Path):
 
     def campaign(name: str, **extra) -> Path:
         body = {"format": "vtopa-campaign/1", "name": name, "scenes": ["tiny.json"], "cases": ["T", "U"],
-                "positions": ["optimal", "left", "up"], "runs": 2, "duration_s": 1.3, "warmup_s": 1.0}
+                "positions": ["optimal", "left", "up"], "runs": 2, "duration_s": 0.5, "warmup_s": 0.3}
         body.update(extra)
         path = root / f"{name}.json"
         path.write_text(json.dumps(body))

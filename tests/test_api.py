@@ -21,18 +21,19 @@ PORTO = REPO / "results" / "paper-porto"
 
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
-    """A campaign dict over a 3-UE scene: 2 workloads x 2 positions x 2 runs of 1.2 s,
-    the second workload with a radio override, run with harness.run."""
+    """A campaign dict over a 3-UE scene: 2 workloads x 2 positions x 2 runs of 0.5 s
+    (0.3 s warm-up), the second workload with a radio override, run with harness.run
+    without figures (these tests read the tables and the stored runs)."""
     root = tmp_path_factory.mktemp("api")
     sc = scene([building("B1", [(20, 20), (35, 20), (35, 30), (20, 30)], 15.0)],
                {"UE1": (15, 25, 1.5), "UE2": (40, 35, 1.5), "UE3": (30, 10, 1.5)}, size=60.0, name="tiny")
     (root / "tiny.json").write_text(json.dumps(sc))
     campaign = {"format": "vtopa-campaign/1", "name": "api-tiny", "scenes": [str(root / "tiny.json")],
                 "mcs": [[0, 0, 1]], "demands": [{"UE1": 20.0, "UE3": 10.0}],
-                "positions": ["optimal", "up"], "runs": 2, "duration_s": 1.2, "warmup_s": 1.0,
+                "positions": ["optimal", "up"], "runs": 2, "duration_s": 0.5, "warmup_s": 0.3,
                 "radio": [{"tx_power_dbm": 18}]}
     out = root / "out"
-    summary = harness.run(campaign, out=out, jobs=2)
+    summary = harness.run(campaign, out=out, jobs=2, figures=False)
     return campaign, out, summary
 
 
@@ -41,6 +42,7 @@ def test_run_returns_the_summary_it_wrote(tiny_run):
     _, out, summary = tiny_run
     written = pd.read_csv(out / "tables" / "summary.csv")
     assert len(summary) == 4 and list(summary["position"]) == list(written["position"])
+    assert not (out / "figures").exists(), "figures=False draws none"
     np.testing.assert_allclose(summary["median_throughput_mbps"], written["median_throughput_mbps"])
 
 
@@ -57,7 +59,7 @@ def test_load_has_the_parameters_results_and_metrics_of_every_run_and_ue(tiny_ru
                 "snr_db", "los", "satisfaction", "served", "served_ues", "jain_index", "min_satisfaction",
                 "aggregate_throughput_mbps", "phy.channel_width_mhz", "key"):
         assert col in ues.columns, col
-    assert (ues["radio.tx_power_dbm"] == 18).all() and (ues["duration_s"] == 1.2).all()
+    assert (ues["radio.tx_power_dbm"] == 18).all() and (ues["duration_s"] == 0.5).all()
     assert (ues["phy.tx_power_dbm"] == 18).all(), "phy.* is what the simulator set"
     assert set(ues["workload_kind"]) == {"mcs", "demands"} and ues["case"].isna().all()
     demands = ues[ues.workload == "demands-1"].set_index(["position", "run", "ue"])["demand_mbps"]
@@ -94,7 +96,7 @@ def test_to_xarray_is_indexed_by_the_sweep(tiny_run):
 def test_rerun_of_the_same_campaign_reuses_every_run(tiny_run):
     campaign, out, summary = tiny_run
     before = {p.name: p.stat().st_mtime_ns for p in (out / "runs").glob("*.json")}
-    again = harness.run(campaign, out=out)
+    again = harness.run(campaign, out=out, figures=False)
     assert {p.name: p.stat().st_mtime_ns for p in (out / "runs").glob("*.json")} == before
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["runs_executed"] == 0 and manifest["runs_reused"] == 8

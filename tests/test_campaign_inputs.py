@@ -30,7 +30,7 @@ def test_a_failing_run_is_recorded_and_the_others_finish(tiny, tmp_path):
                 radio=[{}, {"channel_number": 42}])  # the scenario rejects the second variant (ns-3's
     # channel table: 42 is an 80 MHz channel, not 160 MHz); a variant outside the run schema
     # (channel_width_mhz 33) is refused when the campaign is read (test_hardening.py)
-    proc = run_cli(str(path), "--out", str(out))
+    proc = run_cli(str(path), "--out", str(out), "--no-figures")
     assert proc.returncode == 1
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["runs_total"] == 4 and manifest["runs_failed"] == 2
@@ -49,7 +49,7 @@ def test_from_images_runs_images_to_scene_to_optimiser_to_ns3(tmp_path):
     assert render.returncode == 0, render.stderr
     out = tmp_path / "from-images"
     proc = run_cli("--from-images", str(views), "--positions", "optimal", "--runs", "1",
-                   "--duration", "1.2", "--out", str(out))
+                   "--duration", "0.5", "--warmup", "0.3", "--out", str(out), "--no-figures")
     assert proc.returncode == 0, proc.stdout + proc.stderr
     scene = json.loads((out / "scene-from-images.json").read_text())
     assert len(scene["buildings"]) == 3 and len(scene["ues"]) >= 6
@@ -78,3 +78,5 @@ def test_demands_flag_and_load_scales_reach_the_simulator(tiny, tmp_path):
     assert (runs["demand_ues"] == 2).all()
     ues = pd.read_csv(out / "tables" / "ues.csv")
     assert set(ues["ue"]) == {"UE1", "UE3"}
+    # the load sweep's figure, from the campaign's own tables and offsets (this test draws figures)
+    assert (out / "figures" / "tiny-demands-5-0-10-load-sweep.png").stat().st_size > 1000

@@ -1,6 +1,8 @@
 """Never write over other results: an override of what a campaign runs goes to its
 own default directory, and a directory holding another campaign is refused
-without --force.  Real campaigns of one or two 1.2 s ns-3 runs."""
+without --force.  Real campaigns of one or two 0.5 s ns-3 runs (0.3 s warm-up), without
+figures (--no-figures: these tests check which directory is written and when, the figures
+are test_campaign_run.py's)."""
 
 from __future__ import annotations
 
@@ -30,7 +32,7 @@ def campaign_file(tmp_path_factory):
 
     def make(name: str = "outdir", **extra) -> Path:
         body = {"format": "vtopa-campaign/1", "name": name, "scenes": ["tiny.json"], "mcs": [[0, 1]],
-                "positions": ["optimal"], "runs": 1, "duration_s": 1.2, "warmup_s": 1.0}
+                "positions": ["optimal"], "runs": 1, "duration_s": 0.5, "warmup_s": 0.3}
         body.update(extra)
         path = root / f"{name}-{len(extra)}-{abs(hash(json.dumps(extra, sort_keys=True))) % 10**6}.json"
         path.write_text(json.dumps(body))
@@ -43,7 +45,7 @@ def run_cli(*args: str, results: Path | None = None) -> subprocess.CompletedProc
     env = dict(os.environ)
     if results is not None:
         env["VTOPA_RESULTS"] = str(results)
-    return subprocess.run([sys.executable, str(REPO / "run_experiments.py"), "--no-progress", *args],
+    return subprocess.run([sys.executable, str(REPO / "run_experiments.py"), "--no-progress", "--no-figures", *args],
                           capture_output=True, text=True, cwd=REPO, env=env)
 
 
@@ -86,13 +88,13 @@ def test_overrides_never_touch_the_campaigns_results(campaign_file, tmp_path):
     own = results / "outdir"
     assert len(list((own / "runs").glob("*.json"))) == 1
     before = snapshot(own)
-    override = run_cli(str(path), "--duration", "1.1", results=results)
+    override = run_cli(str(path), "--duration", "0.4", results=results)
     assert override.returncode == 0, override.stdout + override.stderr
     assert snapshot(own) == before, "an override wrote into the campaign's results"
-    other = results / "outdir-dur1.1"
+    other = results / "outdir-dur0.4"
     assert str(other) in override.stdout
     manifest = json.loads((other / "manifest.json").read_text())
-    assert manifest["campaign"]["duration_s"] == 1.1 and manifest["runs_executed"] == 1
+    assert manifest["campaign"]["duration_s"] == 0.4 and manifest["runs_executed"] == 1
 
 
 @pytest.mark.ns3

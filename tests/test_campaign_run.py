@@ -93,11 +93,12 @@ def test_stale_runs_are_reported_and_pruned_only_on_request(reference, tiny, tmp
 
     out = tmp_path / "copy"
     shutil.copytree(reference[0], out)
-    proc = run_cli(str(tiny("smoke")), "--out", str(out), "--positions", "optimal,left", "--force")
+    proc = run_cli(str(tiny("smoke")), "--out", str(out), "--positions", "optimal,left", "--force", "--no-figures")
     assert proc.returncode == 0, proc.stderr
     assert "4 stored runs" in proc.stdout and "--prune removes them" in proc.stdout
     assert len(list((out / "runs").glob("*.json"))) == 12
-    proc = run_cli(str(tiny("smoke")), "--out", str(out), "--positions", "optimal,left", "--prune", "--force")
+    proc = run_cli(str(tiny("smoke")), "--out", str(out), "--positions", "optimal,left", "--prune", "--force",
+                   "--no-figures")
     assert proc.returncode == 0, proc.stderr
     assert "pruned 4 stored runs" in proc.stdout and "8 reused, 0 executed" in proc.stdout
     assert len(list((out / "runs").glob("*.json"))) == 8
@@ -116,7 +117,7 @@ def test_killed_campaign_resumes_without_redoing_finished_runs(reference, tiny, 
     proc.wait()
     done = {p.name: p.stat().st_mtime_ns for p in (out / "runs").glob("*.json")}
     assert 3 <= len(done) < 12, "the kill must land part-way through"
-    resumed = run_cli(str(tiny("smoke")), "--out", str(out))
+    resumed = run_cli(str(tiny("smoke")), "--out", str(out), "--no-figures")
     assert resumed.returncode == 0, resumed.stderr
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["runs_executed"] == 12 - len(done) and manifest["runs_reused"] == len(done)
@@ -130,11 +131,15 @@ def test_dask_local_cluster_gives_the_same_numbers(reference, tiny, tmp_path):
     runs) on a LocalCluster of 2 workers: the same numbers as the local executor's."""
     out = tmp_path / "dask"
     proc = run_cli(str(tiny("smoke")), "--out", str(out), "--cases", "U", "--executor", "dask",
-                   "--scheduler", "local:2")
+                   "--scheduler", "local:2", "--no-figures")
     assert proc.returncode == 0, proc.stdout + proc.stderr
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["invocations"][-1]["executor"]["executor"] == "dask"
     assert manifest["invocations"][-1]["executor"]["workers"] == 2
     assert manifest["runs_executed"] == 6
+    # --no-figures: the tables and the report, no figures (drawing them is most of the CPU time
+    # of this campaign; the reference campaign's are checked above)
+    assert not (out / "figures").exists() and (out / "report" / "index.html").is_file()
+    assert "figures not drawn (--no-figures)" in proc.stdout
     local = numbers(reference[0])
     pd.testing.assert_frame_equal(numbers(out), local[local.workload == "U"].reset_index(drop=True))
