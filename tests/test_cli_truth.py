@@ -103,14 +103,15 @@ def test_a_campaign_estimates_its_time_and_runs_the_longest_first(tiny_scene, tm
     body = {"format": "vtopa-campaign/1", "name": "order", "scenes": ["tiny.json"],
             "demands": [{"UE1": 0.5}, {"UE1": 300.0, "UE2": 300.0, "UE3": 300.0}],
             "positions": [{"name": "fixed", "at": [30.0, 30.0, 30.0]}], "runs": 1,
-            "duration_s": 1.2, "warmup_s": 1.0}
+            "duration_s": 0.5, "warmup_s": 0.3}
     path = tmp_path / "order.json"
     path.write_text(json.dumps(body))
     out = tmp_path / "out"
 
     def run(*extra: str) -> subprocess.CompletedProcess:
         proc = subprocess.run([sys.executable, str(REPO / "run_experiments.py"), "--no-progress", str(path),
-                               "--out", str(out), "--jobs", "1", *extra], capture_output=True, text=True, cwd=REPO)
+                               "--out", str(out), "--jobs", "1", "--no-figures", *extra],
+                              capture_output=True, text=True, cwd=REPO)
         assert proc.returncode == 0, proc.stdout + proc.stderr
         return proc
 
