@@ -88,7 +88,10 @@ def test_the_scenario_programs_per_uav_count_is_the_same_rule(tmp_path):
     from test_multi_uav_ns3 import two_uavs
 
     doc = two_uavs()
+    # 0.2 s measured after the 0.4 s warm-up: a UE carries 240-300 Mbit/s either way, and the
+    # cost of a run is the 20 Gbit/s offered (0.8 s: about 16 CPU-seconds, 0.6 s: 9)
     doc["demands_mbps"] = {u: 5000.0 for u in doc["demands_mbps"]}
+    doc["duration_s"] = 0.6
     result = simulate(tmp_path, doc)
     ues = {u["id"]: u for u in result["ues"]}
     for k, uav in enumerate(result["uavs"]):
