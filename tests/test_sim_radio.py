@@ -75,7 +75,8 @@ def test_itu_parameters_follow_the_scene_rule_and_spec_overrides(tmp_path, mixed
 
 def test_a_close_los_ue_receives_its_whole_demand(tmp_path):
     sc = scene([TOWER], {"UE1": (30, 50, 1.5)})
-    result = simulate(tmp_path, spec(sc, (30, 45, 25), {"UE1": 58.5}, duration=3.0, warmup=1.0))
+    # 0.5 s measured: about 2600 packets, so 2 % is some 50 of them
+    result = simulate(tmp_path, spec(sc, (30, 45, 25), {"UE1": 58.5}, duration=1.5, warmup=1.0))
     ue = result["ues"][0]
     assert ue["los"]
     assert ue["throughput_mbps"] == pytest.approx(58.5, rel=0.02)
@@ -89,14 +90,14 @@ def test_throughput_falls_as_the_uav_moves_away(tmp_path):
     demand = {"UE1": 400.0}  # more than the far links can carry
     throughputs = []
     for x in (20, 200, 450):
-        result = simulate(tmp_path, spec(sc, (x, 10, 30), demand, duration=1.6, warmup=1.0), name=f"x{x}")
+        result = simulate(tmp_path, spec(sc, (x, 10, 30), demand, duration=0.6, warmup=0.4), name=f"x{x}")
         throughputs.append(result["ues"][0]["throughput_mbps"])
     assert throughputs[0] > throughputs[1] > throughputs[2], throughputs
 
 
 def test_same_spec_and_run_give_identical_numbers(tmp_path):
     sc = scene([TOWER], {"A": (30, 50, 1.5), "B": (35, 30, 1.5), "C": (65, 70, 1.5)})
-    doc = spec(sc, (30, 40, 30), {"A": 58.5, "B": 117.0, "C": 58.5}, duration=1.5, warmup=1.0, run=3)
+    doc = spec(sc, (30, 40, 30), {"A": 58.5, "B": 117.0, "C": 58.5}, duration=0.6, warmup=0.4, run=3)
     first = simulate(tmp_path, doc, name="first")
     second = simulate(tmp_path, doc, name="second")
     strip = ("wall_seconds", "simulation_seconds", "spec")
