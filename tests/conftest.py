@@ -34,13 +34,17 @@ def scenario():
 #: holding the file it runs and the next; sorted longest first (longest processing
 #: time first), the two workers' totals came within 0.1 % of each other in a replay of
 #: that measurement (1472 s and 1471 s), where the alphabetical order with only the
-#: longest files first left them 55 s apart.  A file not listed counts as 30 s.  The order
+#: longest files first left them 55 s apart.  Since then the campaign files, test_api,
+#: test_cli_truth, test_sim_radio and test_service run shorter ns-3 runs and draw figures
+#: only where they check them: their figures are the old ones scaled by their measured CPU
+#: time after / before (user + sys of pytest and its children, each file alone, back to back).
+#: A file not listed counts as 30 s.  The order
 #: of tests inside a file, and the serial order (no xdist), stay as they are.
 MEASURED_SECONDS = {
-    "test_campaign_run.py": 364, "test_vision_pipeline.py": 314, "test_campaign_outdir.py": 222,
-    "test_airtime_ns3.py": 157, "test_campaign_inputs.py": 144, "test_sim_errors.py": 137,
-    "test_cosim_ns3.py": 131, "test_sim_radio.py": 131, "test_api.py": 107, "test_optimizer.py": 92,
-    "test_multi_uav_ns3.py": 88, "test_cli_truth.py": 81, "test_multi_uav.py": 77,
+    "test_campaign_run.py": 185, "test_vision_pipeline.py": 314, "test_campaign_outdir.py": 100,
+    "test_airtime_ns3.py": 157, "test_campaign_inputs.py": 110, "test_sim_errors.py": 137,
+    "test_cosim_ns3.py": 131, "test_sim_radio.py": 101, "test_api.py": 59, "test_optimizer.py": 92,
+    "test_multi_uav_ns3.py": 88, "test_cli_truth.py": 36, "test_multi_uav.py": 77,
     "test_packaging.py": 70, "test_spec_out.py": 57, "test_sim_measurement.py": 55,
     "test_hardening_ns3.py": 54, "test_hardening.py": 44, "test_report_browser.py": 42,
     "test_vision_families.py": 42, "test_harness_cli.py": 38, "test_fuzz_inputs.py": 37,
@@ -54,7 +58,7 @@ MEASURED_SECONDS = {
     "test_vision_camera.py": 3, "test_metrics_workloads.py": 2, "test_vision_views.py": 1,
     "test_campaign_aggregate.py": 0, "test_vision_backends.py": 0,
     # added since, measured alone on the loaded machine
-    "test_service.py": 95, "test_figures_cache.py": 19,
+    "test_service.py": 69, "test_figures_cache.py": 19,
 }
 UNMEASURED_SECONDS = 30
 #: The files by measured time, longest first (the order the workers get them in).
