@@ -55,42 +55,15 @@ def top_view_svg(scene: dict[str, Any], uav: Sequence[float], ues: Sequence[dict
     """
     if uavs:
         return _multi_view(scene, uavs, ues, title)
-    (x0, x1), (y0, y1) = scene["venue"]["x"], scene["venue"]["y"]
-    scale = SIZE_PX / max(x1 - x0, y1 - y0, 1e-9)
-    w, h = (x1 - x0) * scale, (y1 - y0) * scale
-    width, height = MARGIN["left"] + w + MARGIN["right"], MARGIN["top"] + h + MARGIN["bottom"]
+    out, fx, fy, bottom = _frame(scene, title, 0.0)
+    h = bottom - MARGIN["top"]
 
     def px(x: float) -> str:
-        return _f(MARGIN["left"] + (x - x0) * scale)
+        return _f(fx(x))
 
-    def py(y: float) -> str:  # y up: the venue's y1 is at the top
-        return _f(MARGIN["top"] + (y1 - y) * scale)
+    def py(y: float) -> str:
+        return _f(fy(y))
 
-    out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{_f(width)}" height="{_f(height)}" '
-           f'viewBox="0 0 {_f(width)} {_f(height)}" font-family="sans-serif" font-size="10">',
-           f"<title>{escape(title)}</title>",
-           '<rect width="100%" height="100%" fill="white"/>',
-           f'<text x="{_f(width / 2)}" y="16" text-anchor="middle" font-size="11">{escape(title)}</text>',
-           f'<rect x="{px(x0)}" y="{py(y1)}" width="{_f(w)}" height="{_f(h)}" fill="none" stroke="#444"/>']
-    step = _nice_step(max(x1 - x0, y1 - y0))
-    ticks = [x0 + i * step for i in range(int((x1 - x0) / step + 1e-9) + 1)]
-    for x in ticks:
-        out.append(f'<line x1="{px(x)}" y1="{py(y0)}" x2="{px(x)}" y2="{_f(float(py(y0)) + 4)}" stroke="#444"/>'
-                   f'<text x="{px(x)}" y="{_f(float(py(y0)) + 14)}" text-anchor="middle">{x:g}</text>')
-    for y in [y0 + i * step for i in range(int((y1 - y0) / step + 1e-9) + 1)]:
-        out.append(f'<line x1="{_f(float(px(x0)) - 4)}" y1="{py(y)}" x2="{px(x0)}" y2="{py(y)}" stroke="#444"/>'
-                   f'<text x="{_f(float(px(x0)) - 6)}" y="{_f(float(py(y)) + 3)}" text-anchor="end">{y:g}</text>')
-    out.append(f'<text x="{_f(MARGIN["left"] + w / 2)}" y="{_f(MARGIN["top"] + h + 28)}" '
-               'text-anchor="middle">x (m)</text>')
-    out.append(f'<text x="12" y="{_f(MARGIN["top"] + h / 2)}" text-anchor="middle" '
-               f'transform="rotate(-90 12 {_f(MARGIN["top"] + h / 2)})">y (m)</text>')
-    for b in scene.get("buildings", []):
-        pts = " ".join(f"{px(c[0])},{py(c[1])}" for c in b["bottom_corners"])
-        top = max(c[2] for c in b["top_corners"])
-        cx, cy = inside_point(b["bottom_corners"])
-        out.append(f'<polygon points="{pts}" fill="#c8c8c8" stroke="#404040" stroke-width="1.2"/>'
-                   f'<text x="{px(cx)}" y="{py(cy)}" text-anchor="middle" fill="#303030">'
-                   f'{escape(str(b["id"]))} {top:g} m</text>')
     ux, uy = float(uav[0]), float(uav[1])
     for u in ues:
         x, y = u["position"][0], u["position"][1]
