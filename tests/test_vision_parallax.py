@@ -11,7 +11,9 @@ import pytest
 
 from vision.camera import OrthoCamera
 from vision.extract import extract
-from vision.footprints import MIN_PARALLAX, sharpen_mask
+from vision.footprints import (MIN_NCC_GAIN, MIN_PARALLAX, MIN_WALL_CORNERS, sharpen_mask,
+                               texture_gain, wall_corners)
+from vision.heights import vertical_lines
 from vision.geometry import iou
 from vision.randomscene import family_case
 from vision.render import RenderOptions, render_scene
@@ -51,8 +53,23 @@ def test_a_shadow_taken_for_a_roof_is_not_confirmed(lone_block):
     """The shadow region, offered at the block's height, shows no parallax."""
     _, _, top, top_cam, views, cams = lone_block
     shadow = np.array([[53.0, 38.0], [78.0, 38.0], [78.0, 62.0], [53.0, 62.0]])
-    sharp, parallax = sharpen_mask(top, top_cam, views, cams, _mask(top_cam, shadow), HEIGHT)
+    mask = _mask(top_cam, shadow)
+    sharp, parallax = sharpen_mask(top, top_cam, views, cams, mask, HEIGHT)
     assert parallax < MIN_PARALLAX
+    # nor do the second witnesses: the shadow keeps the ground's texture and
+    # has no walls of its own
+    assert texture_gain(top, top_cam, views, cams, mask, HEIGHT) < MIN_NCC_GAIN
+    lines = [vertical_lines(v, c) for v, c in zip(views, cams)]
+    assert wall_corners(mask, top_cam, lines, HEIGHT) < MIN_WALL_CORNERS
+
+
+def test_the_roof_has_texture_parallax_and_walls(lone_block):
+    """The two witnesses that confirm a roof whose colours are not decisive."""
+    _, _, top, top_cam, views, cams = lone_block
+    mask = _mask(top_cam, BUILDING)
+    assert texture_gain(top, top_cam, views, cams, mask, HEIGHT) >= MIN_NCC_GAIN
+    lines = [vertical_lines(v, c) for v, c in zip(views, cams)]
+    assert wall_corners(mask, top_cam, lines, HEIGHT) >= MIN_WALL_CORNERS
 
 
 def test_the_roof_is_confirmed_and_kept_out_of_its_shadow(lone_block):
@@ -106,3 +123,33 @@ def test_canyon_roofs_stay_out_of_the_shadowed_street(tmp_path):
 def _area(p: np.ndarray) -> float:
     x, y = p.T
     return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+
+
+@pytest.mark.parametrize("family,seed", [("random", 300), ("low_sun", 301)])
+def test_a_roof_whose_colours_show_little_parallax_is_not_lost(tmp_path, family, seed):
+    """A 10-11 m roof (of the street's colour in random 300) shows roof or
+    street at the ground too, so its colour parallax is only 1.7-1.9; its
+    texture lines up at roof height and confirms it (it used to be dropped:
+    LoS agreement 80.7 % and 70.3 %)."""
+    from vision.endtoend import los_agreement
+    scene, opts = family_case(family, seed)
+    render_scene(scene, tmp_path / "views", RenderOptions(**opts))
+    ex = extract(tmp_path / "views").scene
+    s = score(ex, scene)
+    assert s.phantom_buildings == [] and s.missed_buildings == []
+    assert s.min_iou > 0.9
+    assert los_agreement(scene, ex, n=1000)["agreement"] >= 0.98
+
+
+def test_a_blocks_shadow_by_its_wall_under_street_trees_is_no_building(tmp_path):
+    """street_trees 301: the shadow of an 18 m block along its wall, beside a
+    tree crown, is hidden from half the views, so its colour parallax (2.3)
+    looked like a roof's; it has neither texture parallax nor walls (it was
+    a 106 m2 phantom 42 m tall: LoS agreement 91.4 %)."""
+    from vision.endtoend import los_agreement
+    scene, opts = family_case("street_trees", 301)
+    render_scene(scene, tmp_path / "views", RenderOptions(**opts))
+    ex = extract(tmp_path / "views").scene
+    s = score(ex, scene)
+    assert s.phantom_buildings == [] and s.missed_buildings == []
+    assert los_agreement(scene, ex, n=1000)["agreement"] >= 0.98
