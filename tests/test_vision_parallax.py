@@ -11,7 +11,9 @@ import pytest
 
 from vision.camera import OrthoCamera
 from vision.extract import extract
-from vision.footprints import MIN_NCC_GAIN, MIN_PARALLAX, sharpen_mask, texture_gain
+from vision.footprints import (MIN_NCC_GAIN, MIN_PARALLAX, MIN_WALL_CORNERS, sharpen_mask,
+                               texture_gain, wall_corners)
+from vision.heights import vertical_lines
 from vision.geometry import iou
 from vision.randomscene import family_case
 from vision.render import RenderOptions, render_scene
@@ -54,15 +56,20 @@ def test_a_shadow_taken_for_a_roof_is_not_confirmed(lone_block):
     mask = _mask(top_cam, shadow)
     sharp, parallax = sharpen_mask(top, top_cam, views, cams, mask, HEIGHT)
     assert parallax < MIN_PARALLAX
-    # nor does its texture: the shadow keeps the ground's
+    # nor do the second witnesses: the shadow keeps the ground's texture and
+    # has no wall of its own
     assert texture_gain(top, top_cam, views, cams, mask, HEIGHT) < MIN_NCC_GAIN
+    lines = [vertical_lines(v, c) for v, c in zip(views, cams)]
+    assert wall_corners(mask, top_cam, lines, HEIGHT) < MIN_WALL_CORNERS
 
 
-def test_the_roof_has_texture_parallax(lone_block):
-    """What confirms a roof whose colours are not decisive."""
+def test_the_roof_has_texture_parallax_and_walls(lone_block):
+    """The witnesses that confirm a roof whose colours are not decisive."""
     _, _, top, top_cam, views, cams = lone_block
     mask = _mask(top_cam, BUILDING)
     assert texture_gain(top, top_cam, views, cams, mask, HEIGHT) >= MIN_NCC_GAIN
+    lines = [vertical_lines(v, c) for v, c in zip(views, cams)]
+    assert wall_corners(mask, top_cam, lines, HEIGHT) >= MIN_WALL_CORNERS
 
 
 def test_the_roof_is_confirmed_and_kept_out_of_its_shadow(lone_block):

@@ -44,14 +44,18 @@ GROW_M = 12.0            # parallax-confirmed roof pixels may reach this far bey
 MIN_PARALLAX = 2.0
 #: ... between MIN_PARALLAX_TEXTURE and it they are not decisive (a roof of
 #: the street's colour or a low uniform roof shows roof or street at the
-#: ground too: 1.7-1.9 measured), and the roof's texture must confirm it:
-#: the normalised cross-correlation of the views with the top view (blind
-#: to colour and brightness) at roof height exceeds that at the ground by
-#: MIN_NCC_GAIN.  A shadow or a marking keeps the ground's texture, which
-#: lines up only at the ground; a uniform shadow or a street floor no view
-#: sees lines up at no height
+#: ground too: 1.7-1.9 measured; a dark path-traced roof 2.2), and a second
+#: witness must confirm the roof: its texture, whose normalised
+#: cross-correlation with the views (blind to colour and brightness) is
+#: MIN_NCC_GAIN higher at roof height than at the ground (a shadow or a
+#: marking keeps the ground's texture, which lines up only at the ground; a
+#: uniform shadow or a street floor no view sees lines up at no height), or
+#: a wall: a corner whose vertical edge in the obliques rises to the roof's
+#: height (``heights.estimate_height``'s filtered corners; a shadow has no
+#: wall of its own)
 MIN_PARALLAX_TEXTURE = 1.2
 MIN_NCC_GAIN = 0.3
+MIN_WALL_CORNERS = 1
 BAND_M = 2.5
 ROOF_RATIO = 0.75        # a pixel is roof when it matches at roof height this much better
 #: a pixel confirmed as roof matches the views at roof height within this
@@ -254,13 +258,28 @@ def texture_gain(top: np.ndarray, top_cam: OrthoCamera, views, cams, mask: np.nd
     return at_z - at_0
 
 
-def _confirmed(top, top_cam, views, cams, mask, z, parallax) -> bool:
+def wall_corners(mask: np.ndarray, top_cam: OrthoCamera, lines, z: float) -> int:
+    """Corners of the mask's rough polygon whose vertical edge in the obliques
+    (``lines``: ``heights.vertical_lines`` per view) reaches the roof height z
+    (within the height stage's agreement tolerance)."""
+    from .heights import estimate_height
+    poly = _rough_polygon(mask, top_cam.gsd_m)
+    if len(poly) < 3:
+        return 0
+    world = top_cam.to_plane(poly, 0.0)[:, :2]
+    return estimate_height(world, lines, z, float("inf")).corners_used
+
+
+def _confirmed(top, top_cam, views, cams, mask, z, parallax, lines) -> bool:
     """A roof by its colour parallax, or, where the colours are not decisive,
-    by its texture's (see MIN_PARALLAX)."""
+    by its texture's parallax or a wall (see MIN_PARALLAX)."""
     if parallax >= MIN_PARALLAX:
         return True
-    return parallax >= MIN_PARALLAX_TEXTURE and \
-        texture_gain(top, top_cam, views, cams, mask, z) >= MIN_NCC_GAIN
+    if parallax < MIN_PARALLAX_TEXTURE:
+        return False
+    if texture_gain(top, top_cam, views, cams, mask, z) >= MIN_NCC_GAIN:
+        return True
+    return wall_corners(mask, top_cam, lines(), z) >= MIN_WALL_CORNERS
 
 
 def _parallax(roof: np.ndarray, d_roof: np.ndarray, d_ground: np.ndarray, gsd: float) -> float:
@@ -536,13 +555,21 @@ def extract_footprints(top: np.ndarray, top_cam: OrthoCamera, views: list[np.nda
     out = []
     taken = np.zeros(top.shape[:2], bool)          # roofs found so far
     regions = sorted(roof_regions(em, top, gsd), key=lambda r: -int(r[0].sum()))
+    cache: list = []
+
+    def lines():
+        """The obliques' vertical edges (``heights.vertical_lines``), once, when asked."""
+        if not cache:
+            from .heights import vertical_lines
+            cache.append([vertical_lines(v, c) for v, c in zip(views, cams)])
+        return cache[0]
     for mask, zm in regions:
         if (taken & (mask > 0)).sum() > 0.5 * mask.sum():
             continue                      # a piece of a roof already grown whole
         z, score = refine_height(top, top_cam, views, cams, mask, zm)
         sharp, parallax = sharpen_mask(top, top_cam, views, cams, mask, z)
         if sharp.sum() * gsd ** 2 < MIN_AREA_M2 or not _confirmed(
-                top, top_cam, views, cams, sharp, z, parallax):
+                top, top_cam, views, cams, sharp, z, parallax, lines):
             continue                      # not confirmed by the views: on the ground
         mask = sharp
         if (taken & (mask > 0)).sum() > 0.5 * mask.sum():
