@@ -56,11 +56,11 @@ UNITY_BATCH = 8
 RECIPE_VERSION = 3
 MARKER = "vtopa-ns3.json"
 LOCK_NAME = ".ns3-build.lock"
-#: The measured cold builds (bench/results/setup.md, 2026-12-16), for the
-#: progress message: 22.8 CPU-min and 14.0 min wall on 2 otherwise idle cores
-#: beside setup's pip steps; 21.9 CPU-min and 44.9 min wall on 2 cores that
-#: other work kept busy.
-MEASURED_BUILD = ("22-23 CPU-minutes from an empty ccache; measured: 14 min on 2 otherwise idle "
+#: The measured cold builds (bench/results/setup.md), for the progress message:
+#: 22.8 and 24.2 CPU-min, 14.0 and 14.4 min wall on 2 otherwise idle cores beside
+#: setup's pip steps (2026-12-16, 2026-12-17); 21.9 CPU-min and 44.9 min wall on
+#: 2 cores that other work kept busy.
+MEASURED_BUILD = ("22-24 CPU-minutes from an empty ccache; measured: 14-14.5 min on 2 otherwise idle "
                   "cores beside setup's pip steps, 45 min on 2 cores shared with other work")
 REPO_ROOT = Path(__file__).resolve().parent.parent
 #: Where the clone records which ns-3 install it was set up against.
