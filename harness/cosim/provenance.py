@@ -13,11 +13,12 @@ so the directory never shows two runs at once.
 from __future__ import annotations
 
 import datetime as dt
-import hashlib
 import json
 import os
 from pathlib import Path
 from typing import Any
+
+from harness.ns3_install import sha256_file
 
 from .errors import CosimError
 from .spec import CosimSpec
@@ -31,7 +32,7 @@ OUTPUTS = ("timeseries.csv", "summary.json", "compare.md", "compare.csv", MANIFE
 
 def _sha256(path: Path) -> str | None:
     try:
-        return hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+        return sha256_file(path)[:16]
     except OSError:
         return None
 
