@@ -16,7 +16,7 @@ cppyy), connects to ns-3's Wi-Fi trace sources and counts, per node, from
 * ``dropped_*``: MPDUs the MAC discarded, by ns-3's reason (lifetime: older than the
   MAC queue's MaxDelay; retry limit; old: outside the BlockAck window);
 
-and, at the UAV, ``rx_fail_*``: receptions the PHY abandoned, by reason.
+and, at the (first) UAV, the receptions its PHY abandoned, by reason.
 
 The in-process network draws its random streams like the co-simulation does, so
 the numbers match a ``vtopa-scenario`` run of the same spec statistically, not bit
@@ -93,8 +93,8 @@ void Connect(uint32_t uavNode) {
 
 def mac_counters(spec_path: str | Path, from_s: float | None = None
                  ) -> tuple[pd.DataFrame, dict[str, int]]:
-    """(one row per node: role, id and the counters above; the UAV's PHY reception
-    failures by reason) of a run spec simulated in this process."""
+    """(one row per node: role, id and the counters above; the first UAV's PHY
+    reception failures by reason) of a run spec simulated in this process."""
     from .ns3_bindings import load_vtopa_scenario
 
     spec_path = Path(spec_path)
