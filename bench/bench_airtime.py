@@ -205,6 +205,55 @@ def predict(df: pd.DataFrame, docs: dict[str, dict], duration: float, warmup: fl
     return out
 
 
+def run_long(df: pd.DataFrame, docs: dict[str, dict], seconds: float, warmup: float,
+             jobs: int | None) -> pd.DataFrame:
+    """The positions run twice (``--repeats``) run once more with a long window
+    (``seconds`` of measurement after ``warmup``): what a station gets over many DCF
+    cycles, against which a per-UE model is judged (one 1-s window of a saturated
+    position is itself +-30 % per UE)."""
+    rep = df[df.run == 2][["set", "scene", "load", "position"]].drop_duplicates()
+    cases = []
+    for _, k in rep.iterrows():
+        g = df[(df.run == 1) & (df.scene == k.scene) & (df.load == k.load)
+               & (df.position == k.position)]
+        cases.append({"set": k.set, "scene": k.scene, "load": k.load,
+                      "doc": docs["porto" if k.scene.startswith("porto") else k.scene],
+                      "demands": dict(zip(g.ue, g.demand_mbps)),
+                      "positions": {k.position: [float(g.x.iloc[0]), float(g.y.iloc[0]),
+                                                 float(g.z.iloc[0])]}})
+    return run_all(cases, warmup + seconds, warmup, jobs)
+
+
+def long_window(df: pd.DataFrame, long: pd.DataFrame) -> pd.DataFrame:
+    """Per UE (served in the long run) and aggregate: the model and one short run,
+    each against the long run of the same position."""
+    keys = ["scene", "load", "position", "ue"]
+    a = df[df.run == 1].merge(long[keys + ["measured_mbps", "measured_served", "duration_s",
+                                           "warmup_s"]], on=keys, suffixes=("", "_long"))
+    if a.empty:
+        return pd.DataFrame()
+    ref = a.measured_mbps_long
+    ok = a.measured_served_long & (ref > 0)
+    agg = a.groupby(["scene", "load", "position"]).agg(
+        p=("predicted_mbps", "sum"), m=("measured_mbps", "sum"), lg=("measured_mbps_long", "sum"))
+    return pd.DataFrame([{
+        "positions": len(agg), "UE-positions": int(ok.sum()),
+        "long window s": float((a.duration_s_long - a.warmup_s_long).iloc[0]),
+        "per-UE, model vs long run, MAE %": 100 * ((a.predicted_mbps - ref).abs() / ref)[ok].mean(),
+        "per-UE, short run vs long run, MAE %": 100 * ((a.measured_mbps - ref).abs() / ref)[ok].mean(),
+        "aggregate, model vs long run, MAE %": 100 * ((agg.p - agg.lg).abs() / agg.lg).mean(),
+        "aggregate, short run vs long run, MAE %": 100 * ((agg.m - agg.lg).abs() / agg.lg).mean(),
+    }])
+
+
+def served_mask_of(rows: pd.DataFrame) -> pd.Series:
+    """The service rule of the code (optimizer.service) per position of measured rows."""
+    out = pd.Series(False, index=rows.index)
+    for _, g in rows.groupby(["scene", "load", "position", "run"], sort=False):
+        out[g.index] = served_mask(g.measured_mbps.to_numpy(float), g.demand_mbps.to_numpy(float))
+    return out
+
+
 def noise_floor(df: pd.DataFrame) -> pd.DataFrame:
     """ns-3 against itself: run 1 vs run 2 at the repeated positions (aggregate and per UE,
     over the UEs served in both), and the model against the mean of the two runs."""
@@ -354,6 +403,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--calibration", type=Path, default=None, metavar="TABLE",
                     help="the calibration table to predict with (default: the shipped one), "
                          "e.g. a re-fit to compare with the shipped table on the same runs")
+    ap.add_argument("--long", type=float, default=0.0, metavar="S",
+                    help="run the repeated positions once more with S s of measurement "
+                         "(written to <out>-long-ues.csv) and compare the model and the "
+                         "short runs with them (default 0: off; with --from-csv, a "
+                         "<csv stem>-long-ues.csv beside the CSV is read instead of "
+                         "running ns-3)")
     ap.add_argument("--no-timing", action="store_true",
                     help="skip the optimiser timing (PSO and exhaustive per porto case)")
     args = ap.parse_args(argv)
@@ -396,6 +451,23 @@ def main(argv: list[str] | None = None) -> int:
         table = pd.concat([table, prev[prev.data.str.startswith(("all", "random"))]],
                           ignore_index=True)
     noise = noise_floor(df)
+    long_csv = stem.with_name(stem.name + "-long-ues.csv")
+    long_note = ""
+    stored = (args.from_csv.with_name(args.from_csv.stem.replace("-ues", "") + "-long-ues.csv")
+              if args.from_csv is not None else None)
+    if args.long > 0:
+        long = run_long(df, docs, args.long, wup, args.jobs)
+        long.to_csv(long_csv, index=False)
+    elif stored is not None and stored.is_file():
+        long = pd.read_csv(stored)
+        long_note = f"; long runs read from `{stored.name}` (made by `--long` earlier)"
+        if stored.resolve() != long_csv.resolve():
+            long.to_csv(long_csv, index=False)
+    else:
+        long = pd.DataFrame()
+    if len(long):
+        long = long.assign(measured_served=served_mask_of(long))
+    against_long = long_window(df, long) if len(long) else pd.DataFrame()
     lines = ["# Airtime model vs ns-3 (held-out scenes)", "",
              f"{df.groupby(['scene', 'load', 'position']).ngroups} positions, {len(df)} UE-positions; "
              f"one ns-3 run of {dur:g} s ({wup:g} s warm-up) each; "
@@ -411,6 +483,9 @@ def main(argv: list[str] | None = None) -> int:
              *(["ns-3 against itself (the floor of any per-UE error against one run): "
                 "random saturated positions run twice, and the model against the mean of "
                 "the two runs:", "", to_markdown(noise, ".1f"), ""] if len(noise) else []),
+             *(["The same positions against one long run each (the model's per-UE error "
+                "against what a station gets over many DCF cycles, and one short run's):", "",
+                to_markdown(against_long, ".1f"), ""] if len(against_long) else []),
              *([] if args.no_timing else
                ["Optimiser time with the airtime model: CPU seconds in one process (single-threaded), the median of 3 PSO runs after a warm-up, one exhaustive run:", "", *timing(), ""]),
              f"Targets (issue 10): aggregate MAE <= 3 %, max <= 10 %; per-UE MAE <= 8 %; served "
@@ -419,7 +494,7 @@ def main(argv: list[str] | None = None) -> int:
              f"data: `{stem.name}-ues.csv`.",
              (f"Wall time {wall / 60:.1f} min" if wall == wall else
               f"Report re-made from `{args.from_csv}` (the ns-3 runs of an earlier invocation)")
-             + f"; warnings: {'; '.join(warnings) or 'none'}."]
+             + long_note + f"; warnings: {'; '.join(warnings) or 'none'}."]
     write_report(args.out.stem, lines, "./vtopa bench airtime " + " ".join(argv or sys.argv[1:]),
                  args.out)
     return 0

@@ -22,6 +22,13 @@ from the standard; three things it takes from the simulator:
   keeps the expected (exact) value; otherwise their midpoint, and says so
   (``fit.served_threshold``).
 
+* the **capture strength**: two groups of saturated stations at MCS 9 whose
+  SNRs differ by ``CAPTURE_DELTAS_DB`` (below and above ns-3's 4 dB preamble
+  rule), alternating on the arc; the share of collisions the stronger group
+  survives is the value in [0, 1] at which the model's strong / weak
+  throughput ratio matches the measured ones best (least squares of the log
+  ratios).  ``--capture TABLE`` runs only these and adds them to a table.
+
 Nothing here uses an evaluation scene: the table is made once per simulator
 build and radio, stored as data with the simulator's identity, and the
 model warns or refuses when used with another (``check_calibration``).
@@ -60,6 +67,16 @@ UAV_Z, UE_Z = 30.0, 1.5
 #: Received powers tried for the served threshold, relative to the expected one (dB).
 RX_PROBE_OFFSETS_DB = (1.0, 0.5, 0.2, 0.05, 0.005, -0.005, -0.05, -0.2, -0.5, -1.0)
 VENUE_M = 2000.0
+#: Capture runs: station counts, SNR gaps (dB) between the groups, the weak group's
+#: SNR (MCS 9 for both groups), their length (s) and the seeds.
+CAPTURE_STATIONS = (4, 8, 16)
+CAPTURE_DELTAS_DB = (2.0, 6.0)
+CAPTURE_WEAK_SNR_DB = 27.0
+CAPTURE_DURATION_S = 4.0
+#: UAV height of the capture runs (m): low enough for SNRs of 27 + 6 dB (at 30 m the
+#: closest UE gets 30 dB).
+CAPTURE_UAV_Z = 10.0
+CAPTURE_RUNS = (1, 2)
 #: ns-3's default ThresholdPreambleDetectionModel: MinimumRssi (dBm) and Threshold
 #: (SNR, dB, over the PPDU's width): a frame below either is never received.
 PREAMBLE_MIN_RSSI_DBM = -82.0
@@ -80,9 +97,10 @@ def simulator_identity() -> dict[str, Any]:
             "simulator_id": simulator_id(str(prefix) if prefix else None)}
 
 
-def _distance_for_snr(snr_db: float, tx_dbm: float, noise_dbm: float, f_hz: float) -> float:
+def _distance_for_snr(snr_db: float, tx_dbm: float, noise_dbm: float, f_hz: float,
+                      uav_z: float = UAV_Z) -> float:
     return float(itu.los_dmax_m(np.array(tx_dbm - noise_dbm - snr_db), np.array(UE_Z),
-                                np.array(UAV_Z), f_hz))
+                                np.array(uav_z), f_hz))
 
 
 def _target_snr(m: int, noise_dbm: float) -> float:
@@ -93,13 +111,13 @@ def _target_snr(m: int, noise_dbm: float) -> float:
     return thr[m] + 3.0 if m == len(thr) - 1 else (low + thr[m + 1]) / 2.0
 
 
-def _scene(distances: list[float], name: str) -> dict[str, Any]:
+def _scene(distances: list[float], name: str, uav_z: float = UAV_Z) -> dict[str, Any]:
     """UEs at the given distances from the UAV, side by side 2 m apart on an arc, so
     that they all hear each other (no hidden stations: DCF as the model assumes)."""
     c = VENUE_M / 2.0
     ues = []
     for i, d in enumerate(distances):
-        horiz = math.sqrt(max(d * d - (UAV_Z - UE_Z) ** 2, 1.0))
+        horiz = math.sqrt(max(d * d - (uav_z - UE_Z) ** 2, 1.0))
         a = 2.0 * i / horiz
         ues.append({"id": f"S{i + 1}", "position": [round(c + horiz * math.cos(a), 6),
                                                     round(c + horiz * math.sin(a), 6), UE_Z]})
@@ -109,8 +127,8 @@ def _scene(distances: list[float], name: str) -> dict[str, Any]:
 
 
 def _spec(scene: dict, demands: dict[str, float], duration: float, warmup: float,
-          radio: dict[str, Any], run: int = 1) -> dict[str, Any]:
-    spec = {"format": "vtopa-run/1", "scene": scene, "uav": [VENUE_M / 2, VENUE_M / 2, UAV_Z],
+          radio: dict[str, Any], run: int = 1, uav_z: float = UAV_Z) -> dict[str, Any]:
+    spec = {"format": "vtopa-run/1", "scene": scene, "uav": [VENUE_M / 2, VENUE_M / 2, uav_z],
             "demands_mbps": demands, "run": run, "duration_s": duration, "warmup_s": warmup}
     if radio:
         spec["radio"] = radio
@@ -158,6 +176,135 @@ def _queue_start(offered_mbps: float, carried_mbps: float, mean_delay_s: float,
         mid = (lo + hi) / 2.0
         lo, hi = (mid, hi) if f(mid) > mean_delay_s else (lo, mid)
     return (lo + hi) / 2.0
+
+
+def plan_capture_runs(mac: MacConfig, warmup: float = 1.0, stations=CAPTURE_STATIONS,
+                      deltas=CAPTURE_DELTAS_DB, runs=CAPTURE_RUNS,
+                      duration: float = CAPTURE_DURATION_S
+                      ) -> list[tuple[str, dict[str, Any], dict[str, Any]]]:
+    """(key, spec, labels) of the capture runs: n saturated stations, every other one
+    ``delta`` dB stronger (all at MCS 9), side by side on the arc."""
+    noise = ns3_noise_dbm(mac.channel_width_mhz * 1e6)
+    radio = {} if mac.channel_width_mhz == 160 and mac.guard_interval_ns == 800 else {
+        "channel_width_mhz": mac.channel_width_mhz, "guard_interval_ns": mac.guard_interval_ns}
+    f = 5.25e9
+    weak = _distance_for_snr(CAPTURE_WEAK_SNR_DB, 20.0, noise, f, CAPTURE_UAV_Z)
+    rate = float(mac.rates_mbps()[-1])
+    out = []
+    for delta in deltas:
+        strong = _distance_for_snr(CAPTURE_WEAK_SNR_DB + delta, 20.0, noise, f, CAPTURE_UAV_Z)
+        for n in stations:
+            dists = [strong if i % 2 == 0 else weak for i in range(n)]
+            scene = _scene(dists, f"calibration-capture-d{delta:g}-n{n}", CAPTURE_UAV_Z)
+            demands = {u["id"]: round(1.2 * rate, 3) for u in scene["ues"]}
+            ids = [u["id"] for u in scene["ues"]]
+            for r in runs:
+                out.append((f"cap-d{delta:g}-n{n}-r{r}",
+                            _spec(scene, demands, duration, warmup, radio, r, CAPTURE_UAV_Z),
+                            {"kind": "capture", "stations": n, "delta_db": delta, "run": r,
+                             "strong": ids[0::2], "weak": ids[1::2]}))
+    return out
+
+
+def capture_rows(results: list[tuple[dict[str, Any], dict[str, Any]]]) -> list[dict[str, Any]]:
+    """The stored form of capture runs: labels, each station's throughput, and the
+    scene (so that ``--refit`` can recompute the model's ratio without ns-3)."""
+    rows = []
+    for labels, res, scene in results:
+        thr = {u["id"]: round(float(u["throughput_mbps"]), 4) for u in res["ues"]}
+        rows.append({**labels, "per_station_mbps": thr, "scene": scene})
+    return rows
+
+
+def _group_ratio(thr: dict[str, float], strong: list[str], weak: list[str]) -> float:
+    s = np.mean([thr[k] for k in strong])
+    w = np.mean([thr[k] for k in weak])
+    return float(s / w) if w > 0 and s > 0 else float("nan")
+
+
+def fit_capture(rows: list[dict[str, Any]], cal: Calibration, mac: MacConfig
+                ) -> dict[str, Any]:
+    """The capture strength in [0, 1] (grid of 0.01) whose predicted strong / weak
+    throughput ratios match the measured ones of ``rows`` best (log least squares)."""
+    import dataclasses
+
+    from optimizer import evaluate_at
+    from optimizer.airtime import AirtimeModel
+    from scenes import load_scene
+    rows = [r for r in rows if r.get("kind") == "capture"]
+    measured = np.array([_group_ratio(r["per_station_mbps"], r["strong"], r["weak"])
+                         for r in rows])
+    ok = np.isfinite(measured)
+    if ok.sum() < 2:
+        raise RuntimeError(f"calibration: {int(ok.sum())} capture runs carried traffic in both "
+                           "groups; at least 2 are needed")
+    grid = np.round(np.linspace(0.0, 1.0, 101), 2)
+    # each run's SNRs once (the model's links); then the shares for every strength
+    cases = []
+    for r in rows:
+        sc = load_scene(r["scene"])
+        ids = list(r["per_station_mbps"])
+        # saturated either way; the optimiser takes no demand above the fastest MCS
+        demands = {k: float(mac.rates_mbps()[-1]) for k in ids}
+        model = AirtimeModel.for_scene(sc, calibration=cal, mac=mac)
+        ev = evaluate_at(sc, demands, [VENUE_M / 2, VENUE_M / 2, CAPTURE_UAV_Z], model=model)
+        snr = {u["id"]: u["snr_db"] for u in ev.ues}
+        cases.append((model, ids, np.array([[snr[k] for k in ids]]),
+                      np.array([demands[k] for k in ids])))
+    pred = np.zeros((len(grid), len(rows)))
+    for gi, q in enumerate(grid):
+        c = dataclasses.replace(cal, capture_strength=float(q))
+        for ri, (r, (model, ids, snr, dem)) in enumerate(zip(rows, cases)):
+            thr = dataclasses.replace(model, calibration=c).predict(snr, dem).throughput_mbps[0]
+            pred[gi, ri] = _group_ratio(dict(zip(ids, thr)), r["strong"], r["weak"])
+    err = ((np.log(pred[:, ok]) - np.log(measured[ok])[None, :]) ** 2).sum(axis=1)
+    best = int(np.argmin(err))
+    return {"strength": float(grid[best]),
+            "threshold_db": round(cal.min_rx_dbm - ns3_noise_dbm(mac.channel_width_mhz * 1e6), 4),
+            "fit": {"measured_ratio": [round(float(v), 4) for v in measured],
+                    "predicted_ratio": [round(float(v), 4) for v in pred[best]],
+                    "no_capture_ratio": [round(float(v), 4) for v in pred[0]],
+                    "rms_log_error": round(float(np.sqrt(err[best] / ok.sum())), 4)}}
+
+
+def _run_all(planned, jobs, log, what: str) -> list[tuple[dict[str, Any], dict[str, Any]]]:
+    labels = {k: lab for k, _, lab in planned}
+    ex = LocalExecutor(jobs)
+    log(f"calibrate: {len(planned)} ns-3 {what} runs on {ex.jobs} cores")
+    results = []
+    for done, (key, result, error, seconds) in enumerate(
+            ex.run([(k, s) for k, s, _ in planned], timeout=900), start=1):
+        if error is not None:
+            raise RuntimeError(f"calibration run {key} failed: {error['message']}")
+        results.append((labels[key], result))
+        log(f"  [{done}/{len(planned)}] {key}: "
+            f"{result['aggregate']['throughput_mbps']:.1f} Mbit/s in {seconds:.1f} s")
+    results.sort(key=lambda r: json.dumps(r[0], sort_keys=True))
+    return results
+
+
+def add_capture(path: Path, out: Path | None = None, jobs: int | None = None,
+                warmup: float = 1.0, log: Callable[[str], None] = print) -> Calibration:
+    """Run the capture runs on ns-3 and add them and their fit to an existing table
+    (written to ``out``, default ``path``, atomically)."""
+    doc = json.loads(Path(path).read_text(encoding="utf-8"))
+    cal = calibration_from_dict(doc, str(path))
+    mac = MacConfig(**{k: v for k, v in (doc.get("mac") or {}).items()
+                       if k in MacConfig.__dataclass_fields__})
+    planned = plan_capture_runs(mac, warmup)
+    scenes = {json.dumps(lab, sort_keys=True): s["scene"] for _, s, lab in planned}
+    results = _run_all(planned, jobs, log, f"capture ({CAPTURE_DURATION_S:g} s)")
+    rows = capture_rows([(lab, res, scenes[json.dumps(lab, sort_keys=True)])
+                         for lab, res in results])
+    capture = fit_capture(rows, cal, mac)
+    doc["runs"] = [r for r in doc.get("runs") or [] if r.get("kind") != "capture"] + rows
+    doc["capture"] = capture
+    target = Path(out or path)
+    write_json_atomic(target, doc)
+    log(f"{target}: capture strength {capture['strength']:.2f} "
+        f"(measured strong/weak ratios {capture['fit']['measured_ratio']}, "
+        f"predicted {capture['fit']['predicted_ratio']})")
+    return calibration_from_dict(doc, str(target))
 
 
 def fit(results: list[tuple[dict[str, Any], dict[str, Any]]], mac: MacConfig,
@@ -247,8 +394,13 @@ def refit(path: Path, out: Path | None = None, log: Callable[[str], None] = prin
                        if k in MacConfig.__dataclass_fields__})
     dcf = dcf_fit_of_runs(doc.get("runs") or [], mac)
     doc["dcf"] = dcf.to_dict()
+    of = ["dcf"]
+    if any(r.get("kind") == "capture" for r in doc.get("runs") or []):
+        cal = calibration_from_dict(doc, str(path))
+        doc["capture"] = fit_capture(doc["runs"], cal, mac)
+        of.append("capture")
     doc["refit"] = {"made": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
-                    "of": "dcf", "source": "./vtopa calibrate --refit"}
+                    "of": "+".join(of), "source": "./vtopa calibrate --refit"}
     target = Path(out or path)
     write_json_atomic(target, doc)
     log(f"{target}: contention re-fitted from {len(doc.get('runs') or [])} stored runs: "
@@ -263,19 +415,10 @@ def calibrate(out: Path, mac: MacConfig | None = None, duration: float = 2.0,
     """Run the calibration on ns-3 and write the table to ``out``."""
     mac = mac or MacConfig()
     planned = plan_runs(mac, duration, warmup)
-    labels = {k: lab for k, _, lab in planned}
-    ex = LocalExecutor(jobs)
-    log(f"calibrate: {len(planned)} ns-3 runs of {duration:g} s on {ex.jobs} cores")
-    results = []
-    done = 0
-    for key, result, error, seconds in ex.run([(k, s) for k, s, _ in planned], timeout=900):
-        done += 1
-        if error is not None:
-            raise RuntimeError(f"calibration run {key} failed: {error['message']}")
-        results.append((labels[key], result))
-        log(f"  [{done}/{len(planned)}] {key}: "
-            f"{result['aggregate']['throughput_mbps']:.1f} Mbit/s in {seconds:.1f} s")
-    results.sort(key=lambda r: json.dumps(r[0], sort_keys=True))
+    results = _run_all(planned, jobs, log, f"saturation and threshold ({duration:g} s)")
+    capture_plan = plan_capture_runs(mac, warmup)
+    scenes = {json.dumps(lab, sort_keys=True): s["scene"] for _, s, lab in capture_plan}
+    captured = _run_all(capture_plan, jobs, log, f"capture ({CAPTURE_DURATION_S:g} s)")
     queues = Queues(warmup_s=warmup, duration_s=duration)
     constants = fit(results, mac, queues)
     doc = {"format": CALIBRATION_FORMAT,
@@ -292,12 +435,17 @@ def calibrate(out: Path, mac: MacConfig | None = None, duration: float = 2.0,
            "queue_start_s": round(constants["queue_start_s"], 4),
            "min_rx_dbm": round(constants["min_rx_dbm"], 4),
            "fit": constants["fit"], "runs": constants["runs"]}
+    rows = capture_rows([(lab, res, scenes[json.dumps(lab, sort_keys=True)])
+                         for lab, res in captured])
+    doc["capture"] = fit_capture(rows, calibration_from_dict(doc, str(out)), mac)
+    doc["runs"] += rows
     write_json_atomic(out, doc)
     cal = calibration_from_dict(doc, str(out))
     log(f"calibration written to {out}: contention overhead per access "
         + ", ".join(f"N={n}: {a:.0f} us + {b:.3f} x PPDU"
                     for n, (a, b) in sorted(cal.contention.items()))
-        + f"; queues start at {cal.queue_start_s:.3f} s; served above {cal.min_rx_dbm:.2f} dBm")
+        + f"; queues start at {cal.queue_start_s:.3f} s; served above {cal.min_rx_dbm:.2f} dBm"
+        + f"; capture strength {cal.capture_strength:.2f}")
     return cal
 
 
@@ -320,7 +468,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--refit", type=Path, default=None, metavar="TABLE",
                     help="re-fit the contention model of an existing table from its stored "
                          "runs, without running ns-3 (writes --out if given, else TABLE)")
+    ap.add_argument("--capture", type=Path, default=None, metavar="TABLE",
+                    help="run only the capture runs (12 ns-3 runs of "
+                         f"{CAPTURE_DURATION_S:g} s) and add them and the fitted capture "
+                         "strength to an existing table (writes --out if given, else TABLE)")
     args = ap.parse_args(argv)
+    if args.capture is not None:
+        try:
+            add_capture(args.capture, args.out, args.jobs)
+        except (OSError, ValueError, RuntimeError) as exc:
+            print(f"error: {args.capture}: {exc}", file=sys.stderr)
+            return 2
+        return 0
     if args.refit is not None:
         try:
             refit(args.refit, args.out)

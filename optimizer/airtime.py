@@ -29,7 +29,11 @@ the model that predicts the simulator is an airtime model:
    more bits per access (a higher MCS) get more throughput only up to the
    A-MPDU limit: beyond it, every saturated station gets the same bytes per
    access, and a slow station slows all the others (the 802.11
-   performance anomaly).
+   performance anomaly).  Equal only among stations at similar SNRs: ns-3
+   locks onto the stronger of two colliding preambles, so a station whose
+   SINR over a contender clears the 4 dB preamble rule survives (a
+   calibrated share of) those collisions, keeps its contention window and
+   wins more accesses (:meth:`AirtimeModel.access_weights`).
 6. **Delay**: an unsaturated station waits for its turn (an M/G/1 queue of
    single-packet accesses while the channel is lightly used, half a DCF
    cycle once it is busy).  A saturated station's queues (traffic-control
@@ -56,7 +60,8 @@ from typing import Any
 import numpy as np
 
 from . import mcs as mcs_table
-from .dcf import DcfFit, dcf_from_dict, mean_pairwise_max
+from .dcf import (DcfFit, capture_access_weights, dcf_from_dict, mean_pairwise_max,
+                  preamble_capture)
 from .links import ItuModel, Radio
 from .mac80211ac import AccessTable, MacConfig
 from .service import SERVED_SHARE, jain_index  # noqa: F401  (re-exported: older imports)
@@ -110,6 +115,11 @@ class Calibration:
     holds for every N and for stations at different MCS (a collision lasts as long
     as the longer transmission), where the per-N table is measured only for N
     identical stations and extrapolated beyond its largest N.
+    capture_strength : the share of collisions with a weaker contender that a station
+    survives when its SINR over that contender clears the preamble threshold
+    (:func:`optimizer.dcf.preamble_capture`), measured by the calibration's capture
+    runs (two groups of stations a few dB apart); 0 (no capture) for a table made
+    without them.
     """
 
     contention: dict[int, tuple[float, float]]
@@ -121,6 +131,8 @@ class Calibration:
     runs: list[dict[str, Any]] = field(default_factory=list)
     fit: dict[str, Any] = field(default_factory=dict)
     dcf: DcfFit | None = None
+    capture_strength: float = 0.0
+    capture: dict[str, Any] = field(default_factory=dict)
 
     def overhead(self, n: np.ndarray, access_us: np.ndarray,
                  collision_us: np.ndarray | None = None) -> np.ndarray:
@@ -150,6 +162,8 @@ class Calibration:
              "queue_start_s": self.queue_start_s, "min_rx_dbm": self.min_rx_dbm}
         if self.dcf is not None:
             d["dcf"] = self.dcf.to_dict()
+        if self.capture:
+            d["capture"] = self.capture
         return d
 
     def to_dict(self) -> dict[str, Any]:
@@ -195,7 +209,15 @@ def calibration_from_dict(doc: Any, source: str = "<calibration>") -> Calibratio
         except (KeyError, AttributeError, TypeError, ValueError) as exc:
             raise bad("dcf", f"expected {{model: bianchi, idle_scale, collision_scale, "
                              f"collision_extra_us}} ({exc})") from None
-    return Calibration(dcf=dcf, contention=contention, queue_start_s=float(doc["queue_start_s"]),
+    capture = doc.get("capture")
+    strength = 0.0
+    if capture is not None:
+        v = capture.get("strength") if isinstance(capture, dict) else None
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 <= v <= 1.0:
+            raise bad("capture", "expected {strength: a number from 0 to 1, ...}")
+        strength = float(v)
+    return Calibration(dcf=dcf, capture_strength=strength, capture=dict(capture or {}),
+                       contention=contention, queue_start_s=float(doc["queue_start_s"]),
                        min_rx_dbm=float(doc["min_rx_dbm"]), radio=dict(radio),
                        simulator=dict(doc.get("simulator") or {}), source=str(source),
                        runs=list(doc.get("runs") or []), fit=dict(doc.get("fit") or {}))
@@ -402,17 +424,32 @@ class AirtimeModel(ItuModel):
                        / np.maximum(n_cont, 1))
         collision = mean_pairwise_max(tab.full_us[mc], served)
         x = cal.overhead(np.maximum(n_cont, 1), mean_access, collision)[:, None]
+        w = self.access_weights(snr, served)
         full = tab.full_us[mc] + x
         fixed = tab.fixed_us[mc] + x
         bits = tab.bits_full[mc]
         upb = tab.us_per_bit[mc]
-        thr, sat, lam = share_airtime(d, served, full, fixed, bits, upb)
+        # a backlogged station wins w_i accesses for every one of the mean station
+        thr, sat, lam = share_airtime(d, served, full * w, fixed * w, bits * w, upb)
         load = np.where(served, d * full / bits, 0.0).sum(axis=1)
         delay_ms = self._delay_ms(d, served, sat, thr, lam, mc, x, fixed, upb, tab)
         access_hz = np.where(np.isfinite(lam), lam * 1e6, np.nan)
         return AirtimePrediction(served=served, saturated=sat, link_mcs=mcs,
                                  throughput_mbps=thr, delay_ms=delay_ms,
                                  access_rate_hz=access_hz, load=load, contenders=n_cont)
+
+    def access_weights(self, snr_db: np.ndarray, served: np.ndarray) -> np.ndarray:
+        """(m, n) accesses each served station wins relative to the mean (1 without
+        capture): stronger stations survive collisions with weaker ones (ns-3 locks onto
+        the strongest preamble), keep their contention window and access more often."""
+        cal = self.calibration
+        if cal.capture_strength <= 0:
+            return np.ones(np.shape(served))
+        threshold_db = cal.min_rx_dbm - self.radio.noise_dbm   # ns-3's preamble SNR rule
+        survive = preamble_capture(snr_db, served, threshold_db)
+        w = capture_access_weights(survive, served, cal.capture_strength,
+                                   self.mac.cw_min, self.mac.cw_max)
+        return np.where(served, np.maximum(w, 1e-6), 1.0)
 
     def _delay_ms(self, d, served, sat, thr, lam, mc, x, fixed, upb, tab) -> np.ndarray:
         bits_pkt = self.mac.packet_bytes * 8.0

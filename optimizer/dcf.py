@@ -155,3 +155,85 @@ def dcf_from_dict(doc: dict) -> DcfFit:
     if not all(math.isfinite(v) for v in vals) or not 0 <= f.cw_min < f.cw_max <= 65535:
         raise ValueError("expected finite scales and 0 <= cw_min < cw_max")
     return f
+
+
+def preamble_capture(snr_db: np.ndarray, mask: np.ndarray, threshold_db: float) -> np.ndarray:
+    """(m, n, n) bool: station i survives a collision with station j.
+
+    ns-3's PHY locks onto the strongest preamble that starts within the detection
+    window (``PhyEntity::EndPreambleDetectionPeriod``) and keeps it when its SINR
+    over noise plus the other signal clears the preamble-detection threshold
+    (``ThresholdPreambleDetectionModel``, 4 dB); the weaker frame is lost.  So in a
+    collision of two contenders at the same receiver, the stronger one can still
+    get (part of) its A-MPDU through and a BlockAck, and keep its contention window,
+    while the weaker doubles its own.  SNRs in dB, (m, n); mask: the contenders.
+    """
+    s = np.asarray(snr_db, float)
+    sinr = s[:, :, None] - 10.0 * np.log10(1.0 + 10.0 ** (s[:, None, :] / 10.0))
+    both = np.asarray(mask, bool)[:, :, None] & np.asarray(mask, bool)[:, None, :]
+    out = (sinr >= threshold_db) & both
+    idx = np.arange(s.shape[1])
+    out[:, idx, idx] = False
+    return out
+
+
+def _tau_of_p(p: np.ndarray, cw_min: int, cw_max: int) -> np.ndarray:
+    """Bianchi's transmission probability for a conditional collision probability p:
+    2 / (1 + W + p W sum_{k<m} (2p)^k), the geometric sum by Horner's rule (finite at
+    p = 1/2, where the textbook closed form is 0/0; cheap for the few stages m)."""
+    w = cw_min + 1.0
+    m = max(0, int(round(math.log2((cw_max + 1.0) / w))))
+    q = 2.0 * p
+    total = np.ones_like(q) if m else np.zeros_like(q)
+    for _ in range(m - 1):
+        total *= q
+        total += 1.0
+    return 2.0 / (1.0 + w + p * w * total)
+
+
+def capture_access_weights(survive: np.ndarray, mask: np.ndarray, strength: float,
+                           cw_min: int = 15, cw_max: int = 1023, iterations: int = 400
+                           ) -> np.ndarray:
+    """(m, n) successful accesses of each contender relative to the mean (1 for all
+    when nobody captures): the heterogeneous Bianchi fixed point
+
+        p_i = 1 - prod_j (1 - tau_j)^(1 - strength x survive_ij),  tau_i = tau(p_i),
+
+    solved by damped iteration; a station's success rate is tau_i (1 - p_i).  A
+    station that survives its collisions keeps a small contention window and wins
+    more accesses than the equal share of homogeneous DCF; one that loses them
+    backs off further.  ``strength`` (0-1, calibrated) is the share of such
+    collisions the stronger station survives in ns-3 (not all: when the weaker
+    frame outlasts it, nothing of the stronger one is left to acknowledge).
+    """
+    mask = np.asarray(mask, bool)
+    m, n = mask.shape
+    out = np.where(mask, 1.0, 0.0)
+    survive = np.asarray(survive, bool)
+    rows = np.flatnonzero(survive.any(axis=(1, 2))) if strength > 0 and n >= 2 else []
+    if len(rows) == 0:
+        return out                                   # nobody captures: equal shares
+    mk = mask[rows]
+    pair = mk[:, :, None] & mk[:, None, :]
+    lose = np.where(pair, 1.0 - strength * survive[rows], 0.0)
+    idx = np.arange(n)
+    lose[:, idx, idx] = 0.0
+    # start from the homogeneous fixed point of each row's station count
+    k = mk.sum(axis=1)
+    tau = np.repeat(np.array([bianchi_tau(int(c), cw_min, cw_max)[0] for c in k])[:, None],
+                    n, axis=1)
+    p = np.zeros_like(tau)
+    # stations outside the mask neither lose nor make others lose (lose = 0 there)
+    for _ in range(iterations):
+        p = 1.0 - np.exp(np.einsum("mij,mj->mi", lose, np.log1p(-tau)))
+        new = _tau_of_p(p, cw_min, cw_max)
+        step = np.max(np.abs(new - tau))
+        tau = 0.3 * tau + 0.7 * new                  # damped: the plain iteration oscillates
+        if step < 1e-7:                              # weights to ~1e-6
+            break
+    succ = np.where(mk, tau * (1.0 - p), 0.0)
+    k = np.maximum(mk.sum(axis=1, keepdims=True), 1)
+    mean = succ.sum(axis=1, keepdims=True) / k
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out[rows] = np.where(mk & (mean > 0), succ / np.where(mean > 0, mean, 1.0), 0.0)
+    return out

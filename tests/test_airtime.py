@@ -279,3 +279,22 @@ def test_hidden_ue_pairs_are_reported_for_ues_that_do_not_hear_each_other():
     assert all(u["served"] for u in placed.ues)
     assert placed.extra["airtime"]["hidden_pairs"] == [["A", "B"], ["B", "C"]]
     assert "hidden from each other" in placed.to_table()
+
+
+def test_capture_gives_a_stronger_saturated_station_more_and_leaves_equal_ones_alone():
+    """Saturated stations at one MCS: without capture (or with equal SNRs) equal
+    shares; with capture, the one 6 dB above the others (its SINR over each clears
+    the 4 dB preamble rule) wins more accesses, the others fewer; unsaturated
+    stations still get their demand."""
+    m = AirtimeModel(calibration=cal(min_rx_dbm=-84.935 + 4.0))
+    strong = AirtimeModel(calibration=cal(min_rx_dbm=-84.935 + 4.0, capture={"strength": 0.5}))
+    snr = np.array([[33.0, 27.0, 27.0, 27.0], [27.0, 27.0, 27.0, 27.0]])
+    d = np.full(4, 780.0)
+    base = m.predict(snr, d).throughput_mbps
+    cap = strong.predict(snr, d).throughput_mbps
+    np.testing.assert_allclose(base[0], base[0, 0])                  # equal shares
+    np.testing.assert_allclose(cap[1], base[1])                      # nobody captures
+    assert cap[0, 0] > 1.2 * base[0, 0] and np.all(cap[0, 1:] < base[0, 1:])
+    assert cap[0].sum() == pytest.approx(base[0].sum(), rel=1e-9)    # same MCS: same total
+    light = strong.predict(snr, np.array([780.0, 5.0, 5.0, 5.0])).throughput_mbps
+    np.testing.assert_allclose(light[:, 1:], 5.0)

@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from optimizer.airtime import AirtimeModel, calibration_from_dict, load_calibration
-from optimizer.dcf import (DcfFit, bianchi_tau, contention_terms, dcf_from_dict, fit_dcf,
-                           mean_pairwise_max)
+from optimizer.dcf import (DcfFit, _tau_of_p, bianchi_tau, capture_access_weights,
+                           contention_terms, dcf_from_dict, fit_dcf, mean_pairwise_max,
+                           preamble_capture)
 
 
 @pytest.mark.parametrize("n", [2, 5, 16, 40])
@@ -109,3 +110,106 @@ def test_calibrate_refit_rewrites_the_contention_fit_without_ns3(tmp_path):
     done = subprocess.run([sys.executable, "-m", "harness.calibrate", "--refit", str(bad)],
                           cwd=root, capture_output=True, text=True, timeout=120)
     assert done.returncode == 2 and "bad.json" in done.stderr
+
+
+def test_preamble_capture_follows_ns3s_sinr_rule():
+    """The stronger of two colliding stations survives when its SINR over noise plus
+    the other clears 4 dB: 34 vs 27 dB (SINR 7 dB) yes, 29 vs 27 dB (2 dB) no; never
+    the weaker, never a station with itself or an absent one."""
+    snr = np.array([[34.0, 27.0, 29.0, 40.0]])
+    mask = np.array([[True, True, True, False]])
+    s = preamble_capture(snr, mask, 4.0)[0]
+    assert s[0, 1] and s[0, 2] and not s[1, 0] and not s[2, 1] and not s[2, 0]
+    assert not s.diagonal().any() and not s[3].any() and not s[:, 3].any()
+    # the SINR, not the SNR gap: an interferer at the noise floor costs 3 dB
+    assert preamble_capture(np.array([[7.5, 0.0]]), np.ones((1, 2), bool), 4.0)[0, 0, 1]
+    assert not preamble_capture(np.array([[6.5, 0.0]]), np.ones((1, 2), bool), 4.0)[0, 0, 1]
+
+
+def test_transmission_probability_form_is_bianchis():
+    for n in (2, 8, 20):
+        tau, p = bianchi_tau(n)
+        assert _tau_of_p(np.array([p]), 15, 1023)[0] == pytest.approx(tau, rel=1e-9)
+    assert np.isfinite(_tau_of_p(np.array([0.5]), 15, 1023)[0])     # the 0/0 of the usual form
+
+
+def test_capture_weights_without_capture_are_equal_shares():
+    mask = np.array([[True] * 6 + [False] * 2, [True] * 8])
+    none = np.zeros((2, 8, 8), bool)
+    w = capture_access_weights(none, mask, 1.0)
+    np.testing.assert_allclose(w, np.where(mask, 1.0, 0.0), atol=1e-9)
+    survive = preamble_capture(np.array([[34.0] + [27.0] * 7] * 2), mask, 4.0)
+    np.testing.assert_array_equal(capture_access_weights(survive, mask, 0.0),
+                                  np.where(mask, 1.0, 0.0))
+
+
+def test_a_station_that_survives_its_collisions_wins_more_accesses():
+    """One of 8 stations survives its collisions with the other 7: it keeps CWmin and
+    wins more accesses, the others fewer; the mean stays 1; more strength, more share."""
+    mask = np.ones((1, 8), bool)
+    survive = preamble_capture(np.array([[34.0] + [27.0] * 7]), mask, 4.0)
+    shares = [capture_access_weights(survive, mask, q)[0] for q in (0.25, 0.5, 1.0)]
+    for w in shares:
+        assert w.mean() == pytest.approx(1.0)
+        assert w[0] > 1.0 and np.all(w[1:] < 1.0) and np.ptp(w[1:]) < 1e-9
+    assert shares[0][0] < shares[1][0] < shares[2][0]
+    # a station that cannot collide with anyone it loses to: p = 0, tau = 2 / (CWmin + 2)
+    w = capture_access_weights(survive, mask, 1.0, iterations=2000)[0]
+    assert w[0] / w[1] > (2.0 / 17.0) / bianchi_tau(8)[0]
+
+
+def test_capture_fit_recovers_the_strength_it_was_made_with():
+    """Capture runs whose throughputs the model made with strength 0.4: the fit (a grid
+    over [0, 1] of the strong / weak ratios) finds 0.4; the 2 dB runs carry no capture."""
+    import dataclasses
+
+    from harness.calibrate import fit_capture, plan_capture_runs
+    from optimizer import evaluate_at
+    from optimizer.mac80211ac import MacConfig
+    from scenes import load_scene
+    mac = MacConfig()
+    base = dataclasses.replace(load_calibration(), capture_strength=0.0)
+    made = dataclasses.replace(base, capture_strength=0.4)
+    rows = []
+    for _key, spec, labels in plan_capture_runs(mac, stations=(4, 8), runs=(1,)):
+        sc = load_scene(spec["scene"])
+        ev = evaluate_at(sc, {k: 780.0 for k in spec["demands_mbps"]}, spec["uav"],
+                         model=AirtimeModel.for_scene(sc, calibration=made, mac=mac))
+        rows.append({**labels, "scene": spec["scene"],
+                     "per_station_mbps": {u["id"]: u["rate_mbps"] for u in ev.ues}})
+    got = fit_capture(rows, base, mac)
+    assert got["strength"] == pytest.approx(0.4, abs=0.011)
+    assert got["threshold_db"] == pytest.approx(4.0, abs=0.01)
+    ratios = dict(zip([(r["delta_db"], r["stations"]) for r in rows], got["fit"]["measured_ratio"]))
+    assert ratios[(2.0, 4)] == pytest.approx(1.0) and ratios[(6.0, 8)] > 1.2
+    with pytest.raises(RuntimeError, match="capture runs"):
+        fit_capture(rows[:1], base, mac)
+
+
+def test_calibration_capture_field_is_validated_and_optional():
+    cal = load_calibration()
+    doc = json.loads(open(cal.source).read())
+    doc.pop("capture", None)
+    assert calibration_from_dict(doc).capture_strength == 0.0        # an older table
+    for bad in ({"strength": 1.5}, {"strength": "high"}, {"strength": True}, [0.3]):
+        with pytest.raises(ValueError, match="capture"):
+            calibration_from_dict({**doc, "capture": bad})
+    assert calibration_from_dict({**doc, "capture": {"strength": 0.3}}).capture_strength == 0.3
+
+
+def test_shipped_calibration_has_a_capture_fit_that_its_runs_reproduce():
+    """The shipped table's capture strength is what its own capture runs give (the fit
+    is deterministic), and it is a real capture: the 6 dB runs' strong stations
+    carried more than the weak ones, the 2 dB runs' did not on average."""
+    from harness.calibrate import fit_capture
+    from optimizer.mac80211ac import MacConfig
+    cal = load_calibration()
+    doc = json.loads(open(cal.source).read())
+    rows = [r for r in doc["runs"] if r["kind"] == "capture"]
+    assert len(rows) >= 6 and 0.0 < cal.capture_strength < 1.0
+    again = fit_capture(rows, cal, MacConfig())
+    assert again["strength"] == cal.capture_strength
+    by_delta = {}
+    for r, v in zip(rows, again["fit"]["measured_ratio"]):
+        by_delta.setdefault(r["delta_db"], []).append(v)
+    assert np.mean(by_delta[6.0]) > 1.15 and abs(np.mean(by_delta[2.0]) - 1.0) < 0.1
