@@ -283,14 +283,20 @@ def _run_all(planned, jobs, log, what: str) -> list[tuple[dict[str, Any], dict[s
     return results
 
 
-def add_capture(path: Path, out: Path | None = None, jobs: int | None = None,
-                warmup: float = 1.0, log: Callable[[str], None] = print) -> Calibration:
-    """Run the capture runs on ns-3 and add them and their fit to an existing table
-    (written to ``out``, default ``path``, atomically)."""
+def _open_table(path: Path) -> tuple[dict[str, Any], Calibration, MacConfig]:
+    """An existing table: its document, validated, and the MAC it was made for."""
     doc = json.loads(Path(path).read_text(encoding="utf-8"))
     cal = calibration_from_dict(doc, str(path))
     mac = MacConfig(**{k: v for k, v in (doc.get("mac") or {}).items()
                        if k in MacConfig.__dataclass_fields__})
+    return doc, cal, mac
+
+
+def add_capture(path: Path, out: Path | None = None, jobs: int | None = None,
+                warmup: float = 1.0, log: Callable[[str], None] = print) -> Calibration:
+    """Run the capture runs on ns-3 and add them and their fit to an existing table
+    (written to ``out``, default ``path``, atomically)."""
+    doc, cal, mac = _open_table(path)
     planned = plan_capture_runs(mac, warmup)
     scenes = {json.dumps(lab, sort_keys=True): s["scene"] for _, s, lab in planned}
     results = _run_all(planned, jobs, log, f"capture ({CAPTURE_DURATION_S:g} s)")
@@ -388,10 +394,7 @@ def refit(path: Path, out: Path | None = None, log: Callable[[str], None] = prin
     """Re-fit the contention model of an existing table from the runs it stores (no
     ns-3 run): for a table made before the model had a ``dcf`` fit, or after a
     change of the fit.  Writes ``out`` (default: ``path``) atomically."""
-    doc = json.loads(Path(path).read_text(encoding="utf-8"))
-    calibration_from_dict(doc, str(path))
-    mac = MacConfig(**{k: v for k, v in (doc.get("mac") or {}).items()
-                       if k in MacConfig.__dataclass_fields__})
+    doc, _, mac = _open_table(path)
     dcf = dcf_fit_of_runs(doc.get("runs") or [], mac)
     doc["dcf"] = dcf.to_dict()
     of = ["dcf"]
