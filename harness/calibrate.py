@@ -22,12 +22,14 @@ from the standard; three things it takes from the simulator:
   keeps the expected (exact) value; otherwise their midpoint, and says so
   (``fit.served_threshold``).
 
-* the **capture strength**: two groups of saturated stations at MCS 9 whose
-  SNRs differ by ``CAPTURE_DELTAS_DB`` (below and above ns-3's 4 dB preamble
-  rule), alternating on the arc; the share of collisions the stronger group
-  survives is the value in [0, 1] at which the model's strong / weak
-  throughput ratio matches the measured ones best (least squares of the log
-  ratios).  ``--capture TABLE`` runs only these and adds them to a table.
+* the **capture scale**: two groups of saturated stations at MCS 9 whose
+  SNRs differ by ``CAPTURE_DELTAS_DB`` (below, at and above ns-3's 4 dB
+  preamble rule), alternating on the arc; the share of its collisions with a
+  weaker station that a station survives is 1 - exp(-margin / scale), the
+  margin being its SINR over the preamble threshold, and the scale is the
+  value at which the model's strong / weak throughput ratios match the
+  measured ones best (least squares of the log ratios).  ``--capture TABLE``
+  runs only these and adds them to a table.
 
 Nothing here uses an evaluation scene: the table is made once per simulator
 build and radio, stored as data with the simulator's identity, and the
@@ -70,7 +72,7 @@ VENUE_M = 2000.0
 #: Capture runs: station counts, SNR gaps (dB) between the groups, the weak group's
 #: SNR (MCS 9 for both groups), their length (s) and the seeds.
 CAPTURE_STATIONS = (4, 8, 16)
-CAPTURE_DELTAS_DB = (2.0, 6.0)
+CAPTURE_DELTAS_DB = (2.0, 4.0, 6.0, 10.0)
 CAPTURE_WEAK_SNR_DB = 27.0
 CAPTURE_DURATION_S = 4.0
 #: UAV height of the capture runs (m): low enough for SNRs of 27 + 6 dB (at 30 m the
@@ -224,8 +226,9 @@ def _group_ratio(thr: dict[str, float], strong: list[str], weak: list[str]) -> f
 
 def fit_capture(rows: list[dict[str, Any]], cal: Calibration, mac: MacConfig
                 ) -> dict[str, Any]:
-    """The capture strength in [0, 1] (grid of 0.01) whose predicted strong / weak
-    throughput ratios match the measured ones of ``rows`` best (log least squares)."""
+    """The capture scale (dB, a grid of 0.1 from 0.5 to 30) whose predicted strong /
+    weak throughput ratios match the measured ones of ``rows`` best (log least
+    squares)."""
     import dataclasses
 
     from optimizer import evaluate_at
@@ -238,8 +241,8 @@ def fit_capture(rows: list[dict[str, Any]], cal: Calibration, mac: MacConfig
     if ok.sum() < 2:
         raise RuntimeError(f"calibration: {int(ok.sum())} capture runs carried traffic in both "
                            "groups; at least 2 are needed")
-    grid = np.round(np.linspace(0.0, 1.0, 101), 2)
-    # each run's SNRs once (the model's links); then the shares for every strength
+    grid = np.round(np.arange(5, 301) / 10.0, 1)
+    # each run's SNRs once (the model's links); then the shares for every scale
     cases = []
     for r in rows:
         sc = load_scene(r["scene"])
@@ -253,17 +256,18 @@ def fit_capture(rows: list[dict[str, Any]], cal: Calibration, mac: MacConfig
                       np.array([demands[k] for k in ids])))
     pred = np.zeros((len(grid), len(rows)))
     for gi, q in enumerate(grid):
-        c = dataclasses.replace(cal, capture_strength=float(q))
+        c = dataclasses.replace(cal, capture_scale_db=float(q))
         for ri, (r, (model, ids, snr, dem)) in enumerate(zip(rows, cases)):
             thr = dataclasses.replace(model, calibration=c).predict(snr, dem).throughput_mbps[0]
             pred[gi, ri] = _group_ratio(dict(zip(ids, thr)), r["strong"], r["weak"])
     err = ((np.log(pred[:, ok]) - np.log(measured[ok])[None, :]) ** 2).sum(axis=1)
     best = int(np.argmin(err))
-    return {"strength": float(grid[best]),
+    return {"model": "1 - exp(-margin_db / scale_db)", "scale_db": float(grid[best]),
             "threshold_db": round(cal.min_rx_dbm - ns3_noise_dbm(mac.channel_width_mhz * 1e6), 4),
             "fit": {"measured_ratio": [round(float(v), 4) for v in measured],
                     "predicted_ratio": [round(float(v), 4) for v in pred[best]],
-                    "no_capture_ratio": [round(float(v), 4) for v in pred[0]],
+                    "delta_db": [r["delta_db"] for r in rows],
+                    "stations": [r["stations"] for r in rows],
                     "rms_log_error": round(float(np.sqrt(err[best] / ok.sum())), 4)}}
 
 
@@ -307,7 +311,7 @@ def add_capture(path: Path, out: Path | None = None, jobs: int | None = None,
     doc["capture"] = capture
     target = Path(out or path)
     write_json_atomic(target, doc)
-    log(f"{target}: capture strength {capture['strength']:.2f} "
+    log(f"{target}: capture scale {capture['scale_db']:.1f} dB "
         f"(measured strong/weak ratios {capture['fit']['measured_ratio']}, "
         f"predicted {capture['fit']['predicted_ratio']})")
     return calibration_from_dict(doc, str(target))
@@ -448,7 +452,7 @@ def calibrate(out: Path, mac: MacConfig | None = None, duration: float = 2.0,
         + ", ".join(f"N={n}: {a:.0f} us + {b:.3f} x PPDU"
                     for n, (a, b) in sorted(cal.contention.items()))
         + f"; queues start at {cal.queue_start_s:.3f} s; served above {cal.min_rx_dbm:.2f} dBm"
-        + f"; capture strength {cal.capture_strength:.2f}")
+        + f"; capture scale {cal.capture_scale_db:.1f} dB")
     return cal
 
 
@@ -472,9 +476,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="re-fit the contention model of an existing table from its stored "
                          "runs, without running ns-3 (writes --out if given, else TABLE)")
     ap.add_argument("--capture", type=Path, default=None, metavar="TABLE",
-                    help="run only the capture runs (12 ns-3 runs of "
+                    help="run only the capture runs (24 ns-3 runs of "
                          f"{CAPTURE_DURATION_S:g} s) and add them and the fitted capture "
-                         "strength to an existing table (writes --out if given, else TABLE)")
+                         "scale to an existing table (writes --out if given, else TABLE)")
     args = ap.parse_args(argv)
     if args.capture is not None:
         try:

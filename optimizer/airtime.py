@@ -31,9 +31,10 @@ the model that predicts the simulator is an airtime model:
    access, and a slow station slows all the others (the 802.11
    performance anomaly).  Equal only among stations at similar SNRs: ns-3
    locks onto the stronger of two colliding preambles, so a station whose
-   SINR over a contender clears the 4 dB preamble rule survives (a
-   calibrated share of) those collisions, keeps its contention window and
-   wins more accesses (:meth:`AirtimeModel.access_weights`).
+   SINR over a contender clears the 4 dB preamble rule survives a share of
+   those collisions that grows with the margin (calibrated), keeps its
+   contention window and wins more accesses
+   (:meth:`AirtimeModel.access_weights`).
 6. **Delay**: an unsaturated station waits for its turn (an M/G/1 queue of
    single-packet accesses while the channel is lightly used, half a DCF
    cycle once it is busy).  A saturated station's queues (traffic-control
@@ -60,8 +61,8 @@ from typing import Any
 import numpy as np
 
 from . import mcs as mcs_table
-from .dcf import (DcfFit, capture_access_weights, dcf_from_dict, mean_pairwise_max,
-                  preamble_capture)
+from .dcf import (DcfFit, capture_access_weights, capture_margin_db, dcf_from_dict,
+                  mean_pairwise_max, survival_share)
 from .links import ItuModel, Radio
 from .mac80211ac import AccessTable, MacConfig
 from .service import SERVED_SHARE, jain_index  # noqa: F401  (re-exported: older imports)
@@ -115,11 +116,11 @@ class Calibration:
     holds for every N and for stations at different MCS (a collision lasts as long
     as the longer transmission), where the per-N table is measured only for N
     identical stations and extrapolated beyond its largest N.
-    capture_strength : the share of collisions with a weaker contender that a station
-    survives when its SINR over that contender clears the preamble threshold
-    (:func:`optimizer.dcf.preamble_capture`), measured by the calibration's capture
-    runs (two groups of stations a few dB apart); 0 (no capture) for a table made
-    without them.
+    capture_scale_db : how fast a station's survival of collisions with a weaker
+    contender grows with the margin of its SINR over the preamble threshold
+    (:func:`optimizer.dcf.survival_share`: 1 - exp(-margin / scale)), measured by the
+    calibration's capture runs (two groups of stations 2-10 dB apart); 0 (no
+    capture) for a table made without them.
     """
 
     contention: dict[int, tuple[float, float]]
@@ -131,7 +132,7 @@ class Calibration:
     runs: list[dict[str, Any]] = field(default_factory=list)
     fit: dict[str, Any] = field(default_factory=dict)
     dcf: DcfFit | None = None
-    capture_strength: float = 0.0
+    capture_scale_db: float = 0.0
     capture: dict[str, Any] = field(default_factory=dict)
 
     def overhead(self, n: np.ndarray, access_us: np.ndarray,
@@ -210,13 +211,13 @@ def calibration_from_dict(doc: Any, source: str = "<calibration>") -> Calibratio
             raise bad("dcf", f"expected {{model: bianchi, idle_scale, collision_scale, "
                              f"collision_extra_us}} ({exc})") from None
     capture = doc.get("capture")
-    strength = 0.0
+    scale = 0.0
     if capture is not None:
-        v = capture.get("strength") if isinstance(capture, dict) else None
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 <= v <= 1.0:
-            raise bad("capture", "expected {strength: a number from 0 to 1, ...}")
-        strength = float(v)
-    return Calibration(dcf=dcf, capture_strength=strength, capture=dict(capture or {}),
+        v = capture.get("scale_db") if isinstance(capture, dict) else None
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 < v < math.inf:
+            raise bad("capture", "expected {scale_db: a positive number of dB, ...}")
+        scale = float(v)
+    return Calibration(dcf=dcf, capture_scale_db=scale, capture=dict(capture or {}),
                        contention=contention, queue_start_s=float(doc["queue_start_s"]),
                        min_rx_dbm=float(doc["min_rx_dbm"]), radio=dict(radio),
                        simulator=dict(doc.get("simulator") or {}), source=str(source),
@@ -443,12 +444,12 @@ class AirtimeModel(ItuModel):
         capture): stronger stations survive collisions with weaker ones (ns-3 locks onto
         the strongest preamble), keep their contention window and access more often."""
         cal = self.calibration
-        if cal.capture_strength <= 0:
+        if cal.capture_scale_db <= 0:
             return np.ones(np.shape(served))
         threshold_db = cal.min_rx_dbm - self.radio.noise_dbm   # ns-3's preamble SNR rule
-        survive = preamble_capture(snr_db, served, threshold_db)
-        w = capture_access_weights(survive, served, cal.capture_strength,
-                                   self.mac.cw_min, self.mac.cw_max)
+        survive = survival_share(capture_margin_db(snr_db, served, threshold_db),
+                                 cal.capture_scale_db)
+        w = capture_access_weights(survive, served, 1.0, self.mac.cw_min, self.mac.cw_max)
         return np.where(served, np.maximum(w, 1e-6), 1.0)
 
     def _delay_ms(self, d, served, sat, thr, lam, mc, x, fixed, upb, tab) -> np.ndarray:

@@ -157,24 +157,44 @@ def dcf_from_dict(doc: dict) -> DcfFit:
     return f
 
 
-def preamble_capture(snr_db: np.ndarray, mask: np.ndarray, threshold_db: float) -> np.ndarray:
-    """(m, n, n) bool: station i survives a collision with station j.
+def capture_margin_db(snr_db: np.ndarray, mask: np.ndarray, threshold_db: float) -> np.ndarray:
+    """(m, n, n) dB by which station i's SINR over noise plus station j clears the
+    preamble-detection threshold when the two collide (-inf for pairs outside the
+    mask and on the diagonal).
 
     ns-3's PHY locks onto the strongest preamble that starts within the detection
     window (``PhyEntity::EndPreambleDetectionPeriod``) and keeps it when its SINR
-    over noise plus the other signal clears the preamble-detection threshold
-    (``ThresholdPreambleDetectionModel``, 4 dB); the weaker frame is lost.  So in a
-    collision of two contenders at the same receiver, the stronger one can still
-    get (part of) its A-MPDU through and a BlockAck, and keep its contention window,
-    while the weaker doubles its own.  SNRs in dB, (m, n); mask: the contenders.
+    clears ``ThresholdPreambleDetectionModel``'s threshold (4 dB); the weaker frame
+    is lost.  So in a collision at the UAV the stronger station can still get part of
+    its A-MPDU through and a BlockAck, and keep its contention window, while the
+    weaker doubles its own.  SNRs in dB, (m, n); mask: the contenders.
     """
     s = np.asarray(snr_db, float)
     sinr = s[:, :, None] - 10.0 * np.log10(1.0 + 10.0 ** (s[:, None, :] / 10.0))
     both = np.asarray(mask, bool)[:, :, None] & np.asarray(mask, bool)[:, None, :]
-    out = (sinr >= threshold_db) & both
+    out = np.where(both, sinr - threshold_db, -np.inf)
     idx = np.arange(s.shape[1])
-    out[:, idx, idx] = False
+    out[:, idx, idx] = -np.inf
     return out
+
+
+def preamble_capture(snr_db: np.ndarray, mask: np.ndarray, threshold_db: float) -> np.ndarray:
+    """(m, n, n) bool: station i's preamble survives a collision with station j
+    (:func:`capture_margin_db` >= 0)."""
+    return capture_margin_db(snr_db, mask, threshold_db) >= 0.0
+
+
+def survival_share(margin_db: np.ndarray, scale_db: float) -> np.ndarray:
+    """The share of its collisions with a contender that a station survives, from the
+    margin of its SINR over the preamble threshold: 1 - exp(-margin / scale) from 0 at
+    the threshold (the preamble barely detected, the PHY header and the A-MPDU's
+    tail often lost) towards 1 far above it; 0 below.  ``scale_db`` is calibrated
+    (``./vtopa calibrate``: two groups of stations 2-10 dB apart)."""
+    m = np.asarray(margin_db, float)
+    if not scale_db > 0:
+        return np.zeros_like(m)
+    with np.errstate(invalid="ignore", over="ignore"):
+        return np.where(m >= 0.0, -np.expm1(-np.maximum(m, 0.0) / scale_db), 0.0)
 
 
 def _tau_of_p(p: np.ndarray, cw_min: int, cw_max: int) -> np.ndarray:
@@ -199,18 +219,19 @@ def capture_access_weights(survive: np.ndarray, mask: np.ndarray, strength: floa
 
         p_i = 1 - prod_j (1 - tau_j)^(1 - strength x survive_ij),  tau_i = tau(p_i),
 
+    where survive_ij (bool, or the share in [0, 1] of :func:`survival_share`) says
+    how much station i survives its collisions with station j,
+
     solved by damped iteration; a station's success rate is tau_i (1 - p_i).  A
     station that survives its collisions keeps a small contention window and wins
     more accesses than the equal share of homogeneous DCF; one that loses them
-    backs off further.  ``strength`` (0-1, calibrated) is the share of such
-    collisions the stronger station survives in ns-3 (not all: when the weaker
-    frame outlasts it, nothing of the stronger one is left to acknowledge).
+    backs off further.  ``strength`` scales every survive_ij (1: as given).
     """
     mask = np.asarray(mask, bool)
     m, n = mask.shape
     out = np.where(mask, 1.0, 0.0)
-    survive = np.asarray(survive, bool)
-    rows = np.flatnonzero(survive.any(axis=(1, 2))) if strength > 0 and n >= 2 else []
+    survive = np.asarray(survive, float)
+    rows = np.flatnonzero((survive > 0).any(axis=(1, 2))) if strength > 0 and n >= 2 else []
     if len(rows) == 0:
         return out                                   # nobody captures: equal shares
     mk = mask[rows]

@@ -287,7 +287,7 @@ def test_capture_gives_a_stronger_saturated_station_more_and_leaves_equal_ones_a
     the 4 dB preamble rule) wins more accesses, the others fewer; unsaturated
     stations still get their demand."""
     m = AirtimeModel(calibration=cal(min_rx_dbm=-84.935 + 4.0))
-    strong = AirtimeModel(calibration=cal(min_rx_dbm=-84.935 + 4.0, capture={"strength": 0.5}))
+    strong = AirtimeModel(calibration=cal(min_rx_dbm=-84.935 + 4.0, capture={"scale_db": 3.0}))
     snr = np.array([[33.0, 27.0, 27.0, 27.0], [27.0, 27.0, 27.0, 27.0]])
     d = np.full(4, 780.0)
     base = m.predict(snr, d).throughput_mbps

@@ -9,8 +9,8 @@ import pytest
 
 from optimizer.airtime import AirtimeModel, calibration_from_dict, load_calibration
 from optimizer.dcf import (DcfFit, _tau_of_p, bianchi_tau, capture_access_weights,
-                           contention_terms, dcf_from_dict, fit_dcf, mean_pairwise_max,
-                           preamble_capture)
+                           capture_margin_db, contention_terms, dcf_from_dict, fit_dcf,
+                           mean_pairwise_max, preamble_capture, survival_share)
 
 
 @pytest.mark.parametrize("n", [2, 5, 16, 40])
@@ -126,6 +126,19 @@ def test_preamble_capture_follows_ns3s_sinr_rule():
     assert not preamble_capture(np.array([[6.5, 0.0]]), np.ones((1, 2), bool), 4.0)[0, 0, 1]
 
 
+def test_survival_share_grows_with_the_margin_from_zero_at_the_threshold():
+    snr = np.array([[37.0, 33.0, 27.0]])
+    margin = capture_margin_db(snr, np.ones((1, 3), bool), 4.0)[0]
+    assert margin[0, 2] == pytest.approx(37.0 - 27.0 - 4.0, abs=0.01)
+    assert margin[1, 2] == pytest.approx(2.0, abs=0.01) and margin[2, 0] < 0
+    assert np.isneginf(margin.diagonal()).all()
+    share = survival_share(margin, 5.0)
+    assert share[0, 2] == pytest.approx(1 - np.exp(-6.0 / 5.0), abs=1e-3)
+    assert 0 < share[1, 2] < share[0, 2] < 1 and share[2, 0] == 0 and share[2, 2] == 0
+    assert survival_share(margin, 0.0).max() == 0.0                 # no capture
+    assert survival_share(np.array([0.0]), 5.0)[0] == 0.0
+
+
 def test_transmission_probability_form_is_bianchis():
     for n in (2, 8, 20):
         tau, p = bianchi_tau(n)
@@ -158,9 +171,10 @@ def test_a_station_that_survives_its_collisions_wins_more_accesses():
     assert w[0] / w[1] > (2.0 / 17.0) / bianchi_tau(8)[0]
 
 
-def test_capture_fit_recovers_the_strength_it_was_made_with():
-    """Capture runs whose throughputs the model made with strength 0.4: the fit (a grid
-    over [0, 1] of the strong / weak ratios) finds 0.4; the 2 dB runs carry no capture."""
+def test_capture_fit_recovers_the_scale_it_was_made_with():
+    """Capture runs whose throughputs the model made with a 4 dB scale: the fit (a
+    grid of 0.1 dB of the strong / weak ratios) finds 4.0; the runs at and below the
+    4 dB preamble rule carry no capture."""
     import dataclasses
 
     from harness.calibrate import fit_capture, plan_capture_runs
@@ -168,8 +182,8 @@ def test_capture_fit_recovers_the_strength_it_was_made_with():
     from optimizer.mac80211ac import MacConfig
     from scenes import load_scene
     mac = MacConfig()
-    base = dataclasses.replace(load_calibration(), capture_strength=0.0)
-    made = dataclasses.replace(base, capture_strength=0.4)
+    base = dataclasses.replace(load_calibration(), capture_scale_db=0.0)
+    made = dataclasses.replace(base, capture_scale_db=4.0)
     rows = []
     for _key, spec, labels in plan_capture_runs(mac, stations=(4, 8), runs=(1,)):
         sc = load_scene(spec["scene"])
@@ -178,10 +192,12 @@ def test_capture_fit_recovers_the_strength_it_was_made_with():
         rows.append({**labels, "scene": spec["scene"],
                      "per_station_mbps": {u["id"]: u["rate_mbps"] for u in ev.ues}})
     got = fit_capture(rows, base, mac)
-    assert got["strength"] == pytest.approx(0.4, abs=0.011)
+    assert got["scale_db"] == pytest.approx(4.0, abs=0.051)
     assert got["threshold_db"] == pytest.approx(4.0, abs=0.01)
-    ratios = dict(zip([(r["delta_db"], r["stations"]) for r in rows], got["fit"]["measured_ratio"]))
-    assert ratios[(2.0, 4)] == pytest.approx(1.0) and ratios[(6.0, 8)] > 1.2
+    ratios = dict(zip(zip(got["fit"]["delta_db"], got["fit"]["stations"]),
+                      got["fit"]["measured_ratio"]))
+    assert ratios[(2.0, 4)] == pytest.approx(1.0) and ratios[(4.0, 8)] == pytest.approx(1.0)
+    assert 1.1 < ratios[(6.0, 8)] < ratios[(10.0, 8)]
     with pytest.raises(RuntimeError, match="capture runs"):
         fit_capture(rows[:1], base, mac)
 
@@ -190,26 +206,29 @@ def test_calibration_capture_field_is_validated_and_optional():
     cal = load_calibration()
     doc = json.loads(open(cal.source).read())
     doc.pop("capture", None)
-    assert calibration_from_dict(doc).capture_strength == 0.0        # an older table
-    for bad in ({"strength": 1.5}, {"strength": "high"}, {"strength": True}, [0.3]):
+    assert calibration_from_dict(doc).capture_scale_db == 0.0        # an older table
+    for bad in ({"scale_db": 0}, {"scale_db": -2}, {"scale_db": "high"}, {"scale_db": True},
+                {"strength": 0.3}, [0.3], {"scale_db": float("inf")}):
         with pytest.raises(ValueError, match="capture"):
             calibration_from_dict({**doc, "capture": bad})
-    assert calibration_from_dict({**doc, "capture": {"strength": 0.3}}).capture_strength == 0.3
+    assert calibration_from_dict({**doc, "capture": {"scale_db": 3.5}}).capture_scale_db == 3.5
 
 
 def test_shipped_calibration_has_a_capture_fit_that_its_runs_reproduce():
-    """The shipped table's capture strength is what its own capture runs give (the fit
-    is deterministic), and it is a real capture: the 6 dB runs' strong stations
-    carried more than the weak ones, the 2 dB runs' did not on average."""
+    """The shipped table's capture scale is what its own capture runs give (the fit is
+    deterministic), and the runs show ns-3's rule: no capture at or below the 4 dB
+    preamble threshold, more the further above it."""
     from harness.calibrate import fit_capture
     from optimizer.mac80211ac import MacConfig
     cal = load_calibration()
     doc = json.loads(open(cal.source).read())
     rows = [r for r in doc["runs"] if r["kind"] == "capture"]
-    assert len(rows) >= 6 and 0.0 < cal.capture_strength < 1.0
+    assert len(rows) >= 12 and cal.capture_scale_db > 0
     again = fit_capture(rows, cal, MacConfig())
-    assert again["strength"] == cal.capture_strength
+    assert again["scale_db"] == cal.capture_scale_db
     by_delta = {}
     for r, v in zip(rows, again["fit"]["measured_ratio"]):
         by_delta.setdefault(r["delta_db"], []).append(v)
-    assert np.mean(by_delta[6.0]) > 1.15 and abs(np.mean(by_delta[2.0]) - 1.0) < 0.1
+    mean = {k: float(np.mean(v)) for k, v in by_delta.items()}
+    assert abs(mean[2.0] - 1.0) < 0.1 and abs(mean[4.0] - 1.0) < 0.1
+    assert 1.15 < mean[6.0] < mean[10.0]
