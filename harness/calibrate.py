@@ -235,6 +235,14 @@ def fit_capture(rows: list[dict[str, Any]], cal: Calibration, mac: MacConfig
     from optimizer.airtime import AirtimeModel
     from scenes import load_scene
     rows = [r for r in rows if r.get("kind") == "capture"]
+    for i, r in enumerate(rows):
+        thr = r.get("per_station_mbps")
+        if (not isinstance(r.get("scene"), dict) or not isinstance(thr, dict)
+                or not all(isinstance(r.get(k), list) and r[k] and set(r[k]) <= set(thr)
+                           for k in ("strong", "weak"))):
+            raise RuntimeError(f"calibration: capture run {i + 1} of {len(rows)} needs a "
+                               "scene, per_station_mbps and strong/weak station lists "
+                               "naming its stations; re-make it with ./vtopa calibrate --capture")
     measured = np.array([_group_ratio(r["per_station_mbps"], r["strong"], r["weak"])
                          for r in rows])
     ok = np.isfinite(measured)

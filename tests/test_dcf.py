@@ -200,6 +200,9 @@ def test_capture_fit_recovers_the_scale_it_was_made_with():
     assert 1.1 < ratios[(6.0, 8)] < ratios[(10.0, 8)]
     with pytest.raises(RuntimeError, match="capture runs"):
         fit_capture(rows[:1], base, mac)
+    broken = [dict(rows[0], strong=["S99"])] + rows[1:]
+    with pytest.raises(RuntimeError, match="capture run 1 of .*strong/weak"):
+        fit_capture(broken, base, mac)
 
 
 def test_calibration_capture_field_is_validated_and_optional():
