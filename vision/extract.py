@@ -110,11 +110,14 @@ def _extract_at(images: ImageSet, scale: Scale, backend: str, weights: str | Non
     times["elevation"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    fps = extract_footprints(top_img, top_cam, obl_imgs, obl_cams, em)
+    lines = [vertical_lines(img, cam) for img, cam in zip(obl_imgs, obl_cams)]
+    times["lines"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    fps = extract_footprints(top_img, top_cam, obl_imgs, obl_cams, em, lines)
     times["footprints"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    lines = [vertical_lines(img, cam) for img, cam in zip(obl_imgs, obl_cams)]
     heights = [estimate_height(f.polygon_m, lines, f.stereo_height_m, z_max) for f in fps]
     times["heights"] = time.perf_counter() - t
 

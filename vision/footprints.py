@@ -56,6 +56,18 @@ MIN_PARALLAX = 2.0
 MIN_PARALLAX_TEXTURE = 1.2
 MIN_NCC_GAIN = 0.3
 MIN_WALL_CORNERS = 1
+#: A block's shadow along its wall is hidden from the views behind the block,
+#: so its colours can show a roof's parallax (2.3-3.1 measured); it has no
+#: texture parallax and no wall of its own, but neither do some dark roofs.
+#: Its geometry tells them apart: a region with neither witness that touches
+#: (within ADJACENT_M) a witnessed building and lies inside that building's
+#: predicted ground shadow (its height times the shadow step the scene's
+#: shadows show, ``vision.sun``; SHADOW_TOL_M for the edges and the measured
+#: sun), for SHADOW_COVER of its area or with too little left outside to be a
+#: building (MIN_AREA_M2, MIN_WIDTH_M), is that shadow, not a roof
+ADJACENT_M = 2.0
+SHADOW_COVER = 0.8
+SHADOW_TOL_M = 1.0
 BAND_M = 2.5
 ROOF_RATIO = 0.75        # a pixel is roof when it matches at roof height this much better
 #: a pixel confirmed as roof matches the views at roof height within this
@@ -258,16 +270,31 @@ def texture_gain(top: np.ndarray, top_cam: OrthoCamera, views, cams, mask: np.nd
     return at_z - at_0
 
 
-def wall_corners(mask: np.ndarray, top_cam: OrthoCamera, lines, z: float) -> int:
+def wall_corners(mask: np.ndarray, top_cam: OrthoCamera, lines, z: float,
+                 others: list[np.ndarray] = ()) -> int:
     """Corners of the mask's rough polygon whose vertical edge in the obliques
     (``lines``: ``heights.vertical_lines`` per view) reaches the roof height z
-    (within the height stage's agreement tolerance)."""
+    (within the height stage's agreement tolerance).  Corners within
+    ADJACENT_M of a footprint in ``others`` (world polygons) are not counted:
+    the edge there may be that building's wall, not one of the region's own."""
+    from .geometry import point_polygon_distance
     from .heights import estimate_height
     poly = _rough_polygon(mask, top_cam.gsd_m)
     if len(poly) < 3:
         return 0
     world = top_cam.to_plane(poly, 0.0)[:, :2]
-    return estimate_height(world, lines, z, float("inf")).corners_used
+    est = estimate_height(world, lines, z, float("inf"))
+    if not len(others) or not est.corners_used:
+        return est.corners_used
+    own = np.ones(len(world), bool)
+    for o in others:
+        own &= point_polygon_distance(world, o) > ADJACENT_M
+    n = 0
+    for vl, found in zip(lines, est.lines):
+        feet = vl.cam.project(np.column_stack([world, np.zeros(len(world))]))
+        for u, _, v, _ in found:          # the corner whose foot this edge stands on
+            n += int(own[int(np.argmin(np.hypot(feet[:, 0] - u, feet[:, 1] - v)))])
+    return n
 
 
 def _confirmed(top, top_cam, views, cams, mask, z, parallax, lines) -> bool:
@@ -280,6 +307,62 @@ def _confirmed(top, top_cam, views, cams, mask, z, parallax, lines) -> bool:
     if texture_gain(top, top_cam, views, cams, mask, z) >= MIN_NCC_GAIN:
         return True
     return wall_corners(mask, top_cam, lines(), z) >= MIN_WALL_CORNERS
+
+
+def witnessed(top, top_cam, views, cams, mask, z, lines, others=()) -> bool:
+    """A roof's second witness: its texture's parallax or a wall of its own
+    (not at a corner it shares with ``others``, see ``wall_corners``)."""
+    if texture_gain(top, top_cam, views, cams, mask, z) >= MIN_NCC_GAIN:
+        return True
+    return wall_corners(mask, top_cam, lines(), z, others) >= MIN_WALL_CORNERS
+
+
+def wall_shadows(top: np.ndarray, top_cam: OrthoCamera, views, cams, fps: list[Footprint],
+                 masks: list[np.ndarray], lines) -> set[int]:
+    """Indices of the footprints that are a witnessed neighbour's ground shadow
+    (see ADJACENT_M): no texture parallax, no wall, touching the neighbour
+    and inside the shadow its height casts with the measured sun."""
+    from .sun import estimate_sun, shadow_mask
+    gsd = top_cam.gsd_m
+    near = [_disc(m > 0, int(round(ADJACENT_M / gsd))) > 0 for m in masks]
+    adj = [[j for j in range(len(fps)) if j != i and (near[i] & (masks[j] > 0)).any()]
+           for i in range(len(fps))]
+    if not any(adj):
+        return set()
+    # a caster counts every corner; a candidate only walls of its own (a
+    # shadow along a wall ends at that wall's corners)
+    wit = [witnessed(top, top_cam, views, cams, m, f.stereo_height_m, lines)
+           for f, m in zip(fps, masks)]
+    weak = [i for i in range(len(fps)) if any(wit[j] for j in adj[i]) and not (
+        wit[i] and witnessed(top, top_cam, views, cams, masks[i], fps[i].stereo_height_m, lines,
+                             [fps[j].polygon_m for j in adj[i]]))]
+    caster = [w and i not in weak for i, w in enumerate(wit)]
+    weak = [i for i in weak if any(caster[j] for j in adj[i])]
+    if not weak:
+        return set()
+    sun = estimate_sun(top, top_cam, [(f.polygon_m, f.stereo_height_m)
+                                      for f, c in zip(fps, caster) if c],
+                       [f.polygon_m for f in fps])
+    if sun is None:
+        return set()
+    tol = int(round(SHADOW_TOL_M / gsd))
+    core = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (int(MIN_WIDTH_M / gsd) | 1,) * 2)
+    out = set()
+    for i in weak:
+        mi = masks[i] > 0
+        for j in (j for j in adj[i] if caster[j]):
+            sh = shadow_mask(top_cam, top.shape[:2], [(fps[j].polygon_m, fps[j].stereo_height_m)],
+                             sun.step)
+            sh = (_disc(sh, tol) > 0) & (masks[j] == 0)
+            # what the shadow leaves must stand as a building by itself (a
+            # tree's shadow beside the wall's, say, does not)
+            rest = (mi & ~sh).astype(np.uint8)
+            cover = 1.0 - rest.sum() / max(int(mi.sum()), 1)
+            if cover >= SHADOW_COVER or rest.sum() * gsd ** 2 < MIN_AREA_M2 \
+                    or not cv2.erode(rest, core).any():
+                out.add(i)
+                break
+    return out
 
 
 def _parallax(roof: np.ndarray, d_roof: np.ndarray, d_ground: np.ndarray, gsd: float) -> float:
@@ -548,14 +631,17 @@ def _merge_collinear(p: np.ndarray) -> np.ndarray:
 
 
 def extract_footprints(top: np.ndarray, top_cam: OrthoCamera, views: list[np.ndarray],
-                       cams: list[OrthoCamera], em: ElevationMap) -> list[Footprint]:
-    """All roofs of the top view as polygons (pixels and metres)."""
+                       cams: list[OrthoCamera], em: ElevationMap,
+                       view_lines: list | None = None) -> list[Footprint]:
+    """All roofs of the top view as polygons (pixels and metres); ``view_lines``:
+    the obliques' ``heights.vertical_lines`` if already known."""
     from .geometry import is_simple
     gsd = top_cam.gsd_m
     out = []
+    masks = []
     taken = np.zeros(top.shape[:2], bool)          # roofs found so far
     regions = sorted(roof_regions(em, top, gsd), key=lambda r: -int(r[0].sum()))
-    cache: list = []
+    cache: list = [view_lines] if view_lines is not None else []
 
     def lines():
         """The obliques' vertical edges (``heights.vertical_lines``), once, when asked."""
@@ -604,7 +690,9 @@ def extract_footprints(top: np.ndarray, top_cam: OrthoCamera, views: list[np.nda
         poly = top_cam.project(np.column_stack([world, np.zeros(len(world))]))
         taken |= mask > 0
         out.append(Footprint(poly, world, z, score, abs(_area(world)), ok))
-    return out
+        masks.append(mask)
+    drop = wall_shadows(top, top_cam, views, cams, out, masks, lines)
+    return [f for i, f in enumerate(out) if i not in drop]
 
 
 def _valid_world_polygon(top_cam: OrthoCamera, candidates) -> np.ndarray | None:

@@ -1,0 +1,137 @@
+"""A block's shadow along its wall is not a roof (issue 15): its geometry is
+the witness.  The sun is measured from the scene's own shadows (views.json
+does not record it); a region with neither texture parallax nor a wall that
+touches a confirmed building and lies in the shadow that building casts with
+that sun is dropped; a dark roof, which shows neither witness either, is
+kept when it is not such a shadow."""
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from vision.camera import OrthoCamera
+from vision.extract import extract
+from vision.footprints import Footprint, wall_shadows
+from vision.geometry import iou
+from vision.heights import vertical_lines
+from vision.randomscene import family_case
+from vision.render import RenderOptions, render_scene
+from vision.scene_io import scene_dict
+from vision.shadows import shadow_step
+from vision.sun import estimate_sun, shadow_mask
+from vision.views import read_views
+
+#: an L-shaped block: any footprint shape, not a rectangle's special case
+BLOCK = np.array([[30.0, 30.0], [55.0, 30.0], [55.0, 48.0], [42.0, 48.0], [42.0, 68.0],
+                  [30.0, 68.0]])
+HEIGHT = 18.0
+SUNS = [(200.0, 35.0), (35.0, 50.0)]        # azimuth, elevation (deg)
+
+
+def _render(tmp_path_factory, sun):
+    scene = scene_dict("l-block", {"x": [0, 100], "y": [0, 100], "z": [0, 100]},
+                       [{"id": "B1", "footprint": BLOCK, "height": HEIGHT}],
+                       [{"id": "UE1", "position": [85.0, 85.0, 1.5]}])
+    folder = tmp_path_factory.mktemp(f"sun{int(sun[0])}") / "views"
+    render_scene(scene, folder, RenderOptions(seed=5, sun_azimuth_deg=sun[0],
+                                              sun_elevation_deg=sun[1], trees=0))
+    images = read_views(folder)
+    t = images.top
+    h, w = t.image.shape[:2]
+    top_cam = OrthoCamera(t.azimuth_deg, 90.0, t.gsd_m, t.look_at, w, h)
+    cams = [v.camera(t.gsd_m, (t.look_at[0], t.look_at[1], 0.0)) for v in images.obliques]
+    return t.image, top_cam, [v.image for v in images.obliques], cams
+
+
+@pytest.fixture(scope="module", params=SUNS, ids=lambda s: f"az{s[0]:.0f}-el{s[1]:.0f}")
+def block(request, tmp_path_factory):
+    return request.param, _render(tmp_path_factory, request.param)
+
+
+def _footprint(top_cam: OrthoCamera, poly_m: np.ndarray, z: float) -> tuple[Footprint, np.ndarray]:
+    px = top_cam.project(np.column_stack([poly_m, np.zeros(len(poly_m))]))
+    m = np.zeros((top_cam.height, top_cam.width), np.uint8)
+    cv2.fillPoly(m, [np.round((px - 0.5) * 16).astype(np.int32)], 1, shift=4)
+    return Footprint(px, poly_m, z, 0.9, 0.0, True), m
+
+
+def _region(mask: np.ndarray, top_cam: OrthoCamera, z: float) -> tuple[Footprint, np.ndarray]:
+    """A candidate footprint made of a mask (its largest contour's polygon)."""
+    cnts, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    px = cv2.approxPolyDP(max(cnts, key=cv2.contourArea), 2, True)[:, 0, :].astype(float) + 0.5
+    return Footprint(px, top_cam.to_plane(px, 0.0)[:, :2], z, 0.9, 0.0, True), mask
+
+
+def _lines(views, cams):
+    found = [vertical_lines(v, c) for v, c in zip(views, cams)]
+    return lambda: found
+
+
+def test_the_sun_is_measured_from_the_shadows(block):
+    """The shadow step the block's shadow shows is the renderer's sun
+    (which the extractor is not told)."""
+    (az, el), (top, top_cam, _, _) = block
+    sun = estimate_sun(top, top_cam, [(BLOCK, HEIGHT)], [BLOCK])
+    assert sun is not None
+    assert abs((sun.azimuth_deg - az + 180) % 360 - 180) <= 4.0
+    assert abs(sun.elevation_deg - el) <= 3.0
+    assert np.linalg.norm(sun.step - shadow_step(az, el)) * HEIGHT <= 1.5   # metres at the tip
+
+
+def test_a_wall_shadow_offered_as_a_roof_is_dropped(block):
+    """The ground shadow along the block's walls, offered as a roof at the
+    block's height, is that shadow; the block stays."""
+    (az, el), (top, top_cam, views, cams) = block
+    b, bm = _footprint(top_cam, BLOCK, HEIGHT)
+    true_shadow = shadow_mask(top_cam, top.shape[:2], [(BLOCK, HEIGHT)], shadow_step(az, el))
+    # the part of the shadow within 6 m of the walls: a strip along the block
+    near = cv2.dilate(bm, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (61, 61))) > 0
+    strip = (true_shadow & near & (bm == 0)).astype(np.uint8)
+    strip = cv2.erode(strip, np.ones((3, 3), np.uint8))
+    s, sm = _region(strip, top_cam, HEIGHT)
+    assert wall_shadows(top, top_cam, views, cams, [b, s], [bm, sm], _lines(views, cams)) == {1}
+
+
+def test_ground_on_the_sunlit_side_is_not_taken_for_its_shadow(block):
+    """A witnessless region touching the block on the side facing the sun is
+    not in its shadow: the geometry does not drop it (a dark roof there is
+    kept)."""
+    (az, el), (top, top_cam, views, cams) = block
+    b, bm = _footprint(top_cam, BLOCK, HEIGHT)
+    true_shadow = shadow_mask(top_cam, top.shape[:2], [(BLOCK, HEIGHT)], shadow_step(az, el))
+    near = cv2.dilate(bm, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (61, 61))) > 0
+    lit = (near & ~cv2.dilate(true_shadow.astype(np.uint8), np.ones((11, 11), np.uint8)).astype(bool)
+           & (bm == 0)).astype(np.uint8)
+    lit = cv2.morphologyEx(lit, cv2.MORPH_OPEN, np.ones((15, 15), np.uint8))
+    s, sm = _region(lit, top_cam, HEIGHT)
+    assert wall_shadows(top, top_cam, views, cams, [b, s], [bm, sm], _lines(views, cams)) == set()
+
+
+def _run(tmp_path, family: str, seed: int):
+    scene, kw = family_case(family, seed)
+    folder = tmp_path / f"{family}-{seed}"
+    render_scene(scene, folder, RenderOptions(**kw))
+    return scene, extract(folder)
+
+
+def test_street_trees_301_wall_shadow_is_no_phantom(tmp_path):
+    """Development seed: an 18 m block's shadow along its wall, beside a tree's
+    (colour parallax 2.26, no texture parallax, no wall) was a 99 m² phantom
+    building 41 m tall in the street."""
+    scene, ex = _run(tmp_path, "street_trees", 301)
+    truth = [np.asarray(b["bottom_corners"], float)[:, :2] for b in scene["buildings"]]
+    for f in ex.footprints:
+        assert max(iou(f.polygon_m, t) for t in truth) >= 0.3
+    assert len(ex.footprints) == len(truth)
+
+
+def test_dark_roofs_300_without_witnesses_are_still_found(tmp_path):
+    """Development seed: both dark roofs show neither texture parallax nor a
+    wall (the witnesses a shadow lacks too); neither lies in a confirmed
+    building's shadow, so both are found."""
+    scene, ex = _run(tmp_path, "dark_roofs", 300)
+    truth = [np.asarray(b["bottom_corners"], float)[:, :2] for b in scene["buildings"]]
+    assert len(ex.footprints) == len(truth)
+    for t in truth:
+        assert max(iou(f.polygon_m, t) for f in ex.footprints) >= 0.85
