@@ -26,27 +26,34 @@ from vision.views import read_views
 BLOCK = np.array([[30.0, 30.0], [55.0, 30.0], [55.0, 48.0], [42.0, 48.0], [42.0, 68.0],
                   [30.0, 68.0]])
 HEIGHT = 18.0
-SUNS = [(200.0, 35.0), (35.0, 50.0)]        # azimuth, elevation (deg)
+#: (azimuth, elevation) of the sun (deg) and a low roof of the street's
+#: colour 1.5 m from the block on the side facing that sun
+SUNS = [((200.0, 35.0), np.array([[16.0, 36.0], [28.5, 36.0], [28.5, 60.0], [16.0, 60.0]])),
+        ((35.0, 50.0), np.array([[56.5, 31.0], [70.0, 31.0], [70.0, 47.0], [56.5, 47.0]]))]
+LOW = 7.0
 
 
-def _render(tmp_path_factory, sun):
+def _render(tmp_path_factory, sun, low):
     scene = scene_dict("l-block", {"x": [0, 100], "y": [0, 100], "z": [0, 100]},
-                       [{"id": "B1", "footprint": BLOCK, "height": HEIGHT}],
+                       [{"id": "B1", "footprint": BLOCK, "height": HEIGHT},
+                        {"id": "B2", "footprint": low, "height": LOW}],
                        [{"id": "UE1", "position": [85.0, 85.0, 1.5]}])
     folder = tmp_path_factory.mktemp(f"sun{int(sun[0])}") / "views"
     render_scene(scene, folder, RenderOptions(seed=5, sun_azimuth_deg=sun[0],
-                                              sun_elevation_deg=sun[1], trees=0))
+                                              sun_elevation_deg=sun[1], trees=0,
+                                              street_coloured=("B2",)))
     images = read_views(folder)
     t = images.top
     h, w = t.image.shape[:2]
     top_cam = OrthoCamera(t.azimuth_deg, 90.0, t.gsd_m, t.look_at, w, h)
     cams = [v.camera(t.gsd_m, (t.look_at[0], t.look_at[1], 0.0)) for v in images.obliques]
-    return t.image, top_cam, [v.image for v in images.obliques], cams
+    return t.image, top_cam, [v.image for v in images.obliques], cams, folder
 
 
-@pytest.fixture(scope="module", params=SUNS, ids=lambda s: f"az{s[0]:.0f}-el{s[1]:.0f}")
+@pytest.fixture(scope="module", params=SUNS, ids=lambda s: f"az{s[0][0]:.0f}-el{s[0][1]:.0f}")
 def block(request, tmp_path_factory):
-    return request.param, _render(tmp_path_factory, request.param)
+    sun, low = request.param
+    return sun, low, _render(tmp_path_factory, sun, low)
 
 
 def _footprint(top_cam: OrthoCamera, poly_m: np.ndarray, z: float) -> tuple[Footprint, np.ndarray]:
@@ -71,8 +78,8 @@ def _lines(views, cams):
 def test_the_sun_is_measured_from_the_shadows(block):
     """The shadow step the block's shadow shows is the renderer's sun
     (which the extractor is not told)."""
-    (az, el), (top, top_cam, _, _) = block
-    sun = estimate_sun(top, top_cam, [(BLOCK, HEIGHT)], [BLOCK])
+    (az, el), low, (top, top_cam, _, _, _) = block
+    sun = estimate_sun(top, top_cam, [(BLOCK, HEIGHT), (low, LOW)], [BLOCK, low])
     assert sun is not None
     assert abs((sun.azimuth_deg - az + 180) % 360 - 180) <= 4.0
     assert abs(sun.elevation_deg - el) <= 3.0
@@ -82,7 +89,7 @@ def test_the_sun_is_measured_from_the_shadows(block):
 def test_a_wall_shadow_offered_as_a_roof_is_dropped(block):
     """The ground shadow along the block's walls, offered as a roof at the
     block's height, is that shadow; the block stays."""
-    (az, el), (top, top_cam, views, cams) = block
+    (az, el), _, (top, top_cam, views, cams, _) = block
     b, bm = _footprint(top_cam, BLOCK, HEIGHT)
     true_shadow = shadow_mask(top_cam, top.shape[:2], [(BLOCK, HEIGHT)], shadow_step(az, el))
     # the part of the shadow within 6 m of the walls: a strip along the block
@@ -93,19 +100,17 @@ def test_a_wall_shadow_offered_as_a_roof_is_dropped(block):
     assert wall_shadows(top, top_cam, views, cams, [b, s], [bm, sm], _lines(views, cams)) == {1}
 
 
-def test_ground_on_the_sunlit_side_is_not_taken_for_its_shadow(block):
-    """A witnessless region touching the block on the side facing the sun is
-    not in its shadow: the geometry does not drop it (a dark roof there is
-    kept)."""
-    (az, el), (top, top_cam, views, cams) = block
-    b, bm = _footprint(top_cam, BLOCK, HEIGHT)
-    true_shadow = shadow_mask(top_cam, top.shape[:2], [(BLOCK, HEIGHT)], shadow_step(az, el))
-    near = cv2.dilate(bm, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (61, 61))) > 0
-    lit = (near & ~cv2.dilate(true_shadow.astype(np.uint8), np.ones((11, 11), np.uint8)).astype(bool)
-           & (bm == 0)).astype(np.uint8)
-    lit = cv2.morphologyEx(lit, cv2.MORPH_OPEN, np.ones((15, 15), np.uint8))
-    s, sm = _region(lit, top_cam, HEIGHT)
-    assert wall_shadows(top, top_cam, views, cams, [b, s], [bm, sm], _lines(views, cams)) == set()
+def test_a_low_roof_on_the_sunlit_side_is_kept(block):
+    """A low roof of the street's colour 1.5 m from the block, on the side
+    facing the sun, is beside the block but not in its shadow: both are
+    found, and nothing else.  (Under the 200-deg sun the low roof's outline
+    is found at IoU 0.68 with or without this witness: buildings this close
+    are not handled well; the point here is that it is not dropped.)"""
+    _, low, (_, _, _, _, folder) = block
+    ex = extract(folder)
+    assert len(ex.footprints) == 2
+    for t in (BLOCK, low):
+        assert max(iou(f.polygon_m, t) for f in ex.footprints) >= 0.6
 
 
 def _run(tmp_path, family: str, seed: int):
@@ -134,4 +139,5 @@ def test_dark_roofs_300_without_witnesses_are_still_found(tmp_path):
     truth = [np.asarray(b["bottom_corners"], float)[:, :2] for b in scene["buildings"]]
     assert len(ex.footprints) == len(truth)
     for t in truth:
+        print([round(iou(f.polygon_m, t), 3) for f in ex.footprints])
         assert max(iou(f.polygon_m, t) for f in ex.footprints) >= 0.85

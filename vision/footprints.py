@@ -60,11 +60,14 @@ MIN_WALL_CORNERS = 1
 #: so its colours can show a roof's parallax (2.3-3.1 measured); it has no
 #: texture parallax and no wall of its own, but neither do some dark roofs.
 #: Its geometry tells them apart: a region with neither witness that touches
-#: (within ADJACENT_M) a witnessed building and lies inside that building's
-#: predicted ground shadow (its height times the shadow step the scene's
-#: shadows show, ``vision.sun``; SHADOW_TOL_M for the edges and the measured
-#: sun), for SHADOW_COVER of its area or with too little left outside to be a
-#: building (MIN_AREA_M2, MIN_WIDTH_M), is that shadow, not a roof
+#: (within ADJACENT_M) a witnessed building is explained by it where it lies
+#: in that building's predicted ground shadow (its height times the shadow
+#: step the scene's shadows show, ``vision.sun``) or in the ground it hides
+#: from more than half the views (the same prism swept away from each
+#: camera), SHADOW_TOL_M for the edges and the measured sun.  Explained for
+#: SHADOW_COVER of its area, or with too little left to be a building by
+#: itself (MIN_AREA_M2, MIN_WIDTH_M, or a colour parallax under MIN_PARALLAX),
+#: it is that ground, not a roof
 ADJACENT_M = 2.0
 SHADOW_COVER = 0.8
 SHADOW_TOL_M = 1.0
@@ -319,9 +322,10 @@ def witnessed(top, top_cam, views, cams, mask, z, lines, others=()) -> bool:
 
 def wall_shadows(top: np.ndarray, top_cam: OrthoCamera, views, cams, fps: list[Footprint],
                  masks: list[np.ndarray], lines) -> set[int]:
-    """Indices of the footprints that are a witnessed neighbour's ground shadow
-    (see ADJACENT_M): no texture parallax, no wall, touching the neighbour
-    and inside the shadow its height casts with the measured sun."""
+    """Indices of the footprints that are ground beside a witnessed neighbour
+    (see ADJACENT_M): no texture parallax, no wall of their own, touching the
+    neighbour and inside the shadow its height casts with the measured sun
+    or the ground it hides from most views."""
     from .sun import estimate_sun, shadow_mask
     gsd = top_cam.gsd_m
     near = [_disc(m > 0, int(round(ADJACENT_M / gsd))) > 0 for m in masks]
@@ -347,22 +351,44 @@ def wall_shadows(top: np.ndarray, top_cam: OrthoCamera, views, cams, fps: list[F
         return set()
     tol = int(round(SHADOW_TOL_M / gsd))
     core = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (int(MIN_WIDTH_M / gsd) | 1,) * 2)
+    shape = top.shape[:2]
     out = set()
     for i in weak:
         mi = masks[i] > 0
-        for j in (j for j in adj[i] if caster[j]):
-            sh = shadow_mask(top_cam, top.shape[:2], [(fps[j].polygon_m, fps[j].stereo_height_m)],
-                             sun.step)
-            sh = (_disc(sh, tol) > 0) & (masks[j] == 0)
-            # what the shadow leaves must stand as a building by itself (a
-            # tree's shadow beside the wall's, say, does not)
-            rest = (mi & ~sh).astype(np.uint8)
-            cover = 1.0 - rest.sum() / max(int(mi.sum()), 1)
-            if cover >= SHADOW_COVER or rest.sum() * gsd ** 2 < MIN_AREA_M2 \
-                    or not cv2.erode(rest, core).any():
-                out.add(i)
-                break
+        near_c = [j for j in adj[i] if caster[j]]
+        prisms = [(fps[j].polygon_m, fps[j].stereo_height_m) for j in near_c]
+        # the ground the neighbours shade, and the ground they hide from more
+        # than half the views (a camera is a sun for what it cannot see): the
+        # colour parallax takes the better half of the views, so there it
+        # reads a roof's
+        hidden = sum(shadow_mask(top_cam, shape, prisms,
+                                 c.horizontal / np.tan(np.radians(c.elevation_deg))).astype(int)
+                     for c in cams)
+        sh = shadow_mask(top_cam, shape, prisms, sun.step) | (hidden > len(cams) / 2)
+        sh = (_disc(sh, tol) > 0) & ~np.any([masks[j] > 0 for j in near_c], axis=0)
+        if not (mi & sh).any():
+            continue
+        # what they leave must stand as a building by itself: large enough (a
+        # tree's shadow beside the wall's is not) and a roof by its colours'
+        # parallax alone (it has no other witness)
+        rest = (mi & ~sh).astype(np.uint8)
+        cover = 1.0 - rest.sum() / max(int(mi.sum()), 1)
+        if cover >= SHADOW_COVER or rest.sum() * gsd ** 2 < MIN_AREA_M2 \
+                or not cv2.erode(rest, core).any() \
+                or _rest_parallax(top, top_cam, views, cams, rest, fps[i].stereo_height_m) \
+                < MIN_PARALLAX:
+            out.add(i)
     return out
+
+
+def _rest_parallax(top, top_cam: OrthoCamera, views, cams, mask: np.ndarray, z: float) -> float:
+    """``_parallax`` of a full-resolution mask at height z (see MIN_PARALLAX)."""
+    ys, xs = np.nonzero(mask)
+    pad = int(round(3.0 / top_cam.gsd_m))
+    x0, y0 = max(xs.min() - pad, 0), max(ys.min() - pad, 0)
+    x1, y1 = min(xs.max() + pad + 1, top.shape[1]), min(ys.max() + pad + 1, top.shape[0])
+    d_roof, d_ground = roof_disagreement(top, top_cam, views, cams, z, x0, y0, x1 - x0, y1 - y0)
+    return _parallax(np.ascontiguousarray(mask[y0:y1, x0:x1]), d_roof, d_ground, top_cam.gsd_m)
 
 
 def _parallax(roof: np.ndarray, d_roof: np.ndarray, d_ground: np.ndarray, gsd: float) -> float:
