@@ -68,6 +68,17 @@ MIN_WALL_CORNERS = 1
 #: SHADOW_COVER of its area, or with too little left to be a building by
 #: itself (MIN_AREA_M2, MIN_WIDTH_M, or a colour parallax under MIN_PARALLAX),
 #: it is that ground, not a roof
+#: An edge whose wall is turned from the sun (outward normal against the sun
+#: direction by more than SHADED_COS) is snapped 0.3-1 m too far out: the
+#: views facing that wall show its dark top where the top view shows the
+#: dark shadow beside it, so they agree beyond the outline.  At the ground
+#: those views step at the wall's foot, the true outline: once the sun is
+#: measured, that step is added (GROUND_STEP_WEIGHT) on those edges alone,
+#: which may then only come in, by up to SHADED_MAX_IN_M
+SHADED_COS = 0.3
+GROUND_STEP_WEIGHT = 1.0
+SHADED_MAX_IN_M = 1.0
+SHADED_AGREE_M = 0.4
 ADJACENT_M = 2.0
 SHADOW_COVER = 0.8
 SHADOW_TOL_M = 1.0
@@ -508,7 +519,8 @@ def _step_curve(d: np.ndarray, band: int) -> np.ndarray:
     return outside - inside
 
 
-def _step_offset(dis: np.ndarray, offs: np.ndarray, band: int) -> tuple[float, float]:
+def _step_offset(dis: np.ndarray, offs: np.ndarray, band: int,
+                 ground: np.ndarray | None = None) -> tuple[float, float]:
     """Where the roof stops matching, from per-view disagreement dis (K, S, O).
 
     Each view's step curve is normalised and the curves are added: a view
@@ -523,6 +535,13 @@ def _step_offset(dis: np.ndarray, offs: np.ndarray, band: int) -> tuple[float, f
         strength.append(m)
         if m > 0:
             total = total + st / m
+    # at the ground, a view facing the wall agrees outside (open ground) and
+    # not inside (the wall): the step the other way, at the wall's foot
+    for dk in (ground if ground is not None else []):
+        st = -_step_curve(np.median(dk, axis=0), band)
+        m = st.max()
+        if m > 0:
+            total = total + GROUND_STEP_WEIGHT * st / m
     if np.ndim(total) == 0:
         return 0.0, 0.0
     i = int(np.argmax(total))
@@ -536,7 +555,7 @@ def _step_offset(dis: np.ndarray, offs: np.ndarray, band: int) -> tuple[float, f
     return float(offs[k] + 0.5 * step + sub * step), float(np.mean(strength))
 
 
-def _snap_edge(a, b, n, top_lab, view_labs, gsd_m):
+def _snap_edge(a, b, n, top_lab, view_labs, gsd_m, ground_labs=()):
     """Move edge a->b along outward normal n to the roof outline; returns (point, dir) or None.
 
     The outline is where the top view stops agreeing with the obliques
@@ -558,14 +577,24 @@ def _snap_edge(a, b, n, top_lab, view_labs, gsd_m):
     pts = a + s[:, None, None] * t + offs[None, :, None] * n          # (S, O, 2)
     lt = _sample(top_lab, pts)
     dis = np.stack([np.abs(_sample(v, pts) - lt).sum(axis=-1) for v in view_labs])
-    off, strength = _step_offset(dis, offs, band)
+    gdis = np.stack([np.abs(_sample(v, pts) - lt).sum(axis=-1) for v in ground_labs]) \
+        if len(ground_labs) else None
+    off, strength = _step_offset(dis, offs, band, gdis)
     if strength <= 0:
         return None
+    if gdis is not None:
+        # the wall's foot, as each facing view alone sees it: they must agree
+        # with each other and with the result, or the ground step is not the
+        # wall's (a car at its foot, a wall the roof's colour)
+        feet = [offs[band + int(np.argmax(-_step_curve(np.median(dk, axis=0), band)))]
+                for dk in gdis]
+        if len(feet) < 2 or max(feet + [off]) - min(feet + [off]) > SHADED_AGREE_M / gsd_m:
+            return None
     # the edge's direction: the step in each third of the edge
     thirds = np.array_split(np.arange(len(s)), 3)
     loc, pos = [], []
     for part in thirds:
-        o, st = _step_offset(dis[:, part], offs, band)
+        o, st = _step_offset(dis[:, part], offs, band, None if gdis is None else gdis[:, part])
         if st > 0.3 * strength and abs(o - off) < 2.0:
             loc.append(o)
             pos.append(s[part].mean())
@@ -589,8 +618,12 @@ def _outward(poly: np.ndarray) -> np.ndarray:
 
 
 def snap_polygon(poly: np.ndarray, top: np.ndarray, top_cam: OrthoCamera, views, cams,
-                 z: float) -> np.ndarray | None:
-    """Snap each edge of a rough roof polygon to the roof outline at height z."""
+                 z: float, sun_dir: np.ndarray | None = None) -> np.ndarray | None:
+    """Snap each edge of a rough roof polygon to the roof outline at height z.
+
+    With ``sun_dir`` (unit ground vector towards the sun) only the edges
+    whose wall is turned from the sun move, only inwards, and the views
+    facing that wall add the step they show at the ground (SHADED_COS)."""
     gsd = top_cam.gsd_m
     pad = int(SNAP_RANGE_M / gsd) + 6
     x0, y0 = np.maximum(np.floor(poly.min(0)).astype(int) - pad, 0)
@@ -603,7 +636,31 @@ def snap_polygon(poly: np.ndarray, top: np.ndarray, top_cam: OrthoCamera, views,
     normals = _outward(local)
     lines = []
     k = len(local)
+    if sun_dir is not None:
+        ground_labs = [_warped_lab(v, top_cam, c, 0.0, x0, y0, w, h) for v, c in zip(views, cams)]
+        o = top_cam.to_plane(np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]), 0.0)[:, :2]
+        nw = normals @ np.column_stack([o[1] - o[0], o[2] - o[0]]).T
+        nw /= np.linalg.norm(nw, axis=1, keepdims=True)
+        facing = np.array([[c.horizontal @ n < -SHADED_COS for c in cams] for n in nw])
     for i in range(k):
+        if sun_dir is not None:
+            a, b = local[i], local[(i + 1) % k]
+            keep = (a, (b - a) / np.linalg.norm(b - a))
+            r = None
+            if nw[i] @ sun_dir < -SHADED_COS and facing[i].any():
+                r = _snap_edge(a, b, normals[i], top_lab, view_labs, gsd,
+                               [g for g, f in zip(ground_labs, facing[i]) if f])
+            if r is not None:
+                # the spill is outwards: the edge may only come in, by up to
+                # SHADED_MAX_IN_M at either end
+                p0, d0 = r
+                ends = [np.dot(_line_intersection(p0, d0, q, normals[i]) - q, normals[i])
+                        if _line_intersection(p0, d0, q, normals[i]) is not None else np.inf
+                        for q in (a, b)]
+                if not all(-SHADED_MAX_IN_M / gsd <= e <= 0.0 for e in ends):
+                    r = None
+            lines.append(r if r is not None else keep)
+            continue
         r = _snap_edge(local[i], local[(i + 1) % k], normals[i], top_lab, view_labs, gsd)
         if r is None:
             a, b = local[i], local[(i + 1) % k]
@@ -718,7 +775,35 @@ def extract_footprints(top: np.ndarray, top_cam: OrthoCamera, views: list[np.nda
         out.append(Footprint(poly, world, z, score, abs(_area(world)), ok))
         masks.append(mask)
     drop = wall_shadows(top, top_cam, views, cams, out, masks, lines)
-    return [f for i, f in enumerate(out) if i not in drop]
+    out = [f for i, f in enumerate(out) if i not in drop]
+    return resnap_shaded(top, top_cam, views, cams, out)
+
+
+def resnap_shaded(top: np.ndarray, top_cam: OrthoCamera, views, cams,
+                  fps: list[Footprint]) -> list[Footprint]:
+    """The edges turned from the measured sun snapped again with the ground
+    step at their wall's foot (see SHADED_COS); a footprint stays as it was
+    where no sun is measured or the result is not a valid polygon."""
+    from .geometry import is_simple
+    from .sun import estimate_sun
+    if not fps:
+        return fps
+    sun = estimate_sun(top, top_cam, [(f.polygon_m, f.stereo_height_m) for f in fps],
+                       [f.polygon_m for f in fps])
+    if sun is None:
+        return fps
+    sun_dir = -sun.step / np.linalg.norm(sun.step)
+    out = []
+    for f in fps:
+        p = snap_polygon(f.polygon_px, top, top_cam, views, cams, f.stereo_height_m, sun_dir)
+        world = _valid_world_polygon(top_cam, [p]) \
+            if p is not None and len(p) >= 3 and is_simple(p) else None
+        if world is None or not 0.85 < abs(_area(world)) / f.area_m2 < 1.01:
+            out.append(f)
+            continue
+        out.append(Footprint(top_cam.project(np.column_stack([world, np.zeros(len(world))])),
+                             world, f.stereo_height_m, f.stereo_score, abs(_area(world)), True))
+    return out
 
 
 def _valid_world_polygon(top_cam: OrthoCamera, candidates) -> np.ndarray | None:
