@@ -141,3 +141,41 @@ def test_dark_roofs_300_without_witnesses_are_still_found(tmp_path):
     for t in truth:
         print([round(iou(f.polygon_m, t), 3) for f in ex.footprints])
         assert max(iou(f.polygon_m, t) for f in ex.footprints) >= 0.85
+
+
+def _shaded_edge_offsets(scene: dict, kw: dict, ex) -> np.ndarray:
+    """Signed offsets (m, + outside the truth; median along each edge) of the
+    extracted edges longer than 3 m whose wall is turned from the renderer's
+    sun."""
+    from vision.geometry import ccw, outward_normals, point_polygon_distance, points_in_polygon
+    from vision.render import build_world
+    from vision.scene_io import load_truth
+    w = build_world(load_truth(scene), RenderOptions(**kw))
+    sun = np.array([np.cos(np.radians(w.sun_az)), np.sin(np.radians(w.sun_az))])
+    truth = [ccw(np.asarray(b["bottom_corners"], float)[:, :2]) for b in scene["buildings"]]
+    out = []
+    for f in ex.footprints:
+        p = ccw(f.polygon_m)
+        for i, n in enumerate(outward_normals(p)):
+            a, b = p[i], p[(i + 1) % len(p)]
+            if np.linalg.norm(b - a) < 3.0 or n @ sun >= -0.3:
+                continue
+            mids = a + np.linspace(0.2, 0.8, 7)[:, None] * (b - a)
+            t = min(truth, key=lambda t: point_polygon_distance(mids, t).mean())
+            d = point_polygon_distance(mids, t) * np.where(points_in_polygon(mids, t), -1, 1)
+            out.append(np.median(d))
+    return np.array(out)
+
+
+def test_edges_turned_from_the_sun_come_in(tmp_path):
+    """Development seed dark_roofs 301: the edges whose wall is turned from
+    the sun were found 0.06-0.84 m outside it (mean 0.27 m), where the views
+    facing the wall show its dark top beside the dark shadow; snapped again
+    with the step those views show at the wall's foot, they come in."""
+    family, seed = "dark_roofs", 301
+    scene, kw = family_case(family, seed)
+    folder = tmp_path / f"{family}-{seed}"
+    render_scene(scene, folder, RenderOptions(**kw))
+    off = _shaded_edge_offsets(scene, kw, extract(folder))
+    assert len(off) >= 4
+    assert off.mean() <= 0.2 and off.max() <= 0.5

@@ -618,12 +618,15 @@ def _outward(poly: np.ndarray) -> np.ndarray:
 
 
 def snap_polygon(poly: np.ndarray, top: np.ndarray, top_cam: OrthoCamera, views, cams,
-                 z: float, sun_dir: np.ndarray | None = None) -> np.ndarray | None:
+                 z: float, sun_dir: np.ndarray | None = None,
+                 hidden: list[np.ndarray] | None = None) -> np.ndarray | None:
     """Snap each edge of a rough roof polygon to the roof outline at height z.
 
     With ``sun_dir`` (unit ground vector towards the sun) only the edges
     whose wall is turned from the sun move, only inwards, and the views
-    facing that wall add the step they show at the ground (SHADED_COS)."""
+    facing that wall add the step they show at the ground (SHADED_COS),
+    those that see the ground in front of it (``hidden``: per view, the
+    top-view pixels of ground the buildings hide from it)."""
     gsd = top_cam.gsd_m
     pad = int(SNAP_RANGE_M / gsd) + 6
     x0, y0 = np.maximum(np.floor(poly.min(0)).astype(int) - pad, 0)
@@ -642,6 +645,18 @@ def snap_polygon(poly: np.ndarray, top: np.ndarray, top_cam: OrthoCamera, views,
         nw = normals @ np.column_stack([o[1] - o[0], o[2] - o[0]]).T
         nw /= np.linalg.norm(nw, axis=1, keepdims=True)
         facing = np.array([[c.horizontal @ n < -SHADED_COS for c in cams] for n in nw])
+        if hidden is not None:
+            # a facing view sees the wall's foot only if the ground in front of
+            # it is not hidden (by the block across a canyon street, say)
+            for i in range(k):
+                a, b = local[i], local[(i + 1) % k]
+                front = (a + np.linspace(0.1, 0.9, 9)[:, None, None] * (b - a)
+                         + np.linspace(0.3, 2.0, 4)[None, :, None] / gsd * normals[i]).reshape(-1, 2)
+                q = np.clip(np.floor(front + [x0, y0]).astype(int), 0,
+                            [top.shape[1] - 1, top.shape[0] - 1])
+                for j, hm in enumerate(hidden):
+                    if facing[i, j] and hm[q[:, 1], q[:, 0]].mean() > 0.2:
+                        facing[i, j] = False
     for i in range(k):
         if sun_dir is not None:
             a, b = local[i], local[(i + 1) % k]
@@ -792,10 +807,15 @@ def resnap_shaded(top: np.ndarray, top_cam: OrthoCamera, views, cams,
                        [f.polygon_m for f in fps])
     if sun is None:
         return fps
+    from .sun import shadow_mask
     sun_dir = -sun.step / np.linalg.norm(sun.step)
+    prisms = [(f.polygon_m, f.stereo_height_m) for f in fps]
+    hidden = [shadow_mask(top_cam, top.shape[:2], prisms,
+                          c.horizontal / np.tan(np.radians(c.elevation_deg))) for c in cams]
     out = []
     for f in fps:
-        p = snap_polygon(f.polygon_px, top, top_cam, views, cams, f.stereo_height_m, sun_dir)
+        p = snap_polygon(f.polygon_px, top, top_cam, views, cams, f.stereo_height_m, sun_dir,
+                         hidden)
         world = _valid_world_polygon(top_cam, [p]) \
             if p is not None and len(p) >= 3 and is_simple(p) else None
         if world is None or not 0.85 < abs(_area(world)) / f.area_m2 < 1.01:
