@@ -800,14 +800,13 @@ def resnap_shaded(top: np.ndarray, top_cam: OrthoCamera, views, cams,
     step at their wall's foot (see SHADED_COS); a footprint stays as it was
     where no sun is measured or the result is not a valid polygon."""
     from .geometry import is_simple
-    from .sun import estimate_sun
+    from .sun import estimate_sun, shadow_mask
     if not fps:
         return fps
     sun = estimate_sun(top, top_cam, [(f.polygon_m, f.stereo_height_m) for f in fps],
                        [f.polygon_m for f in fps])
     if sun is None:
         return fps
-    from .sun import shadow_mask
     sun_dir = -sun.step / np.linalg.norm(sun.step)
     prisms = [(f.polygon_m, f.stereo_height_m) for f in fps]
     hidden = [shadow_mask(top_cam, top.shape[:2], prisms,
