@@ -56,6 +56,32 @@ MIN_PARALLAX = 2.0
 MIN_PARALLAX_TEXTURE = 1.2
 MIN_NCC_GAIN = 0.3
 MIN_WALL_CORNERS = 1
+#: A block's shadow along its wall is hidden from the views behind the block,
+#: so its colours can show a roof's parallax (2.3-3.1 measured); it has no
+#: texture parallax and no wall of its own, but neither do some dark roofs.
+#: Its geometry tells them apart: a region with neither witness that touches
+#: (within ADJACENT_M) a witnessed building is explained by it where it lies
+#: in that building's predicted ground shadow (its height times the shadow
+#: step the scene's shadows show, ``vision.sun``) or in the ground it hides
+#: from more than half the views (the same prism swept away from each
+#: camera), SHADOW_TOL_M for the edges and the measured sun.  Explained for
+#: SHADOW_COVER of its area, or with too little left to be a building by
+#: itself (MIN_AREA_M2, MIN_WIDTH_M, or a colour parallax under MIN_PARALLAX),
+#: it is that ground, not a roof
+#: An edge whose wall is turned from the sun (outward normal against the sun
+#: direction by more than SHADED_COS) is snapped 0.3-1 m too far out: the
+#: views facing that wall show its dark top where the top view shows the
+#: dark shadow beside it, so they agree beyond the outline.  At the ground
+#: those views step at the wall's foot, the true outline: once the sun is
+#: measured, that step is added (GROUND_STEP_WEIGHT) on those edges alone,
+#: which may then only come in, by up to SHADED_MAX_IN_M
+SHADED_COS = 0.3
+GROUND_STEP_WEIGHT = 1.0
+SHADED_MAX_IN_M = 1.0
+SHADED_AGREE_M = 0.4
+ADJACENT_M = 2.0
+SHADOW_COVER = 0.8
+SHADOW_TOL_M = 1.0
 BAND_M = 2.5
 ROOF_RATIO = 0.75        # a pixel is roof when it matches at roof height this much better
 #: a pixel confirmed as roof matches the views at roof height within this
@@ -258,16 +284,31 @@ def texture_gain(top: np.ndarray, top_cam: OrthoCamera, views, cams, mask: np.nd
     return at_z - at_0
 
 
-def wall_corners(mask: np.ndarray, top_cam: OrthoCamera, lines, z: float) -> int:
+def wall_corners(mask: np.ndarray, top_cam: OrthoCamera, lines, z: float,
+                 others: list[np.ndarray] = ()) -> int:
     """Corners of the mask's rough polygon whose vertical edge in the obliques
     (``lines``: ``heights.vertical_lines`` per view) reaches the roof height z
-    (within the height stage's agreement tolerance)."""
+    (within the height stage's agreement tolerance).  Corners within
+    ADJACENT_M of a footprint in ``others`` (world polygons) are not counted:
+    the edge there may be that building's wall, not one of the region's own."""
+    from .geometry import point_polygon_distance
     from .heights import estimate_height
     poly = _rough_polygon(mask, top_cam.gsd_m)
     if len(poly) < 3:
         return 0
     world = top_cam.to_plane(poly, 0.0)[:, :2]
-    return estimate_height(world, lines, z, float("inf")).corners_used
+    est = estimate_height(world, lines, z, float("inf"))
+    if not len(others) or not est.corners_used:
+        return est.corners_used
+    own = np.ones(len(world), bool)
+    for o in others:
+        own &= point_polygon_distance(world, o) > ADJACENT_M
+    n = 0
+    for vl, found in zip(lines, est.lines):
+        feet = vl.cam.project(np.column_stack([world, np.zeros(len(world))]))
+        for u, _, v, _ in found:          # the corner whose foot this edge stands on
+            n += int(own[int(np.argmin(np.hypot(feet[:, 0] - u, feet[:, 1] - v)))])
+    return n
 
 
 def _confirmed(top, top_cam, views, cams, mask, z, parallax, lines) -> bool:
@@ -280,6 +321,85 @@ def _confirmed(top, top_cam, views, cams, mask, z, parallax, lines) -> bool:
     if texture_gain(top, top_cam, views, cams, mask, z) >= MIN_NCC_GAIN:
         return True
     return wall_corners(mask, top_cam, lines(), z) >= MIN_WALL_CORNERS
+
+
+def witnessed(top, top_cam, views, cams, mask, z, lines, others=()) -> bool:
+    """A roof's second witness: its texture's parallax or a wall of its own
+    (not at a corner it shares with ``others``, see ``wall_corners``)."""
+    if texture_gain(top, top_cam, views, cams, mask, z) >= MIN_NCC_GAIN:
+        return True
+    return wall_corners(mask, top_cam, lines(), z, others) >= MIN_WALL_CORNERS
+
+
+def wall_shadows(top: np.ndarray, top_cam: OrthoCamera, views, cams, fps: list[Footprint],
+                 masks: list[np.ndarray], lines) -> set[int]:
+    """Indices of the footprints that are ground beside a witnessed neighbour
+    (see ADJACENT_M): no texture parallax, no wall of their own, touching the
+    neighbour and inside the shadow its height casts with the measured sun
+    or the ground it hides from most views."""
+    from .sun import estimate_sun, shadow_mask
+    gsd = top_cam.gsd_m
+    near = [_disc(m > 0, int(round(ADJACENT_M / gsd))) > 0 for m in masks]
+    adj = [[j for j in range(len(fps)) if j != i and (near[i] & (masks[j] > 0)).any()]
+           for i in range(len(fps))]
+    if not any(adj):
+        return set()
+    # a caster counts every corner; a candidate only walls of its own (a
+    # shadow along a wall ends at that wall's corners)
+    wit = [witnessed(top, top_cam, views, cams, m, f.stereo_height_m, lines)
+           for f, m in zip(fps, masks)]
+    weak = [i for i in range(len(fps)) if any(wit[j] for j in adj[i]) and not (
+        wit[i] and witnessed(top, top_cam, views, cams, masks[i], fps[i].stereo_height_m, lines,
+                             [fps[j].polygon_m for j in adj[i]]))]
+    caster = [w and i not in weak for i, w in enumerate(wit)]
+    weak = [i for i in weak if any(caster[j] for j in adj[i])]
+    if not weak:
+        return set()
+    sun = estimate_sun(top, top_cam, [(f.polygon_m, f.stereo_height_m)
+                                      for f, c in zip(fps, caster) if c],
+                       [f.polygon_m for f in fps])
+    if sun is None:
+        return set()
+    tol = int(round(SHADOW_TOL_M / gsd))
+    core = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (int(MIN_WIDTH_M / gsd) | 1,) * 2)
+    shape = top.shape[:2]
+    out = set()
+    for i in weak:
+        mi = masks[i] > 0
+        near_c = [j for j in adj[i] if caster[j]]
+        prisms = [(fps[j].polygon_m, fps[j].stereo_height_m) for j in near_c]
+        # the ground the neighbours shade, and the ground they hide from more
+        # than half the views (a camera is a sun for what it cannot see): the
+        # colour parallax takes the better half of the views, so there it
+        # reads a roof's
+        hidden = sum(shadow_mask(top_cam, shape, prisms,
+                                 c.horizontal / np.tan(np.radians(c.elevation_deg))).astype(int)
+                     for c in cams)
+        sh = shadow_mask(top_cam, shape, prisms, sun.step) | (hidden > len(cams) / 2)
+        sh = (_disc(sh, tol) > 0) & ~np.any([masks[j] > 0 for j in near_c], axis=0)
+        if not (mi & sh).any():
+            continue
+        # what they leave must stand as a building by itself: large enough (a
+        # tree's shadow beside the wall's is not) and a roof by its colours'
+        # parallax alone (it has no other witness)
+        rest = (mi & ~sh).astype(np.uint8)
+        cover = 1.0 - rest.sum() / max(int(mi.sum()), 1)
+        if cover >= SHADOW_COVER or rest.sum() * gsd ** 2 < MIN_AREA_M2 \
+                or not cv2.erode(rest, core).any() \
+                or _rest_parallax(top, top_cam, views, cams, rest, fps[i].stereo_height_m) \
+                < MIN_PARALLAX:
+            out.add(i)
+    return out
+
+
+def _rest_parallax(top, top_cam: OrthoCamera, views, cams, mask: np.ndarray, z: float) -> float:
+    """``_parallax`` of a full-resolution mask at height z (see MIN_PARALLAX)."""
+    ys, xs = np.nonzero(mask)
+    pad = int(round(3.0 / top_cam.gsd_m))
+    x0, y0 = max(xs.min() - pad, 0), max(ys.min() - pad, 0)
+    x1, y1 = min(xs.max() + pad + 1, top.shape[1]), min(ys.max() + pad + 1, top.shape[0])
+    d_roof, d_ground = roof_disagreement(top, top_cam, views, cams, z, x0, y0, x1 - x0, y1 - y0)
+    return _parallax(np.ascontiguousarray(mask[y0:y1, x0:x1]), d_roof, d_ground, top_cam.gsd_m)
 
 
 def _parallax(roof: np.ndarray, d_roof: np.ndarray, d_ground: np.ndarray, gsd: float) -> float:
@@ -399,7 +519,8 @@ def _step_curve(d: np.ndarray, band: int) -> np.ndarray:
     return outside - inside
 
 
-def _step_offset(dis: np.ndarray, offs: np.ndarray, band: int) -> tuple[float, float]:
+def _step_offset(dis: np.ndarray, offs: np.ndarray, band: int,
+                 ground: np.ndarray | None = None) -> tuple[float, float]:
     """Where the roof stops matching, from per-view disagreement dis (K, S, O).
 
     Each view's step curve is normalised and the curves are added: a view
@@ -414,6 +535,13 @@ def _step_offset(dis: np.ndarray, offs: np.ndarray, band: int) -> tuple[float, f
         strength.append(m)
         if m > 0:
             total = total + st / m
+    # at the ground, a view facing the wall agrees outside (open ground) and
+    # not inside (the wall): the step the other way, at the wall's foot
+    for dk in (ground if ground is not None else []):
+        st = -_step_curve(np.median(dk, axis=0), band)
+        m = st.max()
+        if m > 0:
+            total = total + GROUND_STEP_WEIGHT * st / m
     if np.ndim(total) == 0:
         return 0.0, 0.0
     i = int(np.argmax(total))
@@ -427,7 +555,7 @@ def _step_offset(dis: np.ndarray, offs: np.ndarray, band: int) -> tuple[float, f
     return float(offs[k] + 0.5 * step + sub * step), float(np.mean(strength))
 
 
-def _snap_edge(a, b, n, top_lab, view_labs, gsd_m):
+def _snap_edge(a, b, n, top_lab, view_labs, gsd_m, ground_labs=()):
     """Move edge a->b along outward normal n to the roof outline; returns (point, dir) or None.
 
     The outline is where the top view stops agreeing with the obliques
@@ -449,14 +577,24 @@ def _snap_edge(a, b, n, top_lab, view_labs, gsd_m):
     pts = a + s[:, None, None] * t + offs[None, :, None] * n          # (S, O, 2)
     lt = _sample(top_lab, pts)
     dis = np.stack([np.abs(_sample(v, pts) - lt).sum(axis=-1) for v in view_labs])
-    off, strength = _step_offset(dis, offs, band)
+    gdis = np.stack([np.abs(_sample(v, pts) - lt).sum(axis=-1) for v in ground_labs]) \
+        if len(ground_labs) else None
+    off, strength = _step_offset(dis, offs, band, gdis)
     if strength <= 0:
         return None
+    if gdis is not None:
+        # the wall's foot, as each facing view alone sees it: they must agree
+        # with each other and with the result, or the ground step is not the
+        # wall's (a car at its foot, a wall the roof's colour)
+        feet = [offs[band + int(np.argmax(-_step_curve(np.median(dk, axis=0), band)))]
+                for dk in gdis]
+        if len(feet) < 2 or max(feet + [off]) - min(feet + [off]) > SHADED_AGREE_M / gsd_m:
+            return None
     # the edge's direction: the step in each third of the edge
     thirds = np.array_split(np.arange(len(s)), 3)
     loc, pos = [], []
     for part in thirds:
-        o, st = _step_offset(dis[:, part], offs, band)
+        o, st = _step_offset(dis[:, part], offs, band, None if gdis is None else gdis[:, part])
         if st > 0.3 * strength and abs(o - off) < 2.0:
             loc.append(o)
             pos.append(s[part].mean())
@@ -480,8 +618,15 @@ def _outward(poly: np.ndarray) -> np.ndarray:
 
 
 def snap_polygon(poly: np.ndarray, top: np.ndarray, top_cam: OrthoCamera, views, cams,
-                 z: float) -> np.ndarray | None:
-    """Snap each edge of a rough roof polygon to the roof outline at height z."""
+                 z: float, sun_dir: np.ndarray | None = None,
+                 hidden: list[np.ndarray] | None = None) -> np.ndarray | None:
+    """Snap each edge of a rough roof polygon to the roof outline at height z.
+
+    With ``sun_dir`` (unit ground vector towards the sun) only the edges
+    whose wall is turned from the sun move, only inwards, and the views
+    facing that wall add the step they show at the ground (SHADED_COS),
+    those that see the ground in front of it (``hidden``: per view, the
+    top-view pixels of ground the buildings hide from it)."""
     gsd = top_cam.gsd_m
     pad = int(SNAP_RANGE_M / gsd) + 6
     x0, y0 = np.maximum(np.floor(poly.min(0)).astype(int) - pad, 0)
@@ -494,7 +639,43 @@ def snap_polygon(poly: np.ndarray, top: np.ndarray, top_cam: OrthoCamera, views,
     normals = _outward(local)
     lines = []
     k = len(local)
+    if sun_dir is not None:
+        ground_labs = [_warped_lab(v, top_cam, c, 0.0, x0, y0, w, h) for v, c in zip(views, cams)]
+        o = top_cam.to_plane(np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]), 0.0)[:, :2]
+        nw = normals @ np.column_stack([o[1] - o[0], o[2] - o[0]]).T
+        nw /= np.linalg.norm(nw, axis=1, keepdims=True)
+        facing = np.array([[c.horizontal @ n < -SHADED_COS for c in cams] for n in nw])
+        if hidden is not None:
+            # a facing view sees the wall's foot only if the ground in front of
+            # it is not hidden (by the block across a canyon street, say)
+            for i in range(k):
+                a, b = local[i], local[(i + 1) % k]
+                front = (a + np.linspace(0.1, 0.9, 9)[:, None, None] * (b - a)
+                         + np.linspace(0.3, 2.0, 4)[None, :, None] / gsd * normals[i]).reshape(-1, 2)
+                q = np.clip(np.floor(front + [x0, y0]).astype(int), 0,
+                            [top.shape[1] - 1, top.shape[0] - 1])
+                for j, hm in enumerate(hidden):
+                    if facing[i, j] and hm[q[:, 1], q[:, 0]].mean() > 0.2:
+                        facing[i, j] = False
     for i in range(k):
+        if sun_dir is not None:
+            a, b = local[i], local[(i + 1) % k]
+            keep = (a, (b - a) / np.linalg.norm(b - a))
+            r = None
+            if nw[i] @ sun_dir < -SHADED_COS and facing[i].any():
+                r = _snap_edge(a, b, normals[i], top_lab, view_labs, gsd,
+                               [g for g, f in zip(ground_labs, facing[i]) if f])
+            if r is not None:
+                # the spill is outwards: the edge may only come in, by up to
+                # SHADED_MAX_IN_M at either end
+                p0, d0 = r
+                ends = [np.dot(_line_intersection(p0, d0, q, normals[i]) - q, normals[i])
+                        if _line_intersection(p0, d0, q, normals[i]) is not None else np.inf
+                        for q in (a, b)]
+                if not all(-SHADED_MAX_IN_M / gsd <= e <= 0.0 for e in ends):
+                    r = None
+            lines.append(r if r is not None else keep)
+            continue
         r = _snap_edge(local[i], local[(i + 1) % k], normals[i], top_lab, view_labs, gsd)
         if r is None:
             a, b = local[i], local[(i + 1) % k]
@@ -548,14 +729,17 @@ def _merge_collinear(p: np.ndarray) -> np.ndarray:
 
 
 def extract_footprints(top: np.ndarray, top_cam: OrthoCamera, views: list[np.ndarray],
-                       cams: list[OrthoCamera], em: ElevationMap) -> list[Footprint]:
-    """All roofs of the top view as polygons (pixels and metres)."""
+                       cams: list[OrthoCamera], em: ElevationMap,
+                       view_lines: list | None = None) -> list[Footprint]:
+    """All roofs of the top view as polygons (pixels and metres); ``view_lines``:
+    the obliques' ``heights.vertical_lines`` if already known."""
     from .geometry import is_simple
     gsd = top_cam.gsd_m
     out = []
+    masks = []
     taken = np.zeros(top.shape[:2], bool)          # roofs found so far
     regions = sorted(roof_regions(em, top, gsd), key=lambda r: -int(r[0].sum()))
-    cache: list = []
+    cache: list = [view_lines] if view_lines is not None else []
 
     def lines():
         """The obliques' vertical edges (``heights.vertical_lines``), once, when asked."""
@@ -604,6 +788,40 @@ def extract_footprints(top: np.ndarray, top_cam: OrthoCamera, views: list[np.nda
         poly = top_cam.project(np.column_stack([world, np.zeros(len(world))]))
         taken |= mask > 0
         out.append(Footprint(poly, world, z, score, abs(_area(world)), ok))
+        masks.append(mask)
+    drop = wall_shadows(top, top_cam, views, cams, out, masks, lines)
+    out = [f for i, f in enumerate(out) if i not in drop]
+    return resnap_shaded(top, top_cam, views, cams, out)
+
+
+def resnap_shaded(top: np.ndarray, top_cam: OrthoCamera, views, cams,
+                  fps: list[Footprint]) -> list[Footprint]:
+    """The edges turned from the measured sun snapped again with the ground
+    step at their wall's foot (see SHADED_COS); a footprint stays as it was
+    where no sun is measured or the result is not a valid polygon."""
+    from .geometry import is_simple
+    from .sun import estimate_sun, shadow_mask
+    if not fps:
+        return fps
+    sun = estimate_sun(top, top_cam, [(f.polygon_m, f.stereo_height_m) for f in fps],
+                       [f.polygon_m for f in fps])
+    if sun is None:
+        return fps
+    sun_dir = -sun.step / np.linalg.norm(sun.step)
+    prisms = [(f.polygon_m, f.stereo_height_m) for f in fps]
+    hidden = [shadow_mask(top_cam, top.shape[:2], prisms,
+                          c.horizontal / np.tan(np.radians(c.elevation_deg))) for c in cams]
+    out = []
+    for f in fps:
+        p = snap_polygon(f.polygon_px, top, top_cam, views, cams, f.stereo_height_m, sun_dir,
+                         hidden)
+        world = _valid_world_polygon(top_cam, [p]) \
+            if p is not None and len(p) >= 3 and is_simple(p) else None
+        if world is None or not 0.85 < abs(_area(world)) / f.area_m2 < 1.01:
+            out.append(f)
+            continue
+        out.append(Footprint(top_cam.project(np.column_stack([world, np.zeros(len(world))])),
+                             world, f.stereo_height_m, f.stereo_score, abs(_area(world)), True))
     return out
 
 
