@@ -468,8 +468,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
         prog="./vtopa calibrate",
         description="Measure the airtime model's constants (contention overhead per number of "
-                    "stations, queue start, served threshold) on ns-3 with synthetic "
-                    "saturation runs, and write them as a calibration table.")
+                    "stations, queue start, served threshold, capture scale) on ns-3 with "
+                    "synthetic saturation runs, and write them as a calibration table.")
     ap.add_argument("-o", "--out", type=Path, default=None,
                     help=f"where to write the table (default {DEFAULT_CALIBRATION})")
     ap.add_argument("--width", type=int, choices=(20, 40, 80, 160), default=160,
