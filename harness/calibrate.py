@@ -309,19 +309,31 @@ def add_capture(path: Path, out: Path | None = None, jobs: int | None = None,
     """Run the capture runs on ns-3 and add them and their fit to an existing table
     (written to ``out``, default ``path``, atomically)."""
     doc, cal, mac = _open_table(path)
-    planned = plan_capture_runs(mac, warmup)
-    scenes = {json.dumps(lab, sort_keys=True): s["scene"] for _, s, lab in planned}
-    results = _run_all(planned, jobs, log, f"capture ({CAPTURE_DURATION_S:g} s)")
-    rows = capture_rows([(lab, res, scenes[json.dumps(lab, sort_keys=True)])
-                         for lab, res in results])
+    rows = _measure_capture(mac, warmup, jobs, log)
     capture = fit_capture(rows, cal, mac)
     doc["runs"] = [r for r in doc.get("runs") or [] if r.get("kind") != "capture"] + rows
     doc["capture"] = capture
-    target = Path(out or path)
+    return _write_table(doc, Path(out or path), log,
+                        f"capture scale {capture['scale_db']:.1f} dB (measured strong/weak "
+                        f"ratios {capture['fit']['measured_ratio']}, predicted "
+                        f"{capture['fit']['predicted_ratio']})")
+
+
+def _measure_capture(mac: MacConfig, warmup: float, jobs: int | None,
+                     log: Callable[[str], None]) -> list[dict[str, Any]]:
+    """Run the capture runs on ns-3; their stored rows (with their scenes)."""
+    planned = plan_capture_runs(mac, warmup)
+    scenes = {json.dumps(lab, sort_keys=True): s["scene"] for _, s, lab in planned}
+    results = _run_all(planned, jobs, log, f"capture ({CAPTURE_DURATION_S:g} s)")
+    return capture_rows([(lab, res, scenes[json.dumps(lab, sort_keys=True)])
+                         for lab, res in results])
+
+
+def _write_table(doc: dict[str, Any], target: Path, log: Callable[[str], None],
+                 what: str) -> Calibration:
+    """Write a table atomically, say what changed, and return it validated."""
     write_json_atomic(target, doc)
-    log(f"{target}: capture scale {capture['scale_db']:.1f} dB "
-        f"(measured strong/weak ratios {capture['fit']['measured_ratio']}, "
-        f"predicted {capture['fit']['predicted_ratio']})")
+    log(f"{target}: {what}")
     return calibration_from_dict(doc, str(target))
 
 
@@ -416,12 +428,11 @@ def refit(path: Path, out: Path | None = None, log: Callable[[str], None] = prin
         of.append("capture")
     doc["refit"] = {"made": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
                     "of": "+".join(of), "source": "./vtopa calibrate --refit"}
-    target = Path(out or path)
-    write_json_atomic(target, doc)
-    log(f"{target}: contention re-fitted from {len(doc.get('runs') or [])} stored runs: "
-        f"idle x{dcf.idle_scale:.3f}, collisions x{dcf.collision_scale:.3f} "
-        f"{dcf.collision_extra_us:+.1f} us")
-    return calibration_from_dict(doc, str(target))
+    extra = f"; capture scale {doc['capture']['scale_db']:.1f} dB" if "capture" in of else ""
+    return _write_table(doc, Path(out or path), log,
+                        f"contention re-fitted from {len(doc.get('runs') or [])} stored runs: "
+                        f"idle x{dcf.idle_scale:.3f}, collisions x{dcf.collision_scale:.3f} "
+                        f"{dcf.collision_extra_us:+.1f} us{extra}")
 
 
 def calibrate(out: Path, mac: MacConfig | None = None, duration: float = 2.0,
@@ -431,9 +442,7 @@ def calibrate(out: Path, mac: MacConfig | None = None, duration: float = 2.0,
     mac = mac or MacConfig()
     planned = plan_runs(mac, duration, warmup)
     results = _run_all(planned, jobs, log, f"saturation and threshold ({duration:g} s)")
-    capture_plan = plan_capture_runs(mac, warmup)
-    scenes = {json.dumps(lab, sort_keys=True): s["scene"] for _, s, lab in capture_plan}
-    captured = _run_all(capture_plan, jobs, log, f"capture ({CAPTURE_DURATION_S:g} s)")
+    rows = _measure_capture(mac, warmup, jobs, log)
     queues = Queues(warmup_s=warmup, duration_s=duration)
     constants = fit(results, mac, queues)
     doc = {"format": CALIBRATION_FORMAT,
@@ -450,8 +459,6 @@ def calibrate(out: Path, mac: MacConfig | None = None, duration: float = 2.0,
            "queue_start_s": round(constants["queue_start_s"], 4),
            "min_rx_dbm": round(constants["min_rx_dbm"], 4),
            "fit": constants["fit"], "runs": constants["runs"]}
-    rows = capture_rows([(lab, res, scenes[json.dumps(lab, sort_keys=True)])
-                         for lab, res in captured])
     doc["capture"] = fit_capture(rows, calibration_from_dict(doc, str(out)), mac)
     doc["runs"] += rows
     write_json_atomic(out, doc)
