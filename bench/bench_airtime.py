@@ -173,7 +173,7 @@ def predict(df: pd.DataFrame, docs: dict[str, dict], duration: float, warmup: fl
     against the same simulations."""
     queues = Queues(warmup_s=warmup, duration_s=duration)
     out = df.copy()
-    cols = {k: [] for k in ("measured_served", "predicted_mbps", "predicted_served", "predicted_mcs",
+    cols = {k: [] for k in ("predicted_mbps", "predicted_served", "predicted_mcs",
                             "predicted_delay_ms", "saturated", "paper_mbps")}
     index = []
     for (scene, load, pos, run), g in out.groupby(["scene", "load", "position", "run"], sort=False):
@@ -186,9 +186,6 @@ def predict(df: pd.DataFrame, docs: dict[str, dict], duration: float, warmup: fl
         paper = evaluate_at(sc, demands, xyz)
         pred = {u["id"]: u for u in air.ues}
         pap = {u["id"]: u for u in paper.ues}
-        # the service rule of the code, not of the CSV (optimizer.service)
-        cols["measured_served"] += list(served_mask(g.measured_mbps.to_numpy(float),
-                                                    g.demand_mbps.to_numpy(float)))
         for i, ue in zip(g.index, g.ue):
             p = pred[ue]
             index.append(i)
@@ -200,8 +197,11 @@ def predict(df: pd.DataFrame, docs: dict[str, dict], duration: float, warmup: fl
             cols["paper_mbps"].append(pap[ue]["rate_mbps"])
     pred = pd.DataFrame(cols, index=index)
     for k in pred:
-        if not (suffix and k in ("paper_mbps", "measured_served")):
+        if not (suffix and k == "paper_mbps"):
             out[k + suffix] = pred[k]
+    if not suffix:
+        # the service rule of the code, not of the CSV (optimizer.service)
+        out["measured_served"] = served_mask_of(out)
     return out
 
 

@@ -28,7 +28,7 @@ from harness import calibrate as cal_runs  # noqa: E402
 from harness.aggregate import to_markdown  # noqa: E402
 from harness.executors import LocalExecutor  # noqa: E402
 from optimizer import evaluate_at  # noqa: E402
-from optimizer.airtime import AirtimeModel, ns3_noise_dbm  # noqa: E402
+from optimizer.airtime import AirtimeModel  # noqa: E402
 from optimizer.mac80211ac import MacConfig  # noqa: E402
 from scenes import load_scene  # noqa: E402
 
@@ -44,11 +44,12 @@ def _floats(text: str) -> tuple[float, ...]:
 def plan(stations, mcs, loads, duration: float, warmup: float):
     """(key, spec, labels) per ring and offered fraction of the model's saturated share."""
     mac = MacConfig()
-    noise = ns3_noise_dbm(mac.channel_width_mhz * 1e6)
+    noise, _ = cal_runs._noise_and_radio(mac)
     uav = [cal_runs.VENUE_M / 2, cal_runs.VENUE_M / 2, cal_runs.UAV_Z]
     out = []
     for m in mcs:
-        d = cal_runs._distance_for_snr(cal_runs._target_snr(m, noise), 20.0, noise, 5.25e9)
+        d = cal_runs._distance_for_snr(cal_runs._target_snr(m, noise), 20.0, noise,
+                                       cal_runs.CHANNEL_HZ)
         for n in stations:
             scene = cal_runs._scene([d] * n, f"ring-mcs{m}-n{n}")
             sc = load_scene(scene)

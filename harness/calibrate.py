@@ -69,6 +69,8 @@ UAV_Z, UE_Z = 30.0, 1.5
 #: Received powers tried for the served threshold, relative to the expected one (dB).
 RX_PROBE_OFFSETS_DB = (1.0, 0.5, 0.2, 0.05, 0.005, -0.005, -0.05, -0.2, -0.5, -1.0)
 VENUE_M = 2000.0
+#: The carrier of channel 50 (the links' default frequency), Hz.
+CHANNEL_HZ = 5.25e9
 #: Capture runs: station counts, SNR gaps (dB) between the groups, the weak group's
 #: SNR (MCS 9 for both groups), their length (s) and the seeds.
 CAPTURE_STATIONS = (4, 8, 16)
@@ -137,14 +139,20 @@ def _spec(scene: dict, demands: dict[str, float], duration: float, warmup: float
     return spec
 
 
+def _noise_and_radio(mac: MacConfig) -> tuple[float, dict[str, Any]]:
+    """ns-3's noise floor at the MAC's width, and the run spec's radio override (none
+    for the spec's defaults, 160 MHz and 800 ns)."""
+    radio = {} if mac.channel_width_mhz == 160 and mac.guard_interval_ns == 800 else {
+        "channel_width_mhz": mac.channel_width_mhz, "guard_interval_ns": mac.guard_interval_ns}
+    return ns3_noise_dbm(mac.channel_width_mhz * 1e6), radio
+
+
 def plan_runs(mac: MacConfig, duration: float, warmup: float, stations=STATIONS, mcs=MCS
               ) -> list[tuple[str, dict[str, Any], dict[str, Any]]]:
     """(key, spec, labels) of every calibration run."""
-    noise = ns3_noise_dbm(mac.channel_width_mhz * 1e6)
-    radio = {} if mac.channel_width_mhz == 160 and mac.guard_interval_ns == 800 else {
-        "channel_width_mhz": mac.channel_width_mhz, "guard_interval_ns": mac.guard_interval_ns}
+    noise, radio = _noise_and_radio(mac)
     rates = mac.rates_mbps()
-    f = 5.25e9
+    f = CHANNEL_HZ
     out = []
     for m in mcs:
         d = _distance_for_snr(_target_snr(m, noise), 20.0, noise, f)
@@ -186,10 +194,8 @@ def plan_capture_runs(mac: MacConfig, warmup: float = 1.0, stations=CAPTURE_STAT
                       ) -> list[tuple[str, dict[str, Any], dict[str, Any]]]:
     """(key, spec, labels) of the capture runs: n saturated stations, every other one
     ``delta`` dB stronger (all at MCS 9), side by side on the arc."""
-    noise = ns3_noise_dbm(mac.channel_width_mhz * 1e6)
-    radio = {} if mac.channel_width_mhz == 160 and mac.guard_interval_ns == 800 else {
-        "channel_width_mhz": mac.channel_width_mhz, "guard_interval_ns": mac.guard_interval_ns}
-    f = 5.25e9
+    noise, radio = _noise_and_radio(mac)
+    f = CHANNEL_HZ
     weak = _distance_for_snr(CAPTURE_WEAK_SNR_DB, 20.0, noise, f, CAPTURE_UAV_Z)
     rate = float(mac.rates_mbps()[-1])
     out = []

@@ -449,7 +449,7 @@ class AirtimeModel(ItuModel):
         threshold_db = cal.min_rx_dbm - self.radio.noise_dbm   # ns-3's preamble SNR rule
         survive = survival_share(capture_margin_db(snr_db, served, threshold_db),
                                  cal.capture_scale_db)
-        w = capture_access_weights(survive, served, 1.0, self.mac.cw_min, self.mac.cw_max)
+        w = capture_access_weights(survive, served, self.mac.cw_min, self.mac.cw_max)
         return np.where(served, np.maximum(w, 1e-6), 1.0)
 
     def _delay_ms(self, d, served, sat, thr, lam, mc, x, fixed, upb, tab) -> np.ndarray:

@@ -35,12 +35,10 @@ def bianchi_tau(n: int, cw_min: int = 15, cw_max: int = 1023) -> tuple[float, fl
     if n <= 1:
         return 2.0 / (cw_min + 2.0), 0.0
     w = cw_min + 1.0
-    m = max(0, int(round(math.log2((cw_max + 1.0) / w))))
 
     def excess(tau: float) -> float:
         p = 1.0 - (1.0 - tau) ** (n - 1)
-        q = 1.0 - 2.0 * p
-        return tau - 2.0 * q / (q * (w + 1.0) + p * w * (1.0 - (2.0 * p) ** m))
+        return tau - float(_tau_of_p(np.array(p), cw_min, cw_max))
 
     lo, hi = 1e-12, 2.0 / (w + 1.0)
     for _ in range(80):
@@ -178,12 +176,6 @@ def capture_margin_db(snr_db: np.ndarray, mask: np.ndarray, threshold_db: float)
     return out
 
 
-def preamble_capture(snr_db: np.ndarray, mask: np.ndarray, threshold_db: float) -> np.ndarray:
-    """(m, n, n) bool: station i's preamble survives a collision with station j
-    (:func:`capture_margin_db` >= 0)."""
-    return capture_margin_db(snr_db, mask, threshold_db) >= 0.0
-
-
 def survival_share(margin_db: np.ndarray, scale_db: float) -> np.ndarray:
     """The share of its collisions with a contender that a station survives, from the
     margin of its SINR over the preamble threshold: 1 - exp(-margin / scale) from 0 at
@@ -211,32 +203,29 @@ def _tau_of_p(p: np.ndarray, cw_min: int, cw_max: int) -> np.ndarray:
     return 2.0 / (1.0 + w + p * w * total)
 
 
-def capture_access_weights(survive: np.ndarray, mask: np.ndarray, strength: float,
-                           cw_min: int = 15, cw_max: int = 1023, iterations: int = 400
-                           ) -> np.ndarray:
+def capture_access_weights(survive: np.ndarray, mask: np.ndarray, cw_min: int = 15,
+                           cw_max: int = 1023, iterations: int = 400) -> np.ndarray:
     """(m, n) successful accesses of each contender relative to the mean (1 for all
     when nobody captures): the heterogeneous Bianchi fixed point
 
-        p_i = 1 - prod_j (1 - tau_j)^(1 - strength x survive_ij),  tau_i = tau(p_i),
+        p_i = 1 - prod_j (1 - tau_j)^(1 - survive_ij),  tau_i = tau(p_i),
 
-    where survive_ij (bool, or the share in [0, 1] of :func:`survival_share`) says
-    how much station i survives its collisions with station j,
-
-    solved by damped iteration; a station's success rate is tau_i (1 - p_i).  A
-    station that survives its collisions keeps a small contention window and wins
-    more accesses than the equal share of homogeneous DCF; one that loses them
-    backs off further.  ``strength`` scales every survive_ij (1: as given).
+    where survive_ij (m, n, n) in [0, 1] (:func:`survival_share`) is the share of its
+    collisions with station j that station i survives, solved by damped iteration;
+    a station's success rate is tau_i (1 - p_i).  A station that survives its
+    collisions keeps a small contention window and wins more accesses than the
+    equal share of homogeneous DCF; one that loses them backs off further.
     """
     mask = np.asarray(mask, bool)
     m, n = mask.shape
     out = np.where(mask, 1.0, 0.0)
     survive = np.asarray(survive, float)
-    rows = np.flatnonzero((survive > 0).any(axis=(1, 2))) if strength > 0 and n >= 2 else []
+    rows = np.flatnonzero((survive > 0).any(axis=(1, 2))) if n >= 2 else []
     if len(rows) == 0:
         return out                                   # nobody captures: equal shares
     mk = mask[rows]
     pair = mk[:, :, None] & mk[:, None, :]
-    lose = np.where(pair, 1.0 - strength * survive[rows], 0.0)
+    lose = np.where(pair, 1.0 - survive[rows], 0.0)
     idx = np.arange(n)
     lose[:, idx, idx] = 0.0
     # start from the homogeneous fixed point of each row's station count
@@ -253,8 +242,7 @@ def capture_access_weights(survive: np.ndarray, mask: np.ndarray, strength: floa
         if step < 1e-7:                              # weights to ~1e-6
             break
     succ = np.where(mk, tau * (1.0 - p), 0.0)
-    k = np.maximum(mk.sum(axis=1, keepdims=True), 1)
-    mean = succ.sum(axis=1, keepdims=True) / k
+    mean = succ.sum(axis=1, keepdims=True) / np.maximum(k, 1)[:, None]
     with np.errstate(invalid="ignore", divide="ignore"):
         out[rows] = np.where(mk & (mean > 0), succ / np.where(mean > 0, mean, 1.0), 0.0)
     return out

@@ -10,7 +10,7 @@ import pytest
 from optimizer.airtime import AirtimeModel, calibration_from_dict, load_calibration
 from optimizer.dcf import (DcfFit, _tau_of_p, bianchi_tau, capture_access_weights,
                            capture_margin_db, contention_terms, dcf_from_dict, fit_dcf,
-                           mean_pairwise_max, preamble_capture, survival_share)
+                           mean_pairwise_max, survival_share)
 
 
 @pytest.mark.parametrize("n", [2, 5, 16, 40])
@@ -118,12 +118,12 @@ def test_preamble_capture_follows_ns3s_sinr_rule():
     the weaker, never a station with itself or an absent one."""
     snr = np.array([[34.0, 27.0, 29.0, 40.0]])
     mask = np.array([[True, True, True, False]])
-    s = preamble_capture(snr, mask, 4.0)[0]
+    s = capture_margin_db(snr, mask, 4.0)[0] >= 0
     assert s[0, 1] and s[0, 2] and not s[1, 0] and not s[2, 1] and not s[2, 0]
     assert not s.diagonal().any() and not s[3].any() and not s[:, 3].any()
     # the SINR, not the SNR gap: an interferer at the noise floor costs 3 dB
-    assert preamble_capture(np.array([[7.5, 0.0]]), np.ones((1, 2), bool), 4.0)[0, 0, 1]
-    assert not preamble_capture(np.array([[6.5, 0.0]]), np.ones((1, 2), bool), 4.0)[0, 0, 1]
+    assert capture_margin_db(np.array([[7.5, 0.0]]), np.ones((1, 2), bool), 4.0)[0, 0, 1] >= 0
+    assert capture_margin_db(np.array([[6.5, 0.0]]), np.ones((1, 2), bool), 4.0)[0, 0, 1] < 0
 
 
 def test_survival_share_grows_with_the_margin_from_zero_at_the_threshold():
@@ -149,10 +149,10 @@ def test_transmission_probability_form_is_bianchis():
 def test_capture_weights_without_capture_are_equal_shares():
     mask = np.array([[True] * 6 + [False] * 2, [True] * 8])
     none = np.zeros((2, 8, 8), bool)
-    w = capture_access_weights(none, mask, 1.0)
+    w = capture_access_weights(none, mask)
     np.testing.assert_allclose(w, np.where(mask, 1.0, 0.0), atol=1e-9)
-    survive = preamble_capture(np.array([[34.0] + [27.0] * 7] * 2), mask, 4.0)
-    np.testing.assert_array_equal(capture_access_weights(survive, mask, 0.0),
+    survive = capture_margin_db(np.array([[34.0] + [27.0] * 7] * 2), mask, 4.0) >= 0
+    np.testing.assert_array_equal(capture_access_weights(0.0 * survive, mask),
                                   np.where(mask, 1.0, 0.0))
 
 
@@ -160,14 +160,14 @@ def test_a_station_that_survives_its_collisions_wins_more_accesses():
     """One of 8 stations survives its collisions with the other 7: it keeps CWmin and
     wins more accesses, the others fewer; the mean stays 1; more strength, more share."""
     mask = np.ones((1, 8), bool)
-    survive = preamble_capture(np.array([[34.0] + [27.0] * 7]), mask, 4.0)
-    shares = [capture_access_weights(survive, mask, q)[0] for q in (0.25, 0.5, 1.0)]
+    survive = capture_margin_db(np.array([[34.0] + [27.0] * 7]), mask, 4.0) >= 0
+    shares = [capture_access_weights(q * survive, mask)[0] for q in (0.25, 0.5, 1.0)]
     for w in shares:
         assert w.mean() == pytest.approx(1.0)
         assert w[0] > 1.0 and np.all(w[1:] < 1.0) and np.ptp(w[1:]) < 1e-9
     assert shares[0][0] < shares[1][0] < shares[2][0]
     # a station that cannot collide with anyone it loses to: p = 0, tau = 2 / (CWmin + 2)
-    w = capture_access_weights(survive, mask, 1.0, iterations=2000)[0]
+    w = capture_access_weights(survive, mask, iterations=2000)[0]
     assert w[0] / w[1] > (2.0 / 17.0) / bianchi_tau(8)[0]
 
 
