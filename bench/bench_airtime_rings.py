@@ -44,14 +44,14 @@ def _floats(text: str) -> tuple[float, ...]:
 def plan(stations, mcs, loads, duration: float, warmup: float):
     """(key, spec, labels) per ring and offered fraction of the model's saturated share."""
     mac = MacConfig()
-    noise, _ = cal_runs._noise_and_radio(mac)
+    noise, _ = cal_runs.noise_and_radio(mac)
     uav = [cal_runs.VENUE_M / 2, cal_runs.VENUE_M / 2, cal_runs.UAV_Z]
     out = []
     for m in mcs:
-        d = cal_runs._distance_for_snr(cal_runs._target_snr(m, noise), 20.0, noise,
+        d = cal_runs.distance_for_snr(cal_runs.target_snr(m, noise), 20.0, noise,
                                        cal_runs.CHANNEL_HZ)
         for n in stations:
-            scene = cal_runs._scene([d] * n, f"ring-mcs{m}-n{n}")
+            scene = cal_runs.ring_scene([d] * n, f"ring-mcs{m}-n{n}")
             sc = load_scene(scene)
             full = {u["id"]: float(mac.rates_mbps()[m]) for u in scene["ues"]}
             share = min(u["rate_mbps"] for u in
@@ -59,7 +59,7 @@ def plan(stations, mcs, loads, duration: float, warmup: float):
             for f in loads:
                 dem = {u["id"]: round(share * f, 3) for u in scene["ues"]}
                 out.append((f"m{m}-n{n}-f{f:g}",
-                            cal_runs._spec(scene, dem, duration, warmup, {}),
+                            cal_runs.ring_spec(scene, dem, duration, warmup, {}),
                             {"mcs": m, "stations": n, "offered_fraction": f,
                              "offered_mbps": share * f, "model_saturated_share_mbps": share}))
     return out

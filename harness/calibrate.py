@@ -74,7 +74,7 @@ CHANNEL_HZ = 5.25e9
 #: Capture runs: station counts, SNR gaps (dB) between the groups, the weak group's
 #: SNR (MCS 9 for both groups), their length (s) and the seeds.
 CAPTURE_STATIONS = (4, 8, 16)
-CAPTURE_DELTAS_DB = (2.0, 4.0, 6.0, 10.0)
+CAPTURE_DELTAS_DB = (2.0, 4.0, 6.0, 8.0, 10.0, 12.0)
 CAPTURE_WEAK_SNR_DB = 27.0
 CAPTURE_DURATION_S = 4.0
 #: UAV height of the capture runs (m): low enough for SNRs of 27 + 6 dB (at 30 m the
@@ -101,13 +101,15 @@ def simulator_identity() -> dict[str, Any]:
             "simulator_id": simulator_id(str(prefix) if prefix else None)}
 
 
-def _distance_for_snr(snr_db: float, tx_dbm: float, noise_dbm: float, f_hz: float,
-                      uav_z: float = UAV_Z) -> float:
+def distance_for_snr(snr_db: float, tx_dbm: float, noise_dbm: float, f_hz: float,
+                     uav_z: float = UAV_Z) -> float:
+    """The LoS distance (m) from a UAV at ``uav_z`` at which a ground UE has ``snr_db``:
+    how the synthetic rings place a station at a chosen SNR."""
     return float(itu.los_dmax_m(np.array(tx_dbm - noise_dbm - snr_db), np.array(UE_Z),
                                 np.array(uav_z), f_hz))
 
 
-def _target_snr(m: int, noise_dbm: float) -> float:
+def target_snr(m: int, noise_dbm: float) -> float:
     """Mid-band SNR of MCS m, above ns-3's preamble-detection floor (MCS 0's band,
     1.5-4.5 dB, lies mostly below it at 160 MHz: only 4.0-4.5 dB is served)."""
     thr = mcs_table.SNR_REQ_DB
@@ -115,7 +117,7 @@ def _target_snr(m: int, noise_dbm: float) -> float:
     return thr[m] + 3.0 if m == len(thr) - 1 else (low + thr[m + 1]) / 2.0
 
 
-def _scene(distances: list[float], name: str, uav_z: float = UAV_Z) -> dict[str, Any]:
+def ring_scene(distances: list[float], name: str, uav_z: float = UAV_Z) -> dict[str, Any]:
     """UEs at the given distances from the UAV, side by side 2 m apart on an arc, so
     that they all hear each other (no hidden stations: DCF as the model assumes)."""
     c = VENUE_M / 2.0
@@ -130,7 +132,7 @@ def _scene(distances: list[float], name: str, uav_z: float = UAV_Z) -> dict[str,
             "buildings": [], "ues": ues}
 
 
-def _spec(scene: dict, demands: dict[str, float], duration: float, warmup: float,
+def ring_spec(scene: dict, demands: dict[str, float], duration: float, warmup: float,
           radio: dict[str, Any], run: int = 1, uav_z: float = UAV_Z) -> dict[str, Any]:
     spec = {"format": "vtopa-run/1", "scene": scene, "uav": [VENUE_M / 2, VENUE_M / 2, uav_z],
             "demands_mbps": demands, "run": run, "duration_s": duration, "warmup_s": warmup}
@@ -139,7 +141,7 @@ def _spec(scene: dict, demands: dict[str, float], duration: float, warmup: float
     return spec
 
 
-def _noise_and_radio(mac: MacConfig) -> tuple[float, dict[str, Any]]:
+def noise_and_radio(mac: MacConfig) -> tuple[float, dict[str, Any]]:
     """ns-3's noise floor at the MAC's width, and the run spec's radio override (none
     for the spec's defaults, 160 MHz and 800 ns)."""
     radio = {} if mac.channel_width_mhz == 160 and mac.guard_interval_ns == 800 else {
@@ -150,24 +152,24 @@ def _noise_and_radio(mac: MacConfig) -> tuple[float, dict[str, Any]]:
 def plan_runs(mac: MacConfig, duration: float, warmup: float, stations=STATIONS, mcs=MCS
               ) -> list[tuple[str, dict[str, Any], dict[str, Any]]]:
     """(key, spec, labels) of every calibration run."""
-    noise, radio = _noise_and_radio(mac)
+    noise, radio = noise_and_radio(mac)
     rates = mac.rates_mbps()
     f = CHANNEL_HZ
     out = []
     for m in mcs:
-        d = _distance_for_snr(_target_snr(m, noise), 20.0, noise, f)
+        d = distance_for_snr(target_snr(m, noise), 20.0, noise, f)
         for n in stations:
-            scene = _scene([d] * n, f"calibration-mcs{m}-n{n}")
+            scene = ring_scene([d] * n, f"calibration-mcs{m}-n{n}")
             demands = {u["id"]: round(1.2 * float(rates[m]), 3) for u in scene["ues"]}
-            out.append((f"sat-m{m}-n{n}", _spec(scene, demands, duration, warmup, radio),
+            out.append((f"sat-m{m}-n{n}", ring_spec(scene, demands, duration, warmup, radio),
                         {"kind": "saturation", "mcs": m, "stations": n, "distance_m": d}))
-    d = _distance_for_snr(10.0, 20.0, noise, f)
+    d = distance_for_snr(10.0, 20.0, noise, f)
     loss = 20.0 - noise - 10.0
     for off in RX_PROBE_OFFSETS_DB:
         rx = round(expected_threshold_dbm(noise) + off, 4)
-        scene = _scene([d], f"calibration-rx{rx:g}")
+        scene = ring_scene([d], f"calibration-rx{rx:g}")
         r = dict(radio, tx_power_dbm=round(rx + loss, 4))
-        out.append((f"rx{rx:g}", _spec(scene, {"S1": 5.0}, min(duration, 1.5), 0.5, r),
+        out.append((f"rx{rx:g}", ring_spec(scene, {"S1": 5.0}, min(duration, 1.5), 0.5, r),
                     {"kind": "threshold", "rx_dbm": rx}))
     return out
 
@@ -194,21 +196,21 @@ def plan_capture_runs(mac: MacConfig, warmup: float = 1.0, stations=CAPTURE_STAT
                       ) -> list[tuple[str, dict[str, Any], dict[str, Any]]]:
     """(key, spec, labels) of the capture runs: n saturated stations, every other one
     ``delta`` dB stronger (all at MCS 9), side by side on the arc."""
-    noise, radio = _noise_and_radio(mac)
+    noise, radio = noise_and_radio(mac)
     f = CHANNEL_HZ
-    weak = _distance_for_snr(CAPTURE_WEAK_SNR_DB, 20.0, noise, f, CAPTURE_UAV_Z)
+    weak = distance_for_snr(CAPTURE_WEAK_SNR_DB, 20.0, noise, f, CAPTURE_UAV_Z)
     rate = float(mac.rates_mbps()[-1])
     out = []
     for delta in deltas:
-        strong = _distance_for_snr(CAPTURE_WEAK_SNR_DB + delta, 20.0, noise, f, CAPTURE_UAV_Z)
+        strong = distance_for_snr(CAPTURE_WEAK_SNR_DB + delta, 20.0, noise, f, CAPTURE_UAV_Z)
         for n in stations:
             dists = [strong if i % 2 == 0 else weak for i in range(n)]
-            scene = _scene(dists, f"calibration-capture-d{delta:g}-n{n}", CAPTURE_UAV_Z)
+            scene = ring_scene(dists, f"calibration-capture-d{delta:g}-n{n}", CAPTURE_UAV_Z)
             demands = {u["id"]: round(1.2 * rate, 3) for u in scene["ues"]}
             ids = [u["id"] for u in scene["ues"]]
             for r in runs:
                 out.append((f"cap-d{delta:g}-n{n}-r{r}",
-                            _spec(scene, demands, duration, warmup, radio, r, CAPTURE_UAV_Z),
+                            ring_spec(scene, demands, duration, warmup, radio, r, CAPTURE_UAV_Z),
                             {"kind": "capture", "stations": n, "delta_db": delta, "run": r,
                              "strong": ids[0::2], "weak": ids[1::2]}))
     return out
@@ -232,9 +234,10 @@ def _group_ratio(thr: dict[str, float], strong: list[str], weak: list[str]) -> f
 
 def fit_capture(rows: list[dict[str, Any]], cal: Calibration, mac: MacConfig
                 ) -> dict[str, Any]:
-    """The capture scale (dB, a grid of 0.1 from 0.5 to 30) whose predicted strong /
+    """The capture scale (dB, to 0.1 dB between 0.5 and 30) whose predicted strong /
     weak throughput ratios match the measured ones of ``rows`` best (log least
-    squares)."""
+    squares), and the capture cost fitted on the same runs' totals
+    (:func:`fit_capture_cost`)."""
     import dataclasses
 
     from optimizer import evaluate_at
@@ -255,7 +258,6 @@ def fit_capture(rows: list[dict[str, Any]], cal: Calibration, mac: MacConfig
     if ok.sum() < 2:
         raise RuntimeError(f"calibration: {int(ok.sum())} capture runs carried traffic in both "
                            "groups; at least 2 are needed")
-    grid = np.round(np.arange(5, 301) / 10.0, 1)
     # each run's SNRs once (the model's links); then the shares for every scale
     cases = []
     for r in rows:
@@ -268,21 +270,83 @@ def fit_capture(rows: list[dict[str, Any]], cal: Calibration, mac: MacConfig
         snr = {u["id"]: u["snr_db"] for u in ev.ues}
         cases.append((model, ids, np.array([[snr[k] for k in ids]]),
                       np.array([demands[k] for k in ids])))
-    pred = np.zeros((len(grid), len(rows)))
-    for gi, q in enumerate(grid):
-        c = dataclasses.replace(cal, capture_scale_db=float(q))
-        for ri, (r, (model, ids, snr, dem)) in enumerate(zip(rows, cases)):
-            thr = dataclasses.replace(model, calibration=c).predict(snr, dem).throughput_mbps[0]
-            pred[gi, ri] = _group_ratio(dict(zip(ids, thr)), r["strong"], r["weak"])
-    err = ((np.log(pred[:, ok]) - np.log(measured[ok])[None, :]) ** 2).sum(axis=1)
+    # the seeds of one ring share its scene, so its prediction
+    same = [json.dumps([r["scene"], r["strong"], r["weak"]], sort_keys=True) for r in rows]
+
+    def ratios(scale: float) -> np.ndarray:
+        c = dataclasses.replace(cal, capture_scale_db=scale)
+        memo: dict[str, float] = {}
+        for r, (model, ids, snr, dem), key in zip(rows, cases, same):
+            if key not in memo:
+                thr = dataclasses.replace(model, calibration=c).predict(snr, dem).throughput_mbps[0]
+                memo[key] = _group_ratio(dict(zip(ids, thr)), r["strong"], r["weak"])
+        return np.array([memo[k] for k in same])
+
+    def error(scale: float) -> float:
+        return float(((np.log(ratios(scale)[ok]) - np.log(measured[ok])) ** 2).sum())
+
+    # 0.5-30 dB: every 1 dB, then every 0.1 dB within 1 dB of the best (the error is
+    # smooth in the scale; a full 0.1 dB grid gives the same on the shipped runs)
+    coarse = min(np.round(np.arange(5, 301, 10) / 10.0, 1), key=error)
+    grid = np.round(np.arange(max(5, round(coarse * 10) - 10),
+                              min(300, round(coarse * 10) + 10) + 1) / 10.0, 1)
+    err = np.array([error(float(q)) for q in grid])
     best = int(np.argmin(err))
+    pred = {best: ratios(float(grid[best]))}
+    scaled = dataclasses.replace(cal, capture_scale_db=float(grid[best]), capture_cost={})
     return {"model": "1 - exp(-margin_db / scale_db)", "scale_db": float(grid[best]),
             "threshold_db": round(cal.min_rx_dbm - ns3_noise_dbm(mac.channel_width_mhz * 1e6), 4),
             "fit": {"measured_ratio": [round(float(v), 4) for v in measured],
                     "predicted_ratio": [round(float(v), 4) for v in pred[best]],
                     "delta_db": [r["delta_db"] for r in rows],
                     "stations": [r["stations"] for r in rows],
-                    "rms_log_error": round(float(np.sqrt(err[best] / ok.sum())), 4)}}
+                    "rms_log_error": round(float(np.sqrt(err[best] / ok.sum())), 4)},
+            "cost": fit_capture_cost(rows, cases, scaled)}
+
+
+#: The grid of the capture cost's ramp: where it starts (dB of SNR gap) and its width.
+COST_FROM_DB = np.round(np.arange(2.0, 12.01, 0.5), 2)
+COST_WIDTH_DB = np.round(np.arange(0.5, 10.01, 0.5), 2)
+
+
+def fit_capture_cost(rows: list[dict[str, Any]], cases: list[tuple], cal: Calibration
+                     ) -> dict[str, Any]:
+    """The capture runs' totals: ns-3 carries less in all where the two groups lie far
+    apart in SNR, though the model's capture (scale already fitted) predicts about the
+    same total at every gap.  Fitted: the ramp of :func:`optimizer.dcf.large_gap_load`
+    (start and width on a 0.5 dB grid) and the loss per unit of that load (least
+    squares of log measured / predicted totals; closed form per ramp, >= 0).
+    ``cases``: (model, station ids, SNRs (1, n), demands) per row, as in fit_capture."""
+    import dataclasses
+
+    from optimizer.dcf import large_gap_load
+    measured = np.array([sum(r["per_station_mbps"].values()) for r in rows], float)
+    base = np.array([dataclasses.replace(m, calibration=cal).predict(snr, dem)
+                     .throughput_mbps[0].sum() for m, _, snr, dem in cases])
+    ok = (measured > 0) & (base > 0)
+    y = np.log(measured[ok] / base[ok])                  # = -rate x load where the model holds
+    best = None
+    for lo in COST_FROM_DB:
+        for width in COST_WIDTH_DB:
+            load = np.array([large_gap_load(snr, np.ones_like(snr, bool), lo, lo + width)[0]
+                             for _, _, snr, _ in cases])[ok]
+            rate = max(0.0, float(-(load @ y) / (load @ load))) if load @ load > 0 else 0.0
+            e = float(((y + rate * load) ** 2).mean())
+            if best is None or e < best[0] - 1e-12:
+                best = (e, float(lo), float(lo + width), rate)
+    e, lo, hi, rate = best
+    cost = {"per_load": round(rate, 5), "from_db": lo, "full_db": hi}
+    with_cost = dataclasses.replace(cal, capture_cost=cost)
+    pred = np.array([dataclasses.replace(m, calibration=with_cost).predict(snr, dem)
+                     .throughput_mbps[0].sum() for m, _, snr, dem in cases])
+    return {"model": "each access costs exp(per_load x N x share of pairs far apart) times "
+                     "its airtime (a pair weighs 0 below a gap of from_db, 1 above full_db)",
+            **cost,
+            "fit": {"measured_mbps": [round(float(v), 2) for v in measured],
+                    "predicted_mbps": [round(float(v), 2) for v in pred],
+                    "without_cost_mbps": [round(float(v), 2) for v in base],
+                    "rms_log_error": round(float(np.sqrt(e)), 4),
+                    "rms_log_error_without": round(float(np.sqrt((y ** 2).mean())), 4)}}
 
 
 def _run_all(planned, jobs, log, what: str) -> list[tuple[dict[str, Any], dict[str, Any]]]:
@@ -320,7 +384,8 @@ def add_capture(path: Path, out: Path | None = None, jobs: int | None = None,
     doc["runs"] = [r for r in doc.get("runs") or [] if r.get("kind") != "capture"] + rows
     doc["capture"] = capture
     return _write_table(doc, Path(out or path), log,
-                        f"capture scale {capture['scale_db']:.1f} dB (measured strong/weak "
+                        f"capture scale {capture['scale_db']:.1f} dB, cost {_cost_text(capture)} "
+                        f"(measured strong/weak "
                         f"ratios {capture['fit']['measured_ratio']}, predicted "
                         f"{capture['fit']['predicted_ratio']})")
 
@@ -420,6 +485,12 @@ def dcf_fit_of_runs(rows: list[dict[str, Any]], mac: MacConfig):
     return fit_dcf(n, t, x, mac.cw_min, mac.cw_max, mac.aifs_us, mac.slot_us)
 
 
+def _cost_text(capture: dict[str, Any]) -> str:
+    c = capture.get("cost") or {}
+    return (f"{c.get('per_load', 0):.4f} per unit of load, pairs {c.get('from_db', 0):g}-"
+            f"{c.get('full_db', 0):g} dB apart")
+
+
 def refit(path: Path, out: Path | None = None, log: Callable[[str], None] = print) -> Calibration:
     """Re-fit the contention model of an existing table from the runs it stores (no
     ns-3 run): for a table made before the model had a ``dcf`` fit, or after a
@@ -434,7 +505,8 @@ def refit(path: Path, out: Path | None = None, log: Callable[[str], None] = prin
         of.append("capture")
     doc["refit"] = {"made": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
                     "of": "+".join(of), "source": "./vtopa calibrate --refit"}
-    extra = f"; capture scale {doc['capture']['scale_db']:.1f} dB" if "capture" in of else ""
+    extra = (f"; capture scale {doc['capture']['scale_db']:.1f} dB, cost "
+             f"{_cost_text(doc['capture'])}" if "capture" in of else "")
     return _write_table(doc, Path(out or path), log,
                         f"contention re-fitted from {len(doc.get('runs') or [])} stored runs: "
                         f"idle x{dcf.idle_scale:.3f}, collisions x{dcf.collision_scale:.3f} "
@@ -473,7 +545,7 @@ def calibrate(out: Path, mac: MacConfig | None = None, duration: float = 2.0,
         + ", ".join(f"N={n}: {a:.0f} us + {b:.3f} x PPDU"
                     for n, (a, b) in sorted(cal.contention.items()))
         + f"; queues start at {cal.queue_start_s:.3f} s; served above {cal.min_rx_dbm:.2f} dBm"
-        + f"; capture scale {cal.capture_scale_db:.1f} dB")
+        + f"; capture scale {cal.capture_scale_db:.1f} dB, cost {_cost_text(cal.capture)}")
     return cal
 
 

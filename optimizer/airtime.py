@@ -56,13 +56,13 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
 from . import mcs as mcs_table
 from .dcf import (DcfFit, capture_access_weights, capture_margin_db, dcf_from_dict,
-                  mean_pairwise_max, survival_share)
+                  large_gap_load, mean_pairwise_max, survival_share)
 from .links import ItuModel, Radio
 from .mac80211ac import AccessTable, MacConfig
 from .service import SERVED_SHARE, jain_index  # noqa: F401  (re-exported: older imports)
@@ -121,6 +121,10 @@ class Calibration:
     (:func:`optimizer.dcf.survival_share`: 1 - exp(-margin / scale)), measured by the
     calibration's capture runs (two groups of stations 2-10 dB apart); 0 (no
     capture) for a table made without them.
+    capture_cost : {per_load, from_db, full_db}: the airtime ns-3 loses where contenders
+    lie far apart in SNR (the capture runs' totals fall by 8-26 % at a 10 dB gap
+    while capture alone predicts none); :meth:`AirtimeModel.capture_cost_us`.  {}
+    (no cost) for a table made without it.
     """
 
     contention: dict[int, tuple[float, float]]
@@ -134,6 +138,7 @@ class Calibration:
     dcf: DcfFit | None = None
     capture_scale_db: float = 0.0
     capture: dict[str, Any] = field(default_factory=dict)
+    capture_cost: dict[str, float] = field(default_factory=dict)
 
     def overhead(self, n: np.ndarray, access_us: np.ndarray,
                  collision_us: np.ndarray | None = None) -> np.ndarray:
@@ -217,11 +222,28 @@ def calibration_from_dict(doc: Any, source: str = "<calibration>") -> Calibratio
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 < v < math.inf:
             raise bad("capture", "expected {scale_db: a positive number of dB, ...}")
         scale = float(v)
+    cost = _capture_cost_of(capture, bad)
     return Calibration(dcf=dcf, capture_scale_db=scale, capture=dict(capture or {}),
+                       capture_cost=cost,
                        contention=contention, queue_start_s=float(doc["queue_start_s"]),
                        min_rx_dbm=float(doc["min_rx_dbm"]), radio=dict(radio),
                        simulator=dict(doc.get("simulator") or {}), source=str(source),
                        runs=list(doc.get("runs") or []), fit=dict(doc.get("fit") or {}))
+
+
+def _capture_cost_of(capture: Any, bad: Callable[[str, str], Exception]) -> dict[str, float]:
+    """``capture.cost`` validated ({} for a table made before it): per_load >= 0 and
+    0 <= from_db < full_db, all finite."""
+    if not isinstance(capture, dict) or capture.get("cost") is None:
+        return {}
+    c = capture["cost"]
+    keys = ("per_load", "from_db", "full_db")
+    vals = [c.get(k) if isinstance(c, dict) else None for k in keys]
+    if (any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
+            for v in vals) or vals[0] < 0 or not 0 <= vals[1] < vals[2]):
+        raise bad("capture.cost", "expected {per_load >= 0, from_db, full_db > from_db >= 0} "
+                                  "(numbers)")
+    return dict(zip(keys, (float(v) for v in vals)))
 
 
 def load_calibration(path: str | Path | None = None) -> Calibration:
@@ -425,6 +447,7 @@ class AirtimeModel(ItuModel):
                        / np.maximum(n_cont, 1))
         collision = mean_pairwise_max(tab.full_us[mc], served)
         x = cal.overhead(np.maximum(n_cont, 1), mean_access, collision)[:, None]
+        x = x + self.capture_cost_us(snr, served, mean_access[:, None] + x)
         w = self.access_weights(snr, served)
         full = tab.full_us[mc] + x
         fixed = tab.fixed_us[mc] + x
@@ -451,6 +474,21 @@ class AirtimeModel(ItuModel):
                                  cal.capture_scale_db)
         w = capture_access_weights(survive, served, self.mac.cw_min, self.mac.cw_max)
         return np.where(served, np.maximum(w, 1e-6), 1.0)
+
+    def capture_cost_us(self, snr_db: np.ndarray, served: np.ndarray, access_us: np.ndarray
+                        ) -> np.ndarray:
+        """(m, 1) airtime (us) added to every access where the contenders (the served
+        UEs) lie far apart in SNR: an access of mean length ``access_us`` (overhead
+        included) takes exp(per_load x load) times as long, load from
+        :func:`optimizer.dcf.large_gap_load` (calibrated: ``capture.cost``).  ns-3's
+        mechanism is not modelled: the calibration's capture runs measure the loss
+        (their weak stations' MPDUs expire, the BlockAck windows stall, and the
+        accesses grow longer, ``./vtopa bench airtime_diagnose``)."""
+        cost = self.calibration.capture_cost
+        if not cost or cost.get("per_load", 0.0) <= 0:
+            return np.zeros_like(access_us)
+        load = large_gap_load(snr_db, served, cost["from_db"], cost["full_db"])[:, None]
+        return access_us * np.expm1(cost["per_load"] * load)
 
     def _delay_ms(self, d, served, sat, thr, lam, mc, x, fixed, upb, tab) -> np.ndarray:
         bits_pkt = self.mac.packet_bytes * 8.0

@@ -246,3 +246,22 @@ def capture_access_weights(survive: np.ndarray, mask: np.ndarray, cw_min: int = 
     with np.errstate(invalid="ignore", divide="ignore"):
         out[rows] = np.where(mk & (mean > 0), succ / np.where(mean > 0, mean, 1.0), 0.0)
     return out
+
+
+def large_gap_load(snr_db: np.ndarray, mask: np.ndarray, from_db: float, full_db: float
+                   ) -> np.ndarray:
+    """(m,) N times the share of contender pairs whose SNRs lie far apart: each pair
+    weighs 0 up to a gap of ``from_db``, 1 from ``full_db``, linearly between.
+
+    ns-3 carries less in all when saturated stations are far apart in SNR (the
+    calibration's capture runs: nothing at 2-6 dB, 8-26 % at 10 dB, growing with
+    N), although capture alone would waste fewer collisions; the loss per access
+    grows with this load (:meth:`optimizer.airtime.Calibration.capture_cost`)."""
+    s = np.where(mask, np.asarray(snr_db, float), np.nan)
+    gap = np.abs(s[:, :, None] - s[:, None, :])
+    w = np.clip((gap - from_db) / max(full_db - from_db, 1e-9), 0.0, 1.0)
+    w = np.where(np.isfinite(w), w, 0.0)
+    k = np.asarray(mask, bool).sum(axis=1)
+    pairs = k * (k - 1) / 2.0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(k >= 2, k * (w.sum(axis=(1, 2)) / 2.0) / np.maximum(pairs, 1.0), 0.0)

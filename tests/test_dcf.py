@@ -229,9 +229,101 @@ def test_shipped_calibration_has_a_capture_fit_that_its_runs_reproduce():
     assert len(rows) >= 12 and cal.capture_scale_db > 0
     again = fit_capture(rows, cal, MacConfig())
     assert again["scale_db"] == cal.capture_scale_db
+    assert {k: again["cost"][k] for k in cal.capture_cost} == cal.capture_cost
+    # the totals fall where the groups lie far apart, and the cost follows them
+    fit = again["cost"]["fit"]
+    assert fit["rms_log_error"] < 0.5 * fit["rms_log_error_without"]
+    total = {}
+    for r, v in zip(rows, fit["measured_mbps"]):
+        total.setdefault((r["delta_db"], r["stations"]), []).append(v)
+    assert np.mean(total[(10.0, 16)]) < 0.85 * np.mean(total[(2.0, 16)])
     by_delta = {}
     for r, v in zip(rows, again["fit"]["measured_ratio"]):
         by_delta.setdefault(r["delta_db"], []).append(v)
     mean = {k: float(np.mean(v)) for k, v in by_delta.items()}
     assert abs(mean[2.0] - 1.0) < 0.1 and abs(mean[4.0] - 1.0) < 0.1
     assert 1.15 < mean[6.0] < mean[10.0]
+
+
+def test_large_gap_load_on_hand_made_snrs():
+    """N times the share of pairs far apart: two stations at 30 dB and two at 40 dB
+    give 4 of 6 pairs 10 dB apart; a pair 8 dB apart weighs half on a 6-10 dB ramp;
+    stations outside the mask do not count."""
+    from optimizer.dcf import large_gap_load
+    snr = np.array([[30.0, 30.0, 40.0, 40.0], [30.0, 38.0, 30.0, 99.0]])
+    mask = np.array([[True] * 4, [True, True, True, False]])
+    got = large_gap_load(snr, mask, 6.0, 10.0)
+    assert got[0] == pytest.approx(4 * 4 / 6)
+    assert got[1] == pytest.approx(3 * (0.5 + 0.5) / 3)
+    assert large_gap_load(snr[:, :1], mask[:, :1], 6.0, 10.0).tolist() == [0.0, 0.0]
+
+
+def _ring_rows(cal, stations=(4, 8), deltas=None):
+    """Capture runs whose throughputs the model ``cal`` made."""
+    from harness.calibrate import CAPTURE_DELTAS_DB, plan_capture_runs
+    from optimizer import evaluate_at
+    from optimizer.mac80211ac import MacConfig
+    from scenes import load_scene
+    rows = []
+    for _key, spec, labels in plan_capture_runs(MacConfig(), stations=stations, runs=(1,),
+                                                deltas=deltas or CAPTURE_DELTAS_DB):
+        sc = load_scene(spec["scene"])
+        ev = evaluate_at(sc, {k: 780.0 for k in spec["demands_mbps"]}, spec["uav"],
+                         model=AirtimeModel.for_scene(sc, calibration=cal))
+        rows.append({**labels, "scene": spec["scene"],
+                     "per_station_mbps": {u["id"]: u["rate_mbps"] for u in ev.ues}})
+    return rows
+
+
+def test_capture_cost_lowers_only_rings_far_apart_by_its_factor():
+    """Saturated stations at one MCS: the cost leaves equal SNRs alone and divides the
+    total of a ring 10 dB apart by exp(per_load x load)."""
+    import dataclasses
+
+    from optimizer.dcf import large_gap_load
+    base = dataclasses.replace(load_calibration(), capture_cost={})
+    cost = {"per_load": 0.05, "from_db": 6.0, "full_db": 10.0}
+    made = dataclasses.replace(base, capture_cost=cost)
+    for delta in (2.0, 10.0):
+        (without,), (with_cost,) = (_ring_rows(c, stations=(8,), deltas=(delta,))
+                                    for c in (base, made))
+        total = lambda r: sum(r["per_station_mbps"].values())  # noqa: E731
+        load = large_gap_load(np.array([[27.0] * 4 + [27.0 + delta] * 4]),
+                              np.ones((1, 8), bool), 6.0, 10.0)[0]
+        assert total(with_cost) == pytest.approx(total(without) * np.exp(-0.05 * load),
+                                                 rel=1e-6)
+        assert (total(with_cost) < total(without)) == (delta == 10.0)
+
+
+def test_capture_fit_recovers_the_cost_it_was_made_with():
+    """Capture runs made by the model with a known ramp and loss: the fit finds them
+    (the gaps 2-12 dB pin a 6-10 dB ramp), and reports the error without the cost."""
+    import dataclasses
+
+    from harness.calibrate import fit_capture
+    from optimizer.mac80211ac import MacConfig
+    base = dataclasses.replace(load_calibration(), capture_scale_db=4.0, capture_cost={})
+    made = dataclasses.replace(base, capture_cost={"per_load": 0.04, "from_db": 6.0,
+                                                   "full_db": 10.0})
+    got = fit_capture(_ring_rows(made), base, MacConfig())
+    assert got["scale_db"] == pytest.approx(4.0, abs=0.051)
+    assert (got["cost"]["from_db"], got["cost"]["full_db"]) == (6.0, 10.0)
+    assert got["cost"]["per_load"] == pytest.approx(0.04, abs=2e-4)
+    assert got["cost"]["fit"]["rms_log_error"] < 1e-3 < got["cost"]["fit"]["rms_log_error_without"]
+
+
+def test_calibration_capture_cost_is_validated_and_optional():
+    cal = load_calibration()
+    doc = json.loads(open(cal.source).read())
+    cap = {k: v for k, v in doc["capture"].items() if k != "cost"}
+    assert calibration_from_dict({**doc, "capture": cap}).capture_cost == {}   # older table
+    for bad in ({"per_load": -0.1, "from_db": 6, "full_db": 10},
+                {"per_load": 0.1, "from_db": 10, "full_db": 6},
+                {"per_load": 0.1, "from_db": 6}, {"per_load": "x", "from_db": 6, "full_db": 10},
+                {"per_load": float("nan"), "from_db": 6, "full_db": 10}, [0.1, 6, 10]):
+        with pytest.raises(ValueError, match="capture.cost"):
+            calibration_from_dict({**doc, "capture": {**cap, "cost": bad}})
+    ok = calibration_from_dict({**doc, "capture": {**cap, "cost": {
+        "per_load": 0.03, "from_db": 5, "full_db": 9}}})
+    assert ok.capture_cost == {"per_load": 0.03, "from_db": 5.0, "full_db": 9.0}
+    assert calibration_from_dict(ok.to_dict()).capture_cost == ok.capture_cost
