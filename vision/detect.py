@@ -66,6 +66,11 @@ OFF_GROUND_DE = 6.0           # disagreeing (Delta E) with every view that sees 
 MAX_ROOF_SHARE = 0.2          # box share over an extracted footprint (its edge is dm off)
 REJECTED_RADIUS_M = 1.0       # a candidate this close to a rejected one is not checked again
 MAX_VEHICLE_M = 2.5           # a blob whose plane-sweep height is above this is not a car
+#: a box no oblique view judges stands on the top view alone: its object
+#: blob must fill this share of its own minimum-area rectangle (a car is a
+#: solid rectangle; a shadow's corner on a kerb or a sunlit patch's edge,
+#: a line with a triangle, is not)
+TOP_ALONE_FILL = 0.58
 
 
 @dataclass
@@ -80,6 +85,7 @@ class Detection:
     label: str = "car"
     views: int = 0             # oblique views that confirmed it (multi-view fit), 0: top view only
     shares: dict | None = None  # the multi-view fit's prediction shares (carfit)
+    fill: float = 1.0          # share of its min-area rectangle the object blob fills (_refine)
 
 
 def _lab(img: np.ndarray) -> np.ndarray:
@@ -446,6 +452,9 @@ def _match_boxes(evidence, gsd_m, buildings, elevation, debug, verify=None,
         if vegetation_mask is not None and _share(vegetation_mask, d.corners) > MAX_VEG_FRAC:
             _note(debug, d, "under or beside a tree crown")
             continue
+        if not d.views and d.fill < TOP_ALONE_FILL:
+            _note(debug, d, "top view alone, and not a solid car-shaped blob")
+            continue
         if not d.views and _crowded_sides(e, c, t, L, W, SIDE_BAND_M / gsd_m) > SIDE_MAX:
             _note(debug, d, "busy on both long sides (tree crown, crossing)")
             continue
@@ -475,7 +484,9 @@ def _refine(d: Detection, e: np.ndarray, gsd_m: float) -> Detection:
 
     The largest blob of object pixels within REFINE_GROW_M of the match
     gives a minimum-area rectangle that replaces the match when it has a
-    car's size and stays within REFINE_MAX_SHIFT_M of it.
+    car's size and stays within REFINE_MAX_SHIFT_M of it.  Either way the
+    returned box carries the blob's ``fill`` of that rectangle: what a box
+    no oblique view can judge is held to (TOP_ALONE_FILL).
     """
     grow = _corners(d.centre, np.arctan2(*(d.corners[1] - d.corners[0])[::-1]),
                     d.length_px + 2 * REFINE_GROW_M / gsd_m, d.width_px + 2 * 0.25 / gsd_m)
@@ -484,19 +495,21 @@ def _refine(d: Detection, e: np.ndarray, gsd_m: float) -> Detection:
     m &= (e > 0).astype(np.uint8)
     n, lab, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
     if n < 2:
-        return d
+        return Detection(d.centre, d.corners, d.length_px, d.width_px, d.confidence, fill=0.0)
     big = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
     ys, xs = np.nonzero(lab == big)
     (cx, cy), (w, h), ang = cv2.minAreaRect(np.column_stack([xs, ys]).astype(np.float32))
     length, width = max(w, h) + 1, min(w, h) + 1
+    fill = float(len(xs) / (length * width))
+    keep = Detection(d.centre, d.corners, d.length_px, d.width_px, d.confidence, fill=fill)
     if not (LENGTH_RANGE_M[0] <= length * gsd_m <= LENGTH_RANGE_M[1]
             and WIDTH_RANGE_M[0] <= width * gsd_m <= WIDTH_RANGE_M[1]):
-        return d
+        return keep
     centre = np.array([cx + 0.5, cy + 0.5])
     if np.linalg.norm(centre - d.centre) * gsd_m > REFINE_MAX_SHIFT_M:
-        return d                              # pulled away by something else: keep the match
+        return keep                           # pulled away by something else: keep the match
     corners = cv2.boxPoints(((cx, cy), (w + 1, h + 1), ang)) + 0.5
-    return Detection(centre, corners, length, width, d.confidence)
+    return Detection(centre, corners, length, width, d.confidence, fill=fill)
 
 
 def _crowded_sides(e: np.ndarray, c: np.ndarray, t: float, length: float, width: float,

@@ -111,6 +111,14 @@ BEYOND_MIN = 0.35
 TOP_ALONE_MIN = 0.65
 APPEARANCE_ALONE_MIN = 0.55
 LIFT_ALONE_MIN = 0.3
+#: where the band behind the box is seen, its hiding that ground is not
+#: enough: anything taller hides more (a roof part the footprints missed,
+#: whose top disagrees at car height), and a shadow's or a kerb's edge
+#: disagrees along the band too.  The views must also see the roof at a
+#: car's height on at least this share of the box ...
+TOP_MIN = 0.5
+#: ... and the top view must see an object on at least this share of it
+APPEARANCE_MIN = 0.4
 
 
 def stands(shares: dict[str, float], appearance: float) -> bool:
@@ -120,10 +128,23 @@ def stands(shares: dict[str, float], appearance: float) -> bool:
     if shares.get("beyond", 1.0) < BEYOND_MIN:
         return False
     if "hidden" in shares:
-        return 0.5 * (top + shares["hidden"]) >= STANDS_MIN
+        return (0.5 * (top + shares["hidden"]) >= STANDS_MIN and top >= TOP_MIN
+                and appearance >= APPEARANCE_MIN)
     lift = shares.get("raised", 0.0) - (1.0 - top)
     return top >= TOP_ALONE_MIN and (appearance >= APPEARANCE_ALONE_MIN
                                      or lift >= LIFT_ALONE_MIN)
+
+
+def heading(d: Detection) -> float:
+    """The direction (rad) of a box's long side.
+
+    A refitted box's corners (``cv2.boxPoints``) may start on either side,
+    so the first edge is not always the long one: the fit would start
+    across the car.
+    """
+    e01, e12 = d.corners[1] - d.corners[0], d.corners[2] - d.corners[1]
+    axis = e01 if np.hypot(*e01) >= np.hypot(*e12) else e12
+    return float(np.arctan2(axis[1], axis[0]))
 
 
 class VehicleCheck:
@@ -146,11 +167,7 @@ class VehicleCheck:
         self.fitter = CarFitter(maps, top_cam.gsd_m)
 
     def __call__(self, d: Detection, evidence: np.ndarray | None = None) -> Detection | None:
-        axis = d.corners[1] - d.corners[0]
-        if d.length_px < d.width_px:
-            axis = d.corners[2] - d.corners[1]
-        f = self.fitter.fit(d.centre, float(np.arctan2(axis[1], axis[0])), d.length_px,
-                            d.width_px, evidence)
+        f = self.fitter.fit(d.centre, heading(d), d.length_px, d.width_px, evidence)
         if f.views == 0:
             ok = stands_like_a_car(d, self.top, self.top_cam, self.views, self.cams, self.prisms)
             return d if ok else None

@@ -1,0 +1,62 @@
+"""No false UE (issue 15): a shadow's corner on a kerb, a sunlit patch in a
+building's notch or an unextracted dark roof part must not become a car,
+and no true car may be lost for it.
+
+Two rendered scenes of the benchmark's families (raster renderer), each of
+which reported false UEs before the fix: canyon 304 (a street in deep
+shadow, no oblique view sees it: the top view alone decides) and
+dark_roofs 306 (a notch of a U-shaped dark block, and a roof part the
+footprints missed, where the obliques saw the ground hidden but no car's
+roof).  Every reported UE must be a true one and every true one reported.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vision.detect import Detection
+from vision.extract import extract
+from vision.randomscene import family_case
+from vision.render import RenderOptions, render_scene
+from vision.score import UE_TOL_M
+from vision.verify import heading, stands
+
+
+def _ue_errors(family: str, seed: int, folder) -> tuple[list[float], list[float]]:
+    """(distance of each reported UE to the nearest true one, and of each true
+    UE to the nearest reported one), metres."""
+    scene, opts = family_case(family, seed)
+    render_scene(scene, folder, RenderOptions(**opts))
+    ex = extract(folder)
+    true = np.array([u["position"][:2] for u in scene["ues"]])
+    got = np.array([u["position"][:2] for u in ex.scene["ues"]]).reshape(-1, 2)
+    d = np.linalg.norm(got[:, None] - true[None], axis=2)
+    return d.min(axis=1).tolist(), d.min(axis=0).tolist()
+
+
+@pytest.mark.parametrize("family,seed", [("canyon", 304), ("dark_roofs", 306)])
+def test_no_false_ue_and_no_car_lost(tmp_path, family, seed):
+    false_d, miss_d = _ue_errors(family, seed, tmp_path / "set")
+    assert all(e <= UE_TOL_M for e in false_d), f"false UEs: {false_d}"
+    assert all(e <= UE_TOL_M for e in miss_d), f"missed UEs: {miss_d}"
+
+
+def test_hidden_ground_without_a_roof_at_car_height_is_no_car():
+    # the obliques see the ground behind it hidden and its side, but not a
+    # roof at 1.5 m: something taller (dark_roofs 306's missed roof part)
+    tall = {"top": 0.0, "hidden": 1.0, "side": 1.0, "ground": 0.73, "raised": 0.99}
+    assert not stands(tall, appearance=0.95)
+    # a true car's shares from the same scenes
+    car = {"top": 0.7, "hidden": 0.96, "side": 0.96, "ground": 0.91, "beyond": 0.89,
+           "raised": 0.87}
+    assert stands(car, appearance=0.99)
+    # ... but not where the top view sees no object on it (a shadow's edge)
+    assert not stands(car | {"top": 0.57, "hidden": 0.52}, appearance=0.32)
+
+
+def test_heading_follows_the_long_side_whichever_corner_comes_first():
+    long_first = np.array([[0, 0], [22, 0], [22, 9], [0, 9]], float)
+    short_first = np.roll(long_first, 1, axis=0)          # (0,9), (0,0), (22,0), (22,9)
+    for corners in (long_first, short_first):
+        d = Detection(corners.mean(axis=0), corners, 22.0, 9.0, 1.0)
+        assert abs(np.sin(heading(d))) < 1e-9             # along x either way
