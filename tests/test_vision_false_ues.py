@@ -51,7 +51,12 @@ def test_hidden_ground_without_a_roof_at_car_height_is_no_car():
            "raised": 0.87}
     assert stands(car, appearance=0.99)
     # ... but not where the top view sees no object on it (a shadow's edge)
+    # and the obliques see a car's roof on little more than half of it
     assert not stands(car | {"top": 0.57, "hidden": 0.52}, appearance=0.32)
+    # a grey car (second renderer) the top view hardly sees, whose roof the
+    # obliques see at car height, stands
+    assert stands({"top": 0.95, "hidden": 0.86, "side": 0.40, "ground": 0.94,
+                   "raised": 0.27}, appearance=0.37)
 
 
 def test_heading_follows_the_long_side_whichever_corner_comes_first():

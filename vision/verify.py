@@ -117,7 +117,9 @@ LIFT_ALONE_MIN = 0.3
 #: disagrees along the band too.  The views must also see the roof at a
 #: car's height on at least this share of the box ...
 TOP_MIN = 0.5
-#: ... and the top view must see an object on at least this share of it
+#: ... and, unless they see it on TOP_ALONE_MIN of it (the second
+#: renderer's grey cars hardly differ from the asphalt in the top view),
+#: the top view must see an object on at least this share of it
 APPEARANCE_MIN = 0.4
 
 
@@ -129,7 +131,7 @@ def stands(shares: dict[str, float], appearance: float) -> bool:
         return False
     if "hidden" in shares:
         return (0.5 * (top + shares["hidden"]) >= STANDS_MIN and top >= TOP_MIN
-                and appearance >= APPEARANCE_MIN)
+                and (top >= TOP_ALONE_MIN or appearance >= APPEARANCE_MIN))
     lift = shares.get("raised", 0.0) - (1.0 - top)
     return top >= TOP_ALONE_MIN and (appearance >= APPEARANCE_ALONE_MIN
                                      or lift >= LIFT_ALONE_MIN)
