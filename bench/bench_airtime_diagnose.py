@@ -19,8 +19,12 @@ the position itself and synthetic variants that remove one cause at a time:
 Each variant reports the model's and ns-3's aggregate and, from the same
 spec simulated in process (:mod:`harness.mac_counters`, statistically the
 same run), the UEs' data A-MPDUs, their MPDUs per A-MPDU, BlockAckRequests,
-unanswered accesses and MAC drops by reason.  The specs are kept
-(``--keep``) so that any row can be re-run alone.  Not a test: nothing
+unanswered accesses and MAC drops by reason, and the model's count of UE
+pairs that do not hear each other (a ring of UEs at very different
+distances can have some; ns-3 then collides more, and the ring does not
+isolate the MAC).  The specs and results are kept (``--keep DIR``): any row
+can be re-run alone, and a second invocation with the same DIR reuses what
+is there.  Not a test: nothing
 asserts.
 """
 
@@ -120,17 +124,43 @@ def plan(df: pd.DataFrame, keys: list[str], variants: tuple[str, ...]
             if v.endswith("-maxdelay"):
                 spec["radio"] = {"mac_queue_max_delay_ms": NO_EXPIRY_MS}
             # predicted before any ns-3 run, so that a spec the model refuses fails fast
+            mbps, hidden = _predicted(spec)
             out.append((f"{key}|{v}", spec, {"position": key, "variant": v,
-                                             "model Mbit/s": _predicted_mbps(spec)}))
+                                             "model Mbit/s": mbps, "hidden pairs": hidden}))
     return out
 
 
-def _predicted_mbps(spec: dict) -> float:
+def _predicted(spec: dict) -> tuple[float, int]:
+    """The model's aggregate (Mbit/s) and its count of UE pairs that do not hear each
+    other (a ring of UEs at very different distances can have some: ns-3 then
+    collides more, and the variant does not isolate the MAC)."""
     sc = load_scene(spec["scene"])
     q = Queues(warmup_s=spec["warmup_s"], duration_s=spec["duration_s"])
     res = evaluate_at(sc, spec["demands_mbps"], spec["uav"],
                       model=AirtimeModel.for_scene(sc, queues=q))
-    return float(sum(u["rate_mbps"] for u in res.ues))
+    return (float(sum(u["rate_mbps"] for u in res.ues)),
+            len(res.extra["airtime"].get("hidden_pairs") or []))
+
+
+def _cached(path: Path, spec: dict, make):
+    """``make()``, kept in ``path`` beside the spec it was made from: a re-run with
+    the same spec (``--keep`` the same directory) reuses it."""
+    if path.is_file():
+        doc = json.loads(path.read_text())
+        if doc.get("spec") == spec:
+            return doc["value"]
+    value = make()
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps({"spec": spec, "value": value}))
+    tmp.replace(path)
+    return value
+
+
+def _simulated(key: str, spec: dict) -> dict:
+    _, res, err, _ = execute_spec(key, spec, 3600)
+    if err is not None:
+        raise SystemExit(f"{key}: ns-3 failed: {err['message']}")
+    return res
 
 
 def _counters(spec_path: Path) -> dict:
@@ -189,22 +219,20 @@ def main(argv: list[str] | None = None) -> int:
         p.write_text(json.dumps(spec, indent=1))
         paths[name] = p
     print(f"{len(tasks)} variants, each run twice (vtopa-scenario and mac_counters), "
-          f"{args.jobs} at a time; specs in {keep}", flush=True)
+          f"{args.jobs} at a time; specs and results in {keep} (kept results are reused)",
+          flush=True)
     t0 = time.perf_counter()
     results, counters = {}, {}
     with cf.ThreadPoolExecutor(max_workers=args.jobs) as pool:
-        futs = {pool.submit(execute_spec, paths[name].stem, spec, 3600): ("run", name)
+        futs = {pool.submit(_cached, paths[name].with_suffix(".result.json"), spec,
+                            lambda n=name, sp=spec: _simulated(paths[n].stem, sp)): ("run", name)
                 for name, spec, _ in tasks}
-        futs.update({pool.submit(_counters, paths[name]): ("counters", name) for name, _, _ in tasks})
+        futs.update({pool.submit(_cached, paths[name].with_suffix(".counters.json"), spec,
+                                 lambda n=name: _counters(paths[n])): ("counters", name)
+                     for name, spec, _ in tasks})
         for done, f in enumerate(cf.as_completed(futs), 1):
             kind, name = futs[f]
-            if kind == "run":
-                _, res, err, _ = f.result()
-                if err is not None:
-                    raise SystemExit(f"{name}: ns-3 failed: {err['message']}")
-                results[name] = res
-            else:
-                counters[name] = f.result()
+            (results if kind == "run" else counters)[name] = f.result()
             print(f"  [{done}/{len(futs)}] {name} ({kind}), {time.perf_counter() - t0:.0f} s",
                   flush=True)
     rows = [_row(labels, spec, results[name], counters[name]) for name, spec, labels in tasks]
