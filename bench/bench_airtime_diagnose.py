@@ -24,8 +24,7 @@ pairs that do not hear each other (a ring of UEs at very different
 distances can have some; ns-3 then collides more, and the ring does not
 isolate the MAC).  The specs and results are kept (``--keep DIR``): any row
 can be re-run alone, and a second invocation with the same DIR reuses what
-is there.  Not a test: nothing
-asserts.
+is there.  Not a test: nothing asserts.
 """
 
 from __future__ import annotations
@@ -106,8 +105,9 @@ def plan(df: pd.DataFrame, keys: list[str], variants: tuple[str, ...]
         demands = dict(zip(g.ue, g.demand_mbps.astype(float)))
         xyz = [float(g.x.iloc[0]), float(g.y.iloc[0]), float(g.z.iloc[0])]
         dur, wup = float(g.duration_s.iloc[0]), float(g.warmup_s.iloc[0])
-        air = evaluate_at(load_scene(doc), demands, xyz, model=AirtimeModel.for_scene(
-            load_scene(doc), queues=Queues(warmup_s=wup, duration_s=dur)))
+        loaded = load_scene(doc)
+        air = evaluate_at(loaded, demands, xyz, model=AirtimeModel.for_scene(
+            loaded, queues=Queues(warmup_s=wup, duration_s=dur)))
         snrs = {u["id"]: float(u["snr_db"]) for u in air.ues if u["served"]}
         ring_uav = [cal_runs.VENUE_M / 2, cal_runs.VENUE_M / 2, RING_UAV_Z]
         base = {"format": "vtopa-run/1", "run": 1, "duration_s": dur, "warmup_s": wup}
@@ -199,7 +199,9 @@ def main(argv: list[str] | None = None) -> int:
                     help=f"comma-separated, of {', '.join(VARIANTS)} (default: all)")
     ap.add_argument("-j", "--jobs", type=int, default=2, help="parallel ns-3 processes (default 2)")
     ap.add_argument("--keep", type=Path, default=None, metavar="DIR",
-                    help="write every variant's run spec here (default: a temporary directory)")
+                    help="keep every variant's run spec and results here, and reuse the results "
+                         "a call with the same specs left there (default: a temporary "
+                         "directory)")
     ap.add_argument("-o", "--out", type=Path, default=RESULTS / "airtime-diagnose.md")
     args = ap.parse_args(argv)
     variants = tuple(v for v in args.variants.split(",") if v)

@@ -133,7 +133,7 @@ def ring_scene(distances: list[float], name: str, uav_z: float = UAV_Z) -> dict[
 
 
 def ring_spec(scene: dict, demands: dict[str, float], duration: float, warmup: float,
-          radio: dict[str, Any], run: int = 1, uav_z: float = UAV_Z) -> dict[str, Any]:
+              radio: dict[str, Any], run: int = 1, uav_z: float = UAV_Z) -> dict[str, Any]:
     spec = {"format": "vtopa-run/1", "scene": scene, "uav": [VENUE_M / 2, VENUE_M / 2, uav_z],
             "demands_mbps": demands, "run": run, "duration_s": duration, "warmup_s": warmup}
     if radio:
@@ -292,12 +292,12 @@ def fit_capture(rows: list[dict[str, Any]], cal: Calibration, mac: MacConfig
                               min(300, round(coarse * 10) + 10) + 1) / 10.0, 1)
     err = np.array([error(float(q)) for q in grid])
     best = int(np.argmin(err))
-    pred = {best: ratios(float(grid[best]))}
+    best_ratios = ratios(float(grid[best]))
     scaled = dataclasses.replace(cal, capture_scale_db=float(grid[best]), capture_cost={})
     return {"model": "1 - exp(-margin_db / scale_db)", "scale_db": float(grid[best]),
             "threshold_db": round(cal.min_rx_dbm - ns3_noise_dbm(mac.channel_width_mhz * 1e6), 4),
             "fit": {"measured_ratio": [round(float(v), 4) for v in measured],
-                    "predicted_ratio": [round(float(v), 4) for v in pred[best]],
+                    "predicted_ratio": [round(float(v), 4) for v in best_ratios],
                     "delta_db": [r["delta_db"] for r in rows],
                     "stations": [r["stations"] for r in rows],
                     "rms_log_error": round(float(np.sqrt(err[best] / ok.sum())), 4)},
