@@ -104,15 +104,23 @@ def _case_key(c: dict) -> str:
     return f"{c['scene']}|{c['load']}"
 
 
+FAILURE_COLUMNS = ["set", "scene", "load", "position", "run", "x", "y", "z", "duration_s",
+                   "warmup_s", "error"]
+
+
 def run_all(cases: list[dict], duration: float, warmup: float, jobs: int | None,
-            repeats: int = 0, partial: Path | None = None) -> pd.DataFrame:
-    """Run ns-3 at every position of every case; one row per UE-position and run.
+            repeats: int = 0, partial: Path | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Run ns-3 at every position of every case; one row per UE-position and run,
+    and one row per run that ns-3 did not finish.
 
     ``repeats``: the first that many random saturated positions are run a second
     time (run 2), to measure ns-3's own run-to-run spread (the floor of any
     per-UE error against a single run).  ``partial``: the rows so far are kept
     there after every run, so that an interrupted bench still gives a report
-    (``--from-csv``)."""
+    (``--from-csv``).  A run that ns-3 aborts (ns-3.37 has rare fatal errors,
+    e.g. "Invalid WifiPhy state" when its MAC starts a transmission during
+    another, and ns-3 is deterministic, so a retry aborts again) is left out
+    of the errors and listed in the report, and the other runs go on."""
     tasks, meta = [], {}
     extra = 0
     for ci, c in enumerate(cases):
@@ -130,12 +138,17 @@ def run_all(cases: list[dict], duration: float, warmup: float, jobs: int | None,
     tasks.sort(key=lambda t: -(len(t[1]["demands_mbps"]) * (1.0 + sum(t[1]["demands_mbps"].values()) / 1e3)))
     ex = LocalExecutor(jobs)
     print(f"{len(tasks)} ns-3 runs of {duration:g} s on {ex.jobs} cores", flush=True)
-    rows = []
+    rows, failed = [], []
     t0 = time.perf_counter()
     for done, (key, result, error, secs) in enumerate(ex.run(tasks, timeout=3600), 1):
-        if error is not None:
-            raise SystemExit(f"run {key} failed: {error['message']}")
         c, pname, xyz, r = meta[key]
+        if error is not None:
+            message = " ".join(str(error.get("message", "")).split())[:300]
+            failed.append(dict(zip(FAILURE_COLUMNS, [c["set"], c["scene"], c["load"], pname, r,
+                                                     *xyz, duration, warmup, message])))
+            print(f"  [{done}/{len(tasks)}] {c['scene']} {c['load']} {pname} run {r}: "
+                  f"ns-3 failed, left out ({message})", flush=True)
+            continue
         for u in result["ues"]:
             dmd = float(u["offered_mbps"])
             rows.append({
@@ -152,7 +165,7 @@ def run_all(cases: list[dict], duration: float, warmup: float, jobs: int | None,
         print(f"  [{done}/{len(tasks)}] {c['scene']} {c['load']} {pname} run {r}: "
               f"{result['aggregate']['throughput_mbps']:.1f} Mbit/s ({secs:.1f} s; "
               f"about {left / 60:.0f} min left)", flush=True)
-    return pd.DataFrame(rows)
+    return pd.DataFrame(rows), pd.DataFrame(failed, columns=FAILURE_COLUMNS)
 
 
 def scene_docs(n_random: int) -> dict[str, dict]:
@@ -205,8 +218,20 @@ def predict(df: pd.DataFrame, docs: dict[str, dict], duration: float, warmup: fl
     return out
 
 
+def failure_lines(failures: pd.DataFrame, csv_name: str) -> list[str]:
+    """The report's account of the runs ns-3 did not finish (left out of every error)."""
+    if failures.empty:
+        return ["ns-3 finished every run.", ""]
+    out = [f"ns-3 did not finish {len(failures)} run(s); they are left out of every error "
+           f"above (`{csv_name}`):", ""]
+    for f in failures.itertuples():
+        out.append(f"* {f.scene} {f.load} `{f.position}` run {f.run} "
+                   f"({f.duration_s - f.warmup_s:g} s window): {f.error}")
+    return out + [""]
+
+
 def run_long(df: pd.DataFrame, docs: dict[str, dict], seconds: float, warmup: float,
-             jobs: int | None) -> pd.DataFrame:
+             jobs: int | None) -> tuple[pd.DataFrame, pd.DataFrame]:
     """The positions run twice (``--repeats``) run once more with a long window
     (``seconds`` of measurement after ``warmup``): what a station gets over many DCF
     cycles, against which a per-UE model is judged (one 1-s window of a saturated
@@ -419,13 +444,19 @@ def main(argv: list[str] | None = None) -> int:
         print(f"warning: {w}")
     t0 = time.perf_counter()
     stem = args.out.with_suffix("")
+    failures_csv = stem.with_name(stem.name + "-failures.csv")
     if args.from_csv is not None:
         df = pd.read_csv(args.from_csv)
+        stored = args.from_csv.with_name(args.from_csv.stem.replace("-ues", "") + "-failures.csv")
+        failures = (pd.read_csv(stored) if stored.is_file()
+                    else pd.DataFrame(columns=FAILURE_COLUMNS))
         wall = float("nan")
     else:
         cases = porto_cases() + random_cases(args.scenes)
-        df = run_all(cases, args.duration, args.warmup, args.jobs, args.repeats,
-                     partial=stem.with_name(stem.name + "-ues.partial.csv"))
+        partial = stem.with_name(stem.name + "-ues.partial.csv")
+        df, failures = run_all(cases, args.duration, args.warmup, args.jobs, args.repeats,
+                               partial=partial)
+        partial.unlink(missing_ok=True)   # the full table is written below
         wall = time.perf_counter() - t0
     measured = [c for c in df.columns if not c.startswith(("predicted_", "paper_", "saturated"))]
     df = df[measured]
@@ -456,8 +487,9 @@ def main(argv: list[str] | None = None) -> int:
     stored = (args.from_csv.with_name(args.from_csv.stem.replace("-ues", "") + "-long-ues.csv")
               if args.from_csv is not None else None)
     if args.long > 0:
-        long = run_long(df, docs, args.long, wup, args.jobs)
+        long, long_failed = run_long(df, docs, args.long, wup, args.jobs)
         long.to_csv(long_csv, index=False)
+        failures = pd.concat([failures, long_failed], ignore_index=True)
     elif stored is not None and stored.is_file():
         long = pd.read_csv(stored)
         long_note = f"; long runs read from `{stored.name}` (made by `--long` earlier)"
@@ -468,6 +500,7 @@ def main(argv: list[str] | None = None) -> int:
     if len(long):
         long = long.assign(measured_served=served_mask_of(long))
     against_long = long_window(df, long) if len(long) else pd.DataFrame()
+    failures.to_csv(failures_csv, index=False)
     lines = ["# Airtime model vs ns-3 (held-out scenes)", "",
              f"{df.groupby(['scene', 'load', 'position']).ngroups} positions, {len(df)} UE-positions; "
              f"one ns-3 run of {dur:g} s ({wup:g} s warm-up) each; "
@@ -490,6 +523,7 @@ def main(argv: list[str] | None = None) -> int:
                ["Optimiser time with the airtime model: CPU seconds in one process (single-threaded), the median of 3 PSO runs after a warm-up, one exhaustive run:", "", *timing(), ""]),
              f"Targets (issue 10): aggregate MAE <= 3 %, max <= 10 %; per-UE MAE <= 8 %; served "
              f"and MCS exact >= 99 %.", "",
+             *failure_lines(failures, failures_csv.name),
              f"Figure: `{png.resolve().relative_to(ROOT) if png.resolve().is_relative_to(ROOT) else png}`; "
              f"data: `{stem.name}-ues.csv`.",
              (f"Wall time {wall / 60:.1f} min" if wall == wall else

@@ -60,7 +60,7 @@ MEASURED_SECONDS = {
     # added since, measured alone on the loaded machine
     "test_service.py": 69, "test_figures_cache.py": 19, "test_mac_counters.py": 25,
     "test_vision_parallax.py": 98, "test_vision_shadow_witness.py": 68,
-    "test_vision_false_ues.py": 37,
+    "test_vision_false_ues.py": 37, "test_bench_airtime.py": 4,
 }
 UNMEASURED_SECONDS = 30
 #: The files by measured time, longest first (the order the workers get them in).
