@@ -142,19 +142,19 @@ def run_all(cases: list[dict], duration: float, warmup: float, jobs: int | None,
     t0 = time.perf_counter()
     for done, (key, result, error, secs) in enumerate(ex.run(tasks, timeout=3600), 1):
         c, pname, xyz, r = meta[key]
+        where = {"set": c["set"], "scene": c["scene"], "load": c["load"], "position": pname,
+                 "run": r, "x": xyz[0], "y": xyz[1], "z": xyz[2],
+                 "duration_s": duration, "warmup_s": warmup}
+        label = f"  [{done}/{len(tasks)}] {c['scene']} {c['load']} {pname} run {r}:"
         if error is not None:
             message = " ".join(str(error.get("message", "")).split())[:300]
-            failed.append(dict(zip(FAILURE_COLUMNS, [c["set"], c["scene"], c["load"], pname, r,
-                                                     *xyz, duration, warmup, message])))
-            print(f"  [{done}/{len(tasks)}] {c['scene']} {c['load']} {pname} run {r}: "
-                  f"ns-3 failed, left out ({message})", flush=True)
+            failed.append({**where, "error": message})
+            print(f"{label} ns-3 failed, left out ({message})", flush=True)
             continue
         for u in result["ues"]:
             dmd = float(u["offered_mbps"])
             rows.append({
-                "set": c["set"], "scene": c["scene"], "load": c["load"], "position": pname,
-                "run": r, "x": xyz[0], "y": xyz[1], "z": xyz[2],
-                "duration_s": duration, "warmup_s": warmup,
+                **where,
                 "ue": u["id"], "demand_mbps": dmd, "los": u["los"],
                 "measured_mbps": float(u["throughput_mbps"]),
                 "measured_mcs": u.get("mcs"), "measured_delay_ms": u.get("mean_delay_ms"),
@@ -162,8 +162,7 @@ def run_all(cases: list[dict], duration: float, warmup: float, jobs: int | None,
         if partial is not None:
             pd.DataFrame(rows).to_csv(partial, index=False)
         left = (time.perf_counter() - t0) / done * (len(tasks) - done)
-        print(f"  [{done}/{len(tasks)}] {c['scene']} {c['load']} {pname} run {r}: "
-              f"{result['aggregate']['throughput_mbps']:.1f} Mbit/s ({secs:.1f} s; "
+        print(f"{label} {result['aggregate']['throughput_mbps']:.1f} Mbit/s ({secs:.1f} s; "
               f"about {left / 60:.0f} min left)", flush=True)
     return pd.DataFrame(rows), pd.DataFrame(failed, columns=FAILURE_COLUMNS)
 
@@ -411,6 +410,12 @@ def figure(df: pd.DataFrame, out: Path) -> Path:
     return out
 
 
+def _beside(ues_csv: Path, suffix: str) -> Path:
+    """The file an earlier invocation wrote beside its ``<out>-ues.csv``, e.g. the
+    ``-long-ues.csv`` or ``-failures.csv`` of the same out."""
+    return ues_csv.with_name(ues_csv.stem.replace("-ues", "") + suffix)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="./vtopa bench airtime", description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenes", type=int, default=20, help="random scenes (default 20)")
@@ -447,8 +452,8 @@ def main(argv: list[str] | None = None) -> int:
     failures_csv = stem.with_name(stem.name + "-failures.csv")
     if args.from_csv is not None:
         df = pd.read_csv(args.from_csv)
-        stored = args.from_csv.with_name(args.from_csv.stem.replace("-ues", "") + "-failures.csv")
-        failures = (pd.read_csv(stored) if stored.is_file()
+        stored_failures = _beside(args.from_csv, "-failures.csv")
+        failures = (pd.read_csv(stored_failures) if stored_failures.is_file()
                     else pd.DataFrame(columns=FAILURE_COLUMNS))
         wall = float("nan")
     else:
@@ -484,8 +489,7 @@ def main(argv: list[str] | None = None) -> int:
     noise = noise_floor(df)
     long_csv = stem.with_name(stem.name + "-long-ues.csv")
     long_note = ""
-    stored = (args.from_csv.with_name(args.from_csv.stem.replace("-ues", "") + "-long-ues.csv")
-              if args.from_csv is not None else None)
+    stored = _beside(args.from_csv, "-long-ues.csv") if args.from_csv is not None else None
     if args.long > 0:
         long, long_failed = run_long(df, docs, args.long, wup, args.jobs)
         long.to_csv(long_csv, index=False)
