@@ -74,7 +74,7 @@ CHANNEL_HZ = 5.25e9
 #: Capture runs: station counts, SNR gaps (dB) between the groups, the weak group's
 #: SNR (MCS 9 for both groups), their length (s) and the seeds.
 CAPTURE_STATIONS = (4, 8, 16)
-CAPTURE_DELTAS_DB = (2.0, 4.0, 6.0, 8.0, 10.0, 12.0)
+CAPTURE_DELTAS_DB = (2.0, 4.0, 6.0, 8.0, 10.0, 12.0, 14.0)
 CAPTURE_WEAK_SNR_DB = 27.0
 CAPTURE_DURATION_S = 4.0
 #: UAV height of the capture runs (m): low enough for SNRs of 27 + 6 dB (at 30 m the
@@ -216,6 +216,40 @@ def plan_capture_runs(mac: MacConfig, warmup: float = 1.0, stations=CAPTURE_STAT
     return out
 
 
+#: Mix runs: saturated stations at different MCS (each at its MCS's mid-band SNR, so
+#: the SNR gaps are those that come with the MCS gaps), side by side at the UAV of the
+#: saturation runs.  Two groups alternating at N = 4 and 8, one slow station among
+#: fast ones, and a spread of four MCS: the collisions between PPDUs of very
+#: different lengths that the one-MCS rings never measure.  MCS 1 is left out: at
+#: its SNR the slow stations lie so far out that the fast ones do not hear them
+#: (hidden stations, which the model does not cover).
+MIX_SETS = ((9, 7) * 2, (9, 7) * 4, (9, 5) * 2, (9, 5) * 4, (9, 4) * 2, (9, 4) * 4,
+            (9, 3) * 2, (9, 3) * 4, (8, 3) * 2, (8, 3) * 4, (7, 2) * 2, (7, 2) * 4,
+            (6, 2) * 4, (9, 9, 9, 3), (9,) * 7 + (3,), (9, 8, 7, 6) * 2, (7, 7, 7, 2))
+MIX_RUNS = (1, 2)
+
+
+def plan_mix_runs(mac: MacConfig, warmup: float = 1.0, sets=MIX_SETS, runs=MIX_RUNS,
+                  duration: float = CAPTURE_DURATION_S
+                  ) -> list[tuple[str, dict[str, Any], dict[str, Any]]]:
+    """(key, spec, labels) of the mix runs: one saturated station per entry of each
+    set, at that MCS's mid-band SNR, side by side on the arc."""
+    noise, radio = noise_and_radio(mac)
+    rates = mac.rates_mbps()
+    out = []
+    for mcs_set in sets:
+        dists = [distance_for_snr(target_snr(m, noise), 20.0, noise, CHANNEL_HZ)
+                 for m in mcs_set]
+        tag = "".join(str(m) for m in mcs_set)
+        scene = ring_scene(dists, f"calibration-mix-{tag}")
+        demands = {u["id"]: round(1.2 * float(rates[max(mcs_set)]), 3) for u in scene["ues"]}
+        for r in runs:
+            out.append((f"mix-{tag}-r{r}", ring_spec(scene, demands, duration, warmup, radio, r),
+                        {"kind": "mix", "stations": len(mcs_set), "mcs_set": list(mcs_set),
+                         "run": r, "uav_z_m": UAV_Z}))
+    return out
+
+
 def capture_rows(results: list[tuple[dict[str, Any], dict[str, Any]]]) -> list[dict[str, Any]]:
     """The stored form of capture runs: labels, each station's throughput, and the
     scene (so that ``--refit`` can recompute the model's ratio without ns-3)."""
@@ -232,6 +266,23 @@ def _group_ratio(thr: dict[str, float], strong: list[str], weak: list[str]) -> f
     return float(s / w) if w > 0 and s > 0 else float("nan")
 
 
+def _ring_case(row: dict[str, Any], cal: Calibration, mac: MacConfig) -> tuple:
+    """(model, station ids, SNRs (1, n), demands) of a stored ring run: its links by
+    the model, every station saturated (the optimiser takes no demand above the
+    fastest MCS); the UAV at the row's ``uav_z_m`` (capture runs: CAPTURE_UAV_Z)."""
+    from optimizer import evaluate_at
+    from optimizer.airtime import AirtimeModel
+    from scenes import load_scene
+    sc = load_scene(row["scene"])
+    ids = list(row["per_station_mbps"])
+    demands = {k: float(mac.rates_mbps()[-1]) for k in ids}
+    model = AirtimeModel.for_scene(sc, calibration=cal, mac=mac)
+    z = float(row.get("uav_z_m", CAPTURE_UAV_Z))
+    ev = evaluate_at(sc, demands, [VENUE_M / 2, VENUE_M / 2, z], model=model)
+    snr = {u["id"]: u["snr_db"] for u in ev.ues}
+    return model, ids, np.array([[snr[k] for k in ids]]), np.array([demands[k] for k in ids])
+
+
 def fit_capture(rows: list[dict[str, Any]], cal: Calibration, mac: MacConfig
                 ) -> dict[str, Any]:
     """The capture scale (dB, to 0.1 dB between 0.5 and 30) whose predicted strong /
@@ -240,9 +291,7 @@ def fit_capture(rows: list[dict[str, Any]], cal: Calibration, mac: MacConfig
     (:func:`fit_capture_cost`)."""
     import dataclasses
 
-    from optimizer import evaluate_at
-    from optimizer.airtime import AirtimeModel
-    from scenes import load_scene
+    mix = [r for r in rows if r.get("kind") == "mix"]
     rows = [r for r in rows if r.get("kind") == "capture"]
     for i, r in enumerate(rows):
         thr = r.get("per_station_mbps")
@@ -252,24 +301,17 @@ def fit_capture(rows: list[dict[str, Any]], cal: Calibration, mac: MacConfig
             raise RuntimeError(f"calibration: capture run {i + 1} of {len(rows)} needs a "
                                "scene, per_station_mbps and strong/weak station lists "
                                "naming its stations; re-make it with ./vtopa calibrate --capture")
+    for i, r in enumerate(mix):
+        if not isinstance(r.get("scene"), dict) or not isinstance(r.get("per_station_mbps"), dict):
+            raise RuntimeError(f"calibration: mix run {i + 1} of {len(mix)} needs a scene and "
+                               "per_station_mbps; re-make it with ./vtopa calibrate --mix")
     measured = np.array([_group_ratio(r["per_station_mbps"], r["strong"], r["weak"])
                          for r in rows])
     ok = np.isfinite(measured)
     if ok.sum() < 2:
         raise RuntimeError(f"calibration: {int(ok.sum())} capture runs carried traffic in both "
                            "groups; at least 2 are needed")
-    # each run's SNRs once (the model's links); then the shares for every scale
-    cases = []
-    for r in rows:
-        sc = load_scene(r["scene"])
-        ids = list(r["per_station_mbps"])
-        # saturated either way; the optimiser takes no demand above the fastest MCS
-        demands = {k: float(mac.rates_mbps()[-1]) for k in ids}
-        model = AirtimeModel.for_scene(sc, calibration=cal, mac=mac)
-        ev = evaluate_at(sc, demands, [VENUE_M / 2, VENUE_M / 2, CAPTURE_UAV_Z], model=model)
-        snr = {u["id"]: u["snr_db"] for u in ev.ues}
-        cases.append((model, ids, np.array([[snr[k] for k in ids]]),
-                      np.array([demands[k] for k in ids])))
+    cases = [_ring_case(r, cal, mac) for r in rows]
     # the seeds of one ring share its scene, so its prediction
     same = [json.dumps([r["scene"], r["strong"], r["weak"]], sort_keys=True) for r in rows]
 
@@ -301,48 +343,91 @@ def fit_capture(rows: list[dict[str, Any]], cal: Calibration, mac: MacConfig
                     "delta_db": [r["delta_db"] for r in rows],
                     "stations": [r["stations"] for r in rows],
                     "rms_log_error": round(float(np.sqrt(err[best] / ok.sum())), 4)},
-            "cost": fit_capture_cost(rows, cases, scaled)}
+            "cost": fit_capture_cost(rows + mix, cases + [_ring_case(r, scaled, mac) for r in mix],
+                                     scaled)}
 
 
-#: The grid of the capture cost's ramp: where it starts (dB of SNR gap) and its width.
+#: The grid of the capture cost's ramp: where it starts (dB of SNR gap) and its width;
+#: and the overlap of a pair's two accesses (the shorter over the longer) from which
+#: the cost sets in and where it is full, or no such condition (the first entry).
 COST_FROM_DB = np.round(np.arange(2.0, 12.01, 0.5), 2)
 COST_WIDTH_DB = np.round(np.arange(0.5, 10.01, 0.5), 2)
+COST_OVERLAP = [(0.0, 0.0)] + [(round(a, 2), round(min(a + w, 1.0), 2))
+                               for a in np.arange(0.2, 0.91, 0.05)
+                               for w in np.arange(0.05, 0.61, 0.05) if a + 0.01 < 1.0]
+
+
+def _pairs(cases: list[tuple]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Every station pair of every case: its SNR gap, its overlap (the shorter full
+    access over the longer), the case it belongs to; and each case's N / pairs
+    (large_gap_load's normalisation)."""
+    from optimizer.airtime import link_mcs
+    gaps, overlap, owner, norm = [], [], [], []
+    for i, (model, _, snr, _) in enumerate(cases):
+        s = np.asarray(snr, float)[0]
+        t = model.table.full_us[np.maximum(link_mcs(s), 0)]
+        iu = np.triu_indices(len(s), 1)
+        gaps.append(np.abs(s[iu[0]] - s[iu[1]]))
+        overlap.append(np.minimum(t[iu[0]], t[iu[1]]) / np.maximum(t[iu[0]], t[iu[1]]))
+        owner.append(np.full(len(iu[0]), i))
+        norm.append(len(s) / max(len(iu[0]), 1))
+    return (np.concatenate(gaps), np.concatenate(overlap), np.concatenate(owner),
+            np.array(norm))
 
 
 def fit_capture_cost(rows: list[dict[str, Any]], cases: list[tuple], cal: Calibration
                      ) -> dict[str, Any]:
-    """The capture runs' totals: ns-3 carries less in all where the two groups lie far
-    apart in SNR, though the model's capture (scale already fitted) predicts about the
-    same total at every gap.  Fitted: the ramp of :func:`optimizer.dcf.large_gap_load`
-    (start and width on a 0.5 dB grid) and the loss per unit of that load (least
-    squares of log measured / predicted totals; closed form per ramp, >= 0).
-    ``cases``: (model, station ids, SNRs (1, n), demands) per row, as in fit_capture."""
+    """The ring runs' totals: ns-3 carries less in all where stations at one MCS lie
+    8-14 dB apart in SNR (the capture runs), though the model's capture (scale
+    already fitted) predicts about the same total at every gap, and loses nothing
+    of the kind where one station's A-MPDU lasts three times the other's (the mix
+    runs: MCS 9 with 3, 8 with 3, 7 with 2, 6 with 2).  Fitted: the gap ramp of
+    :func:`optimizer.dcf.large_gap_load` (start and width on a 0.5 dB grid), its
+    overlap ramp (or none), and the loss per unit of that load (least squares of
+    log measured / predicted totals; closed form per shape, >= 0).  ``cases``:
+    (model, station ids, SNRs (1, n), demands) per row, as in fit_capture."""
     import dataclasses
 
-    from optimizer.dcf import large_gap_load
     measured = np.array([sum(r["per_station_mbps"].values()) for r in rows], float)
     base = np.array([dataclasses.replace(m, calibration=cal).predict(snr, dem)
                      .throughput_mbps[0].sum() for m, _, snr, dem in cases])
     ok = (measured > 0) & (base > 0)
     y = np.log(measured[ok] / base[ok])                  # = -rate x load where the model holds
-    best = None
-    for lo in COST_FROM_DB:
-        for width in COST_WIDTH_DB:
-            load = np.array([large_gap_load(snr, np.ones_like(snr, bool), lo, lo + width)[0]
-                             for _, _, snr, _ in cases])[ok]
-            rate = max(0.0, float(-(load @ y) / (load @ load))) if load @ load > 0 else 0.0
-            e = float(((y + rate * load) ** 2).mean())
-            if best is None or e < best[0] - 1e-12:
-                best = (e, float(lo), float(lo + width), rate)
-    e, lo, hi, rate = best
-    cost = {"per_load": round(rate, 5), "from_db": lo, "full_db": hi}
+    gaps, overlap, owner, norm = _pairs([c for c, good in zip(cases, ok) if good])
+    ramps = [(lo, lo + w) for lo in COST_FROM_DB for w in COST_WIDTH_DB]
+    lo, hi = (np.array(v)[:, None] for v in zip(*ramps))
+    of, ofull = (np.array(v)[:, None] for v in zip(*COST_OVERLAP))
+    up = np.clip((gaps[None, :] - lo) / (hi - lo), 0.0, 1.0)               # (R, P)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        same = np.where(ofull > of, np.clip((overlap[None, :] - of) / (ofull - of), 0.0, 1.0),
+                        1.0)                                                # (O, P)
+    # load[r, o, case] = norm[case] x sum over the case's pairs of up[r] x same[o]
+    load = np.stack([up[:, owner == i] @ same[:, owner == i].T for i in range(len(y))],
+                    axis=-1) * norm[None, None, :]
+    ll = (load * load).sum(axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rate = np.where(ll > 0, np.maximum(0.0, -(load @ y) / ll), 0.0)
+    err = ((y[None, None, :] + rate[..., None] * load) ** 2).mean(axis=-1)
+    # the first best in grid order (no overlap condition first, the earliest ramp first)
+    r_best, o_best = np.unravel_index(int(np.argmin(err + 1e-12 * np.arange(err.size)
+                                                    .reshape(err.shape))), err.shape)
+    e = float(err[r_best, o_best])
+    cost = {"per_load": round(float(rate[r_best, o_best]), 5),
+            "from_db": float(ramps[r_best][0]), "full_db": float(ramps[r_best][1])}
+    if o_best > 0:
+        cost.update(overlap_from=float(COST_OVERLAP[o_best][0]),
+                    overlap_full=float(COST_OVERLAP[o_best][1]))
     with_cost = dataclasses.replace(cal, capture_cost=cost)
     pred = np.array([dataclasses.replace(m, calibration=with_cost).predict(snr, dem)
                      .throughput_mbps[0].sum() for m, _, snr, dem in cases])
+    kinds = [r.get("kind", "capture") for r in rows]
     return {"model": "each access costs exp(per_load x N x share of pairs far apart) times "
-                     "its airtime (a pair weighs 0 below a gap of from_db, 1 above full_db)",
+                     "its airtime (a pair weighs 0 below a gap of from_db, 1 from full_db, "
+                     "times 0 below an overlap of its accesses of overlap_from, 1 from "
+                     "overlap_full, where given)",
             **cost,
-            "fit": {"measured_mbps": [round(float(v), 2) for v in measured],
+            "fit": {"kind": kinds,
+                    "measured_mbps": [round(float(v), 2) for v in measured],
                     "predicted_mbps": [round(float(v), 2) for v in pred],
                     "without_cost_mbps": [round(float(v), 2) for v in base],
                     "rms_log_error": round(float(np.sqrt(e)), 4),
@@ -376,12 +461,13 @@ def _open_table(path: Path) -> tuple[dict[str, Any], Calibration, MacConfig]:
 
 def add_capture(path: Path, out: Path | None = None, jobs: int | None = None,
                 warmup: float = 1.0, log: Callable[[str], None] = print) -> Calibration:
-    """Run the capture runs on ns-3 and add them and their fit to an existing table
-    (written to ``out``, default ``path``, atomically)."""
+    """Run the capture and mix runs on ns-3 and add them and their fit to an existing
+    table (written to ``out``, default ``path``, atomically)."""
     doc, cal, mac = _open_table(path)
     rows = _measure_capture(mac, warmup, jobs, log)
     capture = fit_capture(rows, cal, mac)
-    doc["runs"] = [r for r in doc.get("runs") or [] if r.get("kind") != "capture"] + rows
+    doc["runs"] = [r for r in doc.get("runs") or [] if r.get("kind") not in ("capture", "mix")
+                   ] + rows
     doc["capture"] = capture
     return _write_table(doc, Path(out or path), log,
                         f"capture scale {capture['scale_db']:.1f} dB, cost {_cost_text(capture)} "
@@ -392,10 +478,18 @@ def add_capture(path: Path, out: Path | None = None, jobs: int | None = None,
 
 def _measure_capture(mac: MacConfig, warmup: float, jobs: int | None,
                      log: Callable[[str], None]) -> list[dict[str, Any]]:
-    """Run the capture runs on ns-3; their stored rows (with their scenes)."""
-    planned = plan_capture_runs(mac, warmup)
+    """Run the capture and mix runs on ns-3; their stored rows (with their scenes)."""
+    return measure_rings(plan_capture_runs(mac, warmup) + plan_mix_runs(mac, warmup), jobs, log,
+                         f"capture and mix ({CAPTURE_DURATION_S:g} s)")
+
+
+def measure_rings(planned, jobs: int | None, log: Callable[[str], None], what: str
+                  ) -> list[dict[str, Any]]:
+    """Run planned ring runs (capture or mix) on ns-3; their stored rows, each with its
+    scene and per-station throughputs (:func:`capture_rows`), so that a re-fit needs
+    no simulator."""
     scenes = {json.dumps(lab, sort_keys=True): s["scene"] for _, s, lab in planned}
-    results = _run_all(planned, jobs, log, f"capture ({CAPTURE_DURATION_S:g} s)")
+    results = _run_all(planned, jobs, log, what)
     return capture_rows([(lab, res, scenes[json.dumps(lab, sort_keys=True)])
                          for lab, res in results])
 
@@ -569,9 +663,12 @@ def main(argv: list[str] | None = None) -> int:
                     help="re-fit the contention model of an existing table from its stored "
                          "runs, without running ns-3 (writes --out if given, else TABLE)")
     ap.add_argument("--capture", type=Path, default=None, metavar="TABLE",
-                    help="run only the capture runs (24 ns-3 runs of "
+                    help="run only the capture and mix runs ("
+                         f"{len(CAPTURE_STATIONS) * len(CAPTURE_DELTAS_DB) * len(CAPTURE_RUNS)}"
+                         f" + {len(MIX_SETS) * len(MIX_RUNS)} ns-3 runs of "
                          f"{CAPTURE_DURATION_S:g} s) and add them and the fitted capture "
-                         "scale to an existing table (writes --out if given, else TABLE)")
+                         "scale and cost to an existing table (writes --out if given, else "
+                         "TABLE)")
     args = ap.parse_args(argv)
     if args.capture is not None:
         try:

@@ -232,17 +232,23 @@ def calibration_from_dict(doc: Any, source: str = "<calibration>") -> Calibratio
 
 
 def _capture_cost_of(capture: Any, bad: Callable[[str, str], Exception]) -> dict[str, float]:
-    """``capture.cost`` validated ({} for a table made before it): per_load >= 0 and
-    0 <= from_db < full_db, all finite."""
+    """``capture.cost`` validated ({} for a table made before it): per_load >= 0,
+    0 <= from_db < full_db, and optionally 0 <= overlap_from < overlap_full <= 1 (the
+    two accesses' overlap from which the cost sets in), all finite."""
     if not isinstance(capture, dict) or capture.get("cost") is None:
         return {}
     c = capture["cost"]
     keys = ("per_load", "from_db", "full_db")
+    overlap = ("overlap_from", "overlap_full")
+    has_overlap = isinstance(c, dict) and any(c.get(k) is not None for k in overlap)
+    keys += overlap if has_overlap else ()
     vals = [c.get(k) if isinstance(c, dict) else None for k in keys]
     if (any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
-            for v in vals) or vals[0] < 0 or not 0 <= vals[1] < vals[2]):
-        raise bad("capture.cost", "expected {per_load >= 0, from_db, full_db > from_db >= 0} "
-                                  "(numbers)")
+            for v in vals) or vals[0] < 0 or not 0 <= vals[1] < vals[2]
+            or (has_overlap and not 0 <= vals[3] < vals[4] <= 1)):
+        raise bad("capture.cost", "expected {per_load >= 0, from_db, full_db > from_db >= 0, "
+                                  "optionally overlap_from and overlap_full with 0 <= "
+                                  "overlap_from < overlap_full <= 1} (numbers)")
     return dict(zip(keys, (float(v) for v in vals)))
 
 
@@ -478,16 +484,21 @@ class AirtimeModel(ItuModel):
     def capture_cost_us(self, snr_db: np.ndarray, served: np.ndarray, access_us: np.ndarray
                         ) -> np.ndarray:
         """(m, 1) airtime (us) added to every access where the contenders (the served
-        UEs) lie far apart in SNR: an access of mean length ``access_us`` (overhead
-        included) takes exp(per_load x load) times as long, load from
-        :func:`optimizer.dcf.large_gap_load` (calibrated: ``capture.cost``).  ns-3's
+        UEs) lie far apart in SNR with accesses of similar length: an access of mean
+        length ``access_us`` (overhead included) takes exp(per_load x load) times as
+        long, load from :func:`optimizer.dcf.large_gap_load` over the stations' SNRs
+        and full accesses (calibrated: ``capture.cost``, from the capture and mix
+        runs).  ns-3's
         mechanism is not modelled: the calibration's capture runs measure the loss
         (their weak stations' MPDUs expire, the BlockAck windows stall, and the
         accesses grow longer, ``./vtopa bench airtime_diagnose``)."""
         cost = self.calibration.capture_cost
         if not cost or cost.get("per_load", 0.0) <= 0:
             return np.zeros_like(access_us)
-        load = large_gap_load(snr_db, served, cost["from_db"], cost["full_db"])[:, None]
+        full = self.table.full_us[np.maximum(link_mcs(snr_db), 0)]
+        load = large_gap_load(snr_db, served, cost["from_db"], cost["full_db"], full,
+                              cost.get("overlap_from", 0.0),
+                              cost.get("overlap_full", 0.0))[:, None]
         return access_us * np.expm1(cost["per_load"] * load)
 
     def _delay_ms(self, d, served, sat, thr, lam, mc, x, fixed, upb, tab) -> np.ndarray:

@@ -248,18 +248,31 @@ def capture_access_weights(survive: np.ndarray, mask: np.ndarray, cw_min: int = 
     return out
 
 
-def large_gap_load(snr_db: np.ndarray, mask: np.ndarray, from_db: float, full_db: float
-                   ) -> np.ndarray:
+def large_gap_load(snr_db: np.ndarray, mask: np.ndarray, from_db: float, full_db: float,
+                   access_us: np.ndarray | None = None, overlap_from: float = 0.0,
+                   overlap_full: float = 0.0) -> np.ndarray:
     """(m,) N times the share of contender pairs whose SNRs lie far apart: each pair
-    weighs 0 up to a gap of ``from_db``, 1 from ``full_db``, linearly between.
+    weighs 0 up to a gap of ``from_db``, 1 from ``full_db``, linearly between; with
+    ``access_us`` (m, n), each station's full access, and ``overlap_full`` >
+    ``overlap_from``, a pair's weight is also scaled by the overlap of its two
+    accesses (the shorter over the longer: 0 up to ``overlap_from``, 1 from
+    ``overlap_full``).
 
     ns-3 carries less in all when saturated stations are far apart in SNR (the
-    calibration's capture runs: nothing at 2-6 dB, 8-26 % at 10 dB, growing with
-    N), although capture alone would waste fewer collisions; the loss per access
-    grows with this load (:meth:`optimizer.airtime.Calibration.capture_cost`)."""
+    calibration's capture runs at one MCS: nothing at 2-6 dB, 8-30 % at 10-14 dB,
+    growing with N), although capture alone would waste fewer collisions; its mix
+    runs show no such loss where one station's A-MPDU lasts three times the
+    other's (MCS 9 with MCS 3, MCS 7 with MCS 2), whatever the gap.  The loss per
+    access grows with this load (:meth:`optimizer.airtime.AirtimeModel.capture_cost_us`)."""
     s = np.where(mask, np.asarray(snr_db, float), np.nan)
     gap = np.abs(s[:, :, None] - s[:, None, :])
     w = np.clip((gap - from_db) / max(full_db - from_db, 1e-9), 0.0, 1.0)
+    if access_us is not None and overlap_full > overlap_from:
+        t = np.where(mask, np.asarray(access_us, float), np.nan)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ratio = (np.minimum(t[:, :, None], t[:, None, :])
+                     / np.maximum(t[:, :, None], t[:, None, :]))
+        w = w * np.clip((ratio - overlap_from) / (overlap_full - overlap_from), 0.0, 1.0)
     w = np.where(np.isfinite(w), w, 0.0)
     k = np.asarray(mask, bool).sum(axis=1)
     pairs = k * (k - 1) / 2.0

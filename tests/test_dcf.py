@@ -226,8 +226,9 @@ def test_shipped_calibration_has_a_capture_fit_that_its_runs_reproduce():
     cal = load_calibration()
     doc = json.loads(open(cal.source).read())
     rows = [r for r in doc["runs"] if r["kind"] == "capture"]
-    assert len(rows) >= 12 and cal.capture_scale_db > 0
-    again = fit_capture(rows, cal, MacConfig())
+    mix = [r for r in doc["runs"] if r["kind"] == "mix"]
+    assert len(rows) >= 12 and len(mix) >= 12 and cal.capture_scale_db > 0
+    again = fit_capture(rows + mix, cal, MacConfig())
     assert again["scale_db"] == cal.capture_scale_db
     assert {k: again["cost"][k] for k in cal.capture_cost} == cal.capture_cost
     # the totals fall where the groups lie far apart, and the cost follows them
@@ -237,6 +238,13 @@ def test_shipped_calibration_has_a_capture_fit_that_its_runs_reproduce():
     for r, v in zip(rows, fit["measured_mbps"]):
         total.setdefault((r["delta_db"], r["stations"]), []).append(v)
     assert np.mean(total[(10.0, 16)]) < 0.85 * np.mean(total[(2.0, 16)])
+    # the mix rings of MCS 9 with 3 (accesses 3 times apart) pay no cost, those of 9
+    # with 5 do
+    assert fit["kind"] == ["capture"] * len(rows) + ["mix"] * len(mix)
+    for r, pred, bare in zip(mix, fit["predicted_mbps"][len(rows):],
+                             fit["without_cost_mbps"][len(rows):]):
+        if r["mcs_set"][:2] in ([9, 3], [9, 5]):
+            assert (pred < 0.99 * bare) == (r["mcs_set"][:2] == [9, 5])
     by_delta = {}
     for r, v in zip(rows, again["fit"]["measured_ratio"]):
         by_delta.setdefault(r["delta_db"], []).append(v)
@@ -258,15 +266,31 @@ def test_large_gap_load_on_hand_made_snrs():
     assert large_gap_load(snr[:, :1], mask[:, :1], 6.0, 10.0).tolist() == [0.0, 0.0]
 
 
-def _ring_rows(cal, stations=(4, 8), deltas=None):
-    """Capture runs whose throughputs the model ``cal`` made."""
-    from harness.calibrate import CAPTURE_DELTAS_DB, plan_capture_runs
+def test_large_gap_load_scales_pairs_by_the_overlap_of_their_accesses():
+    """With an overlap ramp (0.4-0.8) a pair whose accesses last 1 and 1.5 ms (overlap
+    0.67) weighs 2/3, one of 1 and 3 ms (0.33) nothing, one of equal accesses 1;
+    without the ramp every pair 10 dB apart weighs 1."""
+    from optimizer.dcf import large_gap_load
+    snr = np.array([[30.0, 40.0]] * 3)
+    access = np.array([[1000.0, 1500.0], [1000.0, 3000.0], [800.0, 800.0]])
+    mask = np.ones_like(snr, bool)
+    assert large_gap_load(snr, mask, 6.0, 10.0).tolist() == [2.0, 2.0, 2.0]
+    got = large_gap_load(snr, mask, 6.0, 10.0, access, 0.4, 0.8)
+    assert got == pytest.approx([2.0 * (2 / 3 - 0.4) / 0.4, 0.0, 2.0])
+
+
+def _ring_rows(cal, stations=(4, 8), deltas=None, mix_sets=()):
+    """Capture runs (and mix runs of ``mix_sets``) whose throughputs the model ``cal``
+    made."""
+    from harness.calibrate import CAPTURE_DELTAS_DB, plan_capture_runs, plan_mix_runs
     from optimizer import evaluate_at
     from optimizer.mac80211ac import MacConfig
     from scenes import load_scene
     rows = []
-    for _key, spec, labels in plan_capture_runs(MacConfig(), stations=stations, runs=(1,),
-                                                deltas=deltas or CAPTURE_DELTAS_DB):
+    planned = plan_capture_runs(MacConfig(), stations=stations, runs=(1,),
+                                deltas=deltas or CAPTURE_DELTAS_DB)
+    planned += plan_mix_runs(MacConfig(), sets=mix_sets, runs=(1,)) if mix_sets else []
+    for _key, spec, labels in planned:
         sc = load_scene(spec["scene"])
         ev = evaluate_at(sc, {k: 780.0 for k in spec["demands_mbps"]}, spec["uav"],
                          model=AirtimeModel.for_scene(sc, calibration=cal))
@@ -312,6 +336,33 @@ def test_capture_fit_recovers_the_cost_it_was_made_with():
     assert got["cost"]["fit"]["rms_log_error"] < 1e-3 < got["cost"]["fit"]["rms_log_error_without"]
 
 
+def test_cost_fit_finds_the_overlap_that_the_mix_runs_demand():
+    """Rings made by the model with a cost only between accesses that overlap by 0.4
+    or more: on the capture runs (one MCS, overlap 1) and mix runs (MCS 9 with 7, 5
+    and 3: overlaps 0.75, 0.58, 0.29) the fit reproduces every total, finds the loss,
+    and leaves the MCS 9 / 3 rings at no cost."""
+    import dataclasses
+
+    from harness.calibrate import fit_capture
+    from optimizer.mac80211ac import MacConfig
+    base = dataclasses.replace(load_calibration(), capture_scale_db=4.0, capture_cost={})
+    truth = {"per_load": 0.04, "from_db": 6.0, "full_db": 10.0,
+             "overlap_from": 0.35, "overlap_full": 0.75}
+    made = dataclasses.replace(base, capture_cost=truth)
+    rows = _ring_rows(made, mix_sets=((9, 3) * 4, (9, 5) * 4, (9, 7) * 4, (7, 2) * 4))
+    got = fit_capture(rows, base, MacConfig())["cost"]
+    assert got["fit"]["rms_log_error"] < 2e-3 < got["fit"]["rms_log_error_without"]
+    assert got["per_load"] == pytest.approx(0.04, rel=0.05)
+    assert "overlap_from" in got
+    kinds = got["fit"]["kind"]
+    mix = [r for r in rows if r["kind"] == "mix"]
+    assert kinds.count("mix") == len(mix) == 4
+    for i, r in zip([i for i, k in enumerate(kinds) if k == "mix"], mix):
+        unchanged = got["fit"]["predicted_mbps"][i] == pytest.approx(
+            got["fit"]["without_cost_mbps"][i], rel=1e-9)
+        assert unchanged == (r["mcs_set"][:2] in ([9, 3], [7, 2]))
+
+
 def test_calibration_capture_cost_is_validated_and_optional():
     cal = load_calibration()
     doc = json.loads(open(cal.source).read())
@@ -320,10 +371,19 @@ def test_calibration_capture_cost_is_validated_and_optional():
     for bad in ({"per_load": -0.1, "from_db": 6, "full_db": 10},
                 {"per_load": 0.1, "from_db": 10, "full_db": 6},
                 {"per_load": 0.1, "from_db": 6}, {"per_load": "x", "from_db": 6, "full_db": 10},
-                {"per_load": float("nan"), "from_db": 6, "full_db": 10}, [0.1, 6, 10]):
+                {"per_load": float("nan"), "from_db": 6, "full_db": 10}, [0.1, 6, 10],
+                {"per_load": 0.1, "from_db": 6, "full_db": 10, "overlap_from": 0.8,
+                 "overlap_full": 0.4},
+                {"per_load": 0.1, "from_db": 6, "full_db": 10, "overlap_from": 0.5,
+                 "overlap_full": 1.5},
+                {"per_load": 0.1, "from_db": 6, "full_db": 10, "overlap_from": 0.5}):
         with pytest.raises(ValueError, match="capture.cost"):
             calibration_from_dict({**doc, "capture": {**cap, "cost": bad}})
     ok = calibration_from_dict({**doc, "capture": {**cap, "cost": {
         "per_load": 0.03, "from_db": 5, "full_db": 9}}})
     assert ok.capture_cost == {"per_load": 0.03, "from_db": 5.0, "full_db": 9.0}
     assert calibration_from_dict(ok.to_dict()).capture_cost == ok.capture_cost
+    lapped = calibration_from_dict({**doc, "capture": {**cap, "cost": {
+        "per_load": 0.03, "from_db": 5, "full_db": 9, "overlap_from": 0.4, "overlap_full": 0.8}}})
+    assert lapped.capture_cost["overlap_full"] == 0.8
+    assert calibration_from_dict(lapped.to_dict()).capture_cost == lapped.capture_cost

@@ -68,14 +68,17 @@ def test_mcs_thresholds_rise_and_match_their_db():
 
 
 def test_mcs_thresholds_rederived_from_ns3_tables():
-    """Re-run the derivation on ns-3's table header when its source is around."""
+    """Re-derive the thresholds from ns-3's own table header: the installed build's
+    (``include/ns3``, present wherever ns-3 was set up), else a source tree."""
+    from harness.ns3_install import installed_prefix
     from optimizer.mcs_derive import calculate_snr, parse_bcc32
-    heads = sorted(Path("/").glob("root/.cache/vtopa/build/ns-3.37-*/src/ns-allinone-3.37/ns-3.37/"
-                                  "src/wifi/model/reference/error-rate-tables.h"))
+    prefix = installed_prefix()
+    heads = [Path(prefix) / "include" / "ns3" / "error-rate-tables.h"] if prefix else []
+    heads = [h for h in heads if h.is_file()]
     heads += sorted(Path("/tmp/ns3src").glob("*/ns-3.37/src/wifi/model/reference/"
                                             "error-rate-tables.h"))
     if not heads:
-        pytest.skip("no ns-3 source tree here")
+        pytest.skip("no ns-3 build or source tree here (./setup.sh builds one)")
     tables = parse_bcc32(heads[0].read_text())
     assert [calculate_snr(t) for t in tables] == pytest.approx(list(mcs.SNR_REQ_LINEAR),
                                                                rel=1e-12)
