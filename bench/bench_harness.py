@@ -2,12 +2,15 @@
 
     ./vtopa bench harness
 
-Runs a small campaign (porto, use case A, the 6 positions, 2 runs of 1.5 s)
+Runs a small fixed campaign (porto, use case A at its full load, VTOPA's
+position and its 5 offsets, 2 runs of 1.5 s: 12 runs; ``BENCH_CAMPAIGN``)
 from an empty results directory with 1 job and with 2 jobs, and reports the
 harness overhead per run (campaign wall time minus the scenario processes'
 own wall time, over the runs, with 1 job), the speed-up from 1 to 2 jobs,
 and the wall time of the full default campaign if results/paper-porto/ holds
-one.  Results go to bench/results/harness.md.
+one.  The campaign is fixed here, not derived from the default one, so that
+the measurement does not grow when the default campaign does.  Results go to
+bench/results/harness.md.
 """
 
 from __future__ import annotations
@@ -24,11 +27,23 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO / "bench"))
 from _report import write_report  # noqa: E402
 
+#: The campaign measured: what the harness does per run, on few short runs.
+BENCH_CAMPAIGN = {
+    "format": "vtopa-campaign/1", "name": "bench-harness",
+    "scenes": [str(REPO / "scenes" / "porto.json")], "cases": ["A"],
+    "positions": ["optimal", "left", "right", "front", "back", "up"], "offset_m": 10,
+    "optimizer": {"method": "pso", "model": "paper", "objective": "paper", "seed": 0},
+    "runs": 2, "duration_s": 1.5, "warmup_s": 0.5, "timeout_s": 600,
+}
+
 
 def campaign(out: Path, jobs: int) -> dict:
+    spec = out.parent / f"{out.name}-campaign.json"
+    spec.write_text(json.dumps(BENCH_CAMPAIGN, indent=1))
     start = time.perf_counter()
-    subprocess.run([sys.executable, str(REPO / "run_experiments.py"), "--quick", "--cases", "A", "--no-progress",
-                    "--jobs", str(jobs), "--out", str(out)], check=True, cwd=REPO, stdout=subprocess.DEVNULL)
+    subprocess.run([sys.executable, str(REPO / "run_experiments.py"), str(spec), "--no-progress",
+                    "--jobs", str(jobs), "--out", str(out)], check=True, cwd=REPO,
+                   stdout=subprocess.DEVNULL)
     wall = time.perf_counter() - start
     results = [json.loads(p.read_text()) for p in (out / "runs").glob("*.json")]
     sim = sum(r["wall_seconds"] for r in results)
@@ -45,8 +60,10 @@ def main() -> int:
     overhead = (one["wall_s"] - one["scenario_s"]) / one["runs"]
     lines = [
         "# Harness benchmark", "",
-        f"{os.cpu_count()} cores; {time.strftime('%Y-%m-%d')}. Campaign: `run_experiments.py --quick --cases A` "
-        f"({one['runs']} runs of 1.5 s simulated, porto scene, 8 UEs), empty results directory.", "",
+        f"{os.cpu_count()} cores; {time.strftime('%Y-%m-%d')}. Campaign: `BENCH_CAMPAIGN` of "
+        f"`bench/bench_harness.py` ({one['runs']} runs of {BENCH_CAMPAIGN['duration_s']:g} s "
+        "simulated, porto case A, 8 UEs, VTOPA's position and its 5 offsets), empty results "
+        "directory.", "",
         "| jobs | campaign wall time | scenario processes (sum) | harness overhead per run |",
         "|---|---|---|---|",
     ]

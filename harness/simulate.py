@@ -132,6 +132,26 @@ def _relabel(text: str, label: str) -> str:
     return re.sub(pattern, lambda m: m.group(1) + label, text, flags=re.M)
 
 
+#: What ns-3.37's own faults print (release build, so its NS_ASSERTs are off): an
+#: NS_FATAL/NS_ABORT ("msg=... file=..."), "Invalid WifiPhy state" when its MAC starts a
+#: transmission during another, std::bad_alloc from a BlockAck agreement it cannot find
+#: (HtFrameExchangeManager::EndReceiveAmpdu), or a C++ terminate.
+NS3_FAULT_PATTERNS = (re.compile(r"msg=.*file=.*/src/"), re.compile(r"Invalid WifiPhy state"),
+                      re.compile(r"std::bad_alloc"), re.compile(r"terminate called"))
+
+
+def _with_fault_hint(message: str, returncode: int, label: str) -> str:
+    """A failure that ns-3 itself raised while simulating an accepted spec, said so,
+    with what avoids it (the spec is not at fault; docs/limits.md)."""
+    if returncode == EXIT_BAD_SPEC or not any(p.search(message) for p in NS3_FAULT_PATTERNS):
+        return message
+    return (f"{message}\n{label}: ns-3 failed while simulating this spec (exit status "
+            f"{returncode}); the spec was accepted. This is one of ns-3.37's rare internal "
+            "faults in its Wi-Fi MAC: it recurs for the same spec and run number, and "
+            "another run number (seed) or a position a metre away avoids it "
+            "(docs/limits.md, \"ns-3's own faults\").")
+
+
 def _install(data: dict, result: Path) -> None:
     """Write the finished result into place atomically, with the umask's mode."""
     from .store import FILE_MODE
@@ -194,7 +214,8 @@ def run_simulation(spec: str | Path, result: str | Path, timeout: float | None =
         if proc.returncode != 0:
             stderr = _relabel(proc.stderr, label)
             message = stderr.strip() or f"the scenario program exited with status {proc.returncode}"
-            raise SimulationError(message, proc.returncode, stderr)
+            raise SimulationError(_with_fault_hint(message, proc.returncode, label),
+                                  proc.returncode, stderr)
         try:
             data = json.loads((work / STAGED_RESULT).read_text())
         except (OSError, ValueError) as exc:

@@ -53,6 +53,13 @@ def write_json(path: Path, doc) -> Path:
     return path
 
 
+def run_program(scenario: Path, spec_path: Path, out: Path) -> subprocess.CompletedProcess:
+    """The scenario program on a spec, as harness/simulate.py invokes it (no Python check
+    first): how the bad-spec tests reach the C++ reader."""
+    return subprocess.run([str(scenario), f"--spec={spec_path}", f"--result={out}"],
+                          capture_output=True, text=True, cwd=spec_path.parent)
+
+
 def cli_simulate(spec_path: Path, out: Path, *extra: str) -> subprocess.CompletedProcess:
     """``python -m harness simulate`` as a user runs it."""
     return subprocess.run(

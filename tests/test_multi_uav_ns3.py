@@ -9,12 +9,10 @@ from __future__ import annotations
 
 import copy
 import json
-import subprocess
-from pathlib import Path
 
 import pytest
 
-from simkit import building, cli_simulate, scene, simulate, spec
+from simkit import building, cli_simulate, run_program, scene, simulate, spec
 
 pytestmark = pytest.mark.ns3
 
@@ -162,11 +160,6 @@ BAD = {
 
 #: Cases only the scenario program can check (ns-3's channel table).
 NS3_ONLY = ("channel-of-another-width",)
-
-
-def run_program(scenario: Path, spec_path: Path, out: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([str(scenario), f"--spec={spec_path}", f"--result={out}"],
-                          capture_output=True, text=True, cwd=spec_path.parent)
 
 
 @pytest.mark.parametrize("reader", ["simulate", "program"])

@@ -7,12 +7,10 @@ from __future__ import annotations
 
 import copy
 import json
-import subprocess
-from pathlib import Path
 
 import pytest
 
-from simkit import building, cli_simulate, scene, spec
+from simkit import REPO, building, cli_simulate, run_program, scene, spec
 
 pytestmark = pytest.mark.ns3
 
@@ -123,12 +121,6 @@ CASES = {
 NS3_ONLY = ("channel-not-of", "width-without", "channel-of-2.4", "frequency-")
 
 
-def run_program(scenario: Path, spec_path: Path, out: Path) -> subprocess.CompletedProcess:
-    """The scenario program on a spec, as harness/simulate.py invokes it (no Python check first)."""
-    return subprocess.run([str(scenario), f"--spec={spec_path}", f"--result={out}"],
-                          capture_output=True, text=True, cwd=spec_path.parent)
-
-
 @pytest.mark.parametrize("reader", ["simulate", "program"])
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_bad_spec_is_rejected_with_file_and_field(tmp_path, scenario, case, reader):
@@ -194,3 +186,19 @@ def test_a_valid_channel_moves_the_propagation_frequency_with_it(tmp_path):
     assert result["phy"]["channel_number"] == 114 and result["phy"]["frequency_mhz"] == 5570
     assert result["propagation"]["frequency_hz"] == 5.57e9
     assert result["phy"]["station_manager"] == "ns3::MinstrelHtWifiManager"
+
+
+def test_an_ns3_fault_is_said_to_be_ns3s_and_leaves_no_result(tmp_path):
+    """A spec ns-3.37 cannot simulate (std::bad_alloc in its BlockAck code, run 2 of an
+    airtime-bench position, tests/data/ns3-fault-ampdu.json): the run fails in about
+    a second, writes no result, and the message keeps ns-3's text and says that the
+    spec was accepted and what avoids the fault."""
+    from harness.simulate import SimulationError, run_simulation
+    spec = REPO / "tests" / "data" / "ns3-fault-ampdu.json"
+    out = tmp_path / "result.json"
+    with pytest.raises(SimulationError) as info:
+        run_simulation(spec, out, timeout=600)
+    message = str(info.value)
+    assert "std::bad_alloc" in message and "ns-3 failed while simulating" in message
+    assert "another run number" in message and str(spec) in message
+    assert info.value.returncode == 1 and not out.exists()

@@ -65,38 +65,8 @@ def random_scene(seed: int, n_buildings: tuple[int, int] = (2, 4), n_ues: tuple[
             continue
         polys.append(ccw(np.round(p, 2)))
     heights = np.round(rng.uniform(*height_m, size=len(polys)), 1)
-    ues: list[np.ndarray] = []
     want_ues = int(rng.integers(n_ues[0], n_ues[1] + 1))
-    for _ in range(2000):
-        if len(ues) == want_ues:
-            break
-        if polys and rng.random() < wall_car_prob:
-            q = polys[int(rng.integers(len(polys)))]
-            i = int(rng.integers(len(q)))
-            a, b = q[i], q[(i + 1) % len(q)]
-            edge = b - a
-            length = np.linalg.norm(edge)
-            if length < 7:
-                continue
-            n = np.array([edge[1], -edge[0]]) / length
-            pos = a + rng.uniform(0.3, 0.7) * edge + n * (0.95 + rng.uniform(0.35, 0.8))
-            clear = [point_polygon_distance(pos[None], p)[0] for p in polys]
-            inside = any(points_in_polygon(pos[None], p)[0] for p in polys)
-            # against exactly one wall, clear of every other wall
-            if inside or sorted(clear)[0] > 2.0 or (len(clear) > 1 and sorted(clear)[1] < CAR_CLEAR_M):
-                continue
-            if min(point_polygon_distance(pos[None], q)[0], 99) < 0.9:
-                continue
-            # no other wall of the same building within the car's length
-            d_edges = _edge_distances(pos, q)
-            if np.sum(d_edges < 3.0) > 1:
-                continue
-        else:
-            pos = rng.uniform(5, venue_m - 5, size=2)
-            if not _clear_of_buildings(pos, polys):
-                continue
-        if _fits(pos, ues, venue_m):
-            ues.append(pos)
+    ues = _place_ues(rng, polys, want_ues, venue_m, wall_car_prob, along=(0.3, 0.7), tries=2000)
     return scene_dict(
         f"random-{seed}", venue,
         [{"id": f"B{i + 1}", "footprint": p, "height": float(h)}
@@ -176,14 +146,16 @@ def _fits(pos: np.ndarray, ues: list[np.ndarray], venue_m: float) -> bool:
 
 
 def _place_ues(rng: np.random.Generator, polys: list[np.ndarray], want: int, venue_m: float,
-               wall_car_prob: float, shade_dir: np.ndarray | None = None) -> list[np.ndarray]:
-    """Car centres on the ground: free standing or against one wall.
+               wall_car_prob: float, shade_dir: np.ndarray | None = None,
+               along: tuple[float, float] = (0.15, 0.85), tries: int = 3000) -> list[np.ndarray]:
+    """Car centres on the ground: free standing or against one wall, at a share
+    ``along`` of the wall's length, at most ``tries`` draws.
 
     With ``shade_dir`` (unit ground vector pointing away from the sun) the
     wall cars go to walls that face away from the sun, i.e. into shadow.
     """
     ues: list[np.ndarray] = []
-    for _ in range(3000):
+    for _ in range(tries):
         if len(ues) == want:
             break
         if polys and rng.random() < wall_car_prob:
@@ -197,7 +169,7 @@ def _place_ues(rng: np.random.Generator, polys: list[np.ndarray], want: int, ven
             n = np.array([edge[1], -edge[0]]) / length       # outward for a ccw polygon
             if shade_dir is not None and float(n @ shade_dir) < 0.3:
                 continue
-            pos = a + rng.uniform(0.15, 0.85) * edge + n * (0.95 + rng.uniform(0.35, 0.8))
+            pos = a + rng.uniform(*along) * edge + n * (0.95 + rng.uniform(0.35, 0.8))
             clear = sorted(point_polygon_distance(pos[None], p)[0] for p in polys)
             if any(points_in_polygon(pos[None], p)[0] for p in polys) or clear[0] > 2.0 \
                     or clear[0] < 0.9 or (len(clear) > 1 and clear[1] < CAR_CLEAR_M):
