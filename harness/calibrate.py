@@ -50,7 +50,7 @@ import numpy as np
 
 from optimizer import itu
 from optimizer import mcs as mcs_table
-from optimizer.dcf import fit_dcf
+from optimizer.dcf import access_overlap, fit_dcf, ramp
 from optimizer.airtime import (CALIBRATION_FORMAT, DEFAULT_CALIBRATION, Calibration, Queues,
                                calibration_from_dict, ns3_noise_dbm, radio_signature,
                                window_mean_delay_s)
@@ -304,7 +304,7 @@ def fit_capture(rows: list[dict[str, Any]], cal: Calibration, mac: MacConfig
     for i, r in enumerate(mix):
         if not isinstance(r.get("scene"), dict) or not isinstance(r.get("per_station_mbps"), dict):
             raise RuntimeError(f"calibration: mix run {i + 1} of {len(mix)} needs a scene and "
-                               "per_station_mbps; re-make it with ./vtopa calibrate --mix")
+                               "per_station_mbps; re-make it with ./vtopa calibrate --capture")
     measured = np.array([_group_ratio(r["per_station_mbps"], r["strong"], r["weak"])
                          for r in rows])
     ok = np.isfinite(measured)
@@ -343,7 +343,7 @@ def fit_capture(rows: list[dict[str, Any]], cal: Calibration, mac: MacConfig
                     "delta_db": [r["delta_db"] for r in rows],
                     "stations": [r["stations"] for r in rows],
                     "rms_log_error": round(float(np.sqrt(err[best] / ok.sum())), 4)},
-            "cost": fit_capture_cost(rows + mix, cases + [_ring_case(r, scaled, mac) for r in mix],
+            "cost": fit_capture_cost(rows + mix, cases + [_ring_case(r, cal, mac) for r in mix],
                                      scaled)}
 
 
@@ -352,9 +352,9 @@ def fit_capture(rows: list[dict[str, Any]], cal: Calibration, mac: MacConfig
 #: the cost sets in and where it is full, or no such condition (the first entry).
 COST_FROM_DB = np.round(np.arange(2.0, 12.01, 0.5), 2)
 COST_WIDTH_DB = np.round(np.arange(0.5, 10.01, 0.5), 2)
-COST_OVERLAP = [(0.0, 0.0)] + [(round(a, 2), round(min(a + w, 1.0), 2))
-                               for a in np.arange(0.2, 0.91, 0.05)
-                               for w in np.arange(0.05, 0.61, 0.05) if a + 0.01 < 1.0]
+COST_OVERLAP = list(dict.fromkeys([(0.0, 0.0)] + [(round(a, 2), round(min(a + w, 1.0), 2))
+                                                  for a in np.arange(0.2, 0.91, 0.05)
+                                                  for w in np.arange(0.05, 0.61, 0.05)]))
 
 
 def _pairs(cases: list[tuple]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -368,7 +368,7 @@ def _pairs(cases: list[tuple]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.n
         t = model.table.full_us[np.maximum(link_mcs(s), 0)]
         iu = np.triu_indices(len(s), 1)
         gaps.append(np.abs(s[iu[0]] - s[iu[1]]))
-        overlap.append(np.minimum(t[iu[0]], t[iu[1]]) / np.maximum(t[iu[0]], t[iu[1]]))
+        overlap.append(access_overlap(t[iu[0]], t[iu[1]]))
         owner.append(np.full(len(iu[0]), i))
         norm.append(len(s) / max(len(iu[0]), 1))
     return (np.concatenate(gaps), np.concatenate(overlap), np.concatenate(owner),
@@ -397,10 +397,8 @@ def fit_capture_cost(rows: list[dict[str, Any]], cases: list[tuple], cal: Calibr
     ramps = [(lo, lo + w) for lo in COST_FROM_DB for w in COST_WIDTH_DB]
     lo, hi = (np.array(v)[:, None] for v in zip(*ramps))
     of, ofull = (np.array(v)[:, None] for v in zip(*COST_OVERLAP))
-    up = np.clip((gaps[None, :] - lo) / (hi - lo), 0.0, 1.0)               # (R, P)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        same = np.where(ofull > of, np.clip((overlap[None, :] - of) / (ofull - of), 0.0, 1.0),
-                        1.0)                                                # (O, P)
+    up = ramp(gaps[None, :], lo, hi)                                       # (R, P)
+    same = np.where(ofull > of, ramp(overlap[None, :], of, ofull), 1.0)    # (O, P)
     # load[r, o, case] = norm[case] x sum over the case's pairs of up[r] x same[o]
     load = np.stack([up[:, owner == i] @ same[:, owner == i].T for i in range(len(y))],
                     axis=-1) * norm[None, None, :]

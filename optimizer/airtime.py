@@ -453,7 +453,7 @@ class AirtimeModel(ItuModel):
                        / np.maximum(n_cont, 1))
         collision = mean_pairwise_max(tab.full_us[mc], served)
         x = cal.overhead(np.maximum(n_cont, 1), mean_access, collision)[:, None]
-        x = x + self.capture_cost_us(snr, served, mean_access[:, None] + x)
+        x = x + self.capture_cost_us(snr, served, mean_access[:, None] + x, tab.full_us[mc])
         w = self.access_weights(snr, served)
         full = tab.full_us[mc] + x
         fixed = tab.fixed_us[mc] + x
@@ -481,22 +481,21 @@ class AirtimeModel(ItuModel):
         w = capture_access_weights(survive, served, self.mac.cw_min, self.mac.cw_max)
         return np.where(served, np.maximum(w, 1e-6), 1.0)
 
-    def capture_cost_us(self, snr_db: np.ndarray, served: np.ndarray, access_us: np.ndarray
-                        ) -> np.ndarray:
+    def capture_cost_us(self, snr_db: np.ndarray, served: np.ndarray, access_us: np.ndarray,
+                        full_us: np.ndarray) -> np.ndarray:
         """(m, 1) airtime (us) added to every access where the contenders (the served
         UEs) lie far apart in SNR with accesses of similar length: an access of mean
         length ``access_us`` (overhead included) takes exp(per_load x load) times as
         long, load from :func:`optimizer.dcf.large_gap_load` over the stations' SNRs
-        and full accesses (calibrated: ``capture.cost``, from the capture and mix
-        runs).  ns-3's
+        and full accesses ``full_us`` (m, n) (calibrated: ``capture.cost``, from the
+        capture and mix runs).  ns-3's
         mechanism is not modelled: the calibration's capture runs measure the loss
         (their weak stations' MPDUs expire, the BlockAck windows stall, and the
         accesses grow longer, ``./vtopa bench airtime_diagnose``)."""
         cost = self.calibration.capture_cost
         if not cost or cost.get("per_load", 0.0) <= 0:
             return np.zeros_like(access_us)
-        full = self.table.full_us[np.maximum(link_mcs(snr_db), 0)]
-        load = large_gap_load(snr_db, served, cost["from_db"], cost["full_db"], full,
+        load = large_gap_load(snr_db, served, cost["from_db"], cost["full_db"], full_us,
                               cost.get("overlap_from", 0.0),
                               cost.get("overlap_full", 0.0))[:, None]
         return access_us * np.expm1(cost["per_load"] * load)

@@ -248,6 +248,18 @@ def capture_access_weights(survive: np.ndarray, mask: np.ndarray, cw_min: int = 
     return out
 
 
+def ramp(x: np.ndarray, lo, hi) -> np.ndarray:
+    """0 up to ``lo``, 1 from ``hi``, linear between (elementwise, broadcast): the
+    shape of every weight of the capture cost, in the model and in its fit."""
+    return np.clip((np.asarray(x, float) - lo) / np.maximum(np.subtract(hi, lo), 1e-9),
+                   0.0, 1.0)
+
+
+def access_overlap(t_a: np.ndarray, t_b: np.ndarray) -> np.ndarray:
+    """The overlap of two accesses: the shorter over the longer (elementwise)."""
+    return np.minimum(t_a, t_b) / np.maximum(t_a, t_b)
+
+
 def large_gap_load(snr_db: np.ndarray, mask: np.ndarray, from_db: float, full_db: float,
                    access_us: np.ndarray | None = None, overlap_from: float = 0.0,
                    overlap_full: float = 0.0) -> np.ndarray:
@@ -266,13 +278,12 @@ def large_gap_load(snr_db: np.ndarray, mask: np.ndarray, from_db: float, full_db
     access grows with this load (:meth:`optimizer.airtime.AirtimeModel.capture_cost_us`)."""
     s = np.where(mask, np.asarray(snr_db, float), np.nan)
     gap = np.abs(s[:, :, None] - s[:, None, :])
-    w = np.clip((gap - from_db) / max(full_db - from_db, 1e-9), 0.0, 1.0)
+    w = ramp(gap, from_db, full_db)
     if access_us is not None and overlap_full > overlap_from:
         t = np.where(mask, np.asarray(access_us, float), np.nan)
         with np.errstate(invalid="ignore", divide="ignore"):
-            ratio = (np.minimum(t[:, :, None], t[:, None, :])
-                     / np.maximum(t[:, :, None], t[:, None, :]))
-        w = w * np.clip((ratio - overlap_from) / (overlap_full - overlap_from), 0.0, 1.0)
+            w = w * ramp(access_overlap(t[:, :, None], t[:, None, :]), overlap_from,
+                         overlap_full)
     w = np.where(np.isfinite(w), w, 0.0)
     k = np.asarray(mask, bool).sum(axis=1)
     pairs = k * (k - 1) / 2.0
