@@ -11,6 +11,12 @@ mix (saturated) and the same mix scaled to half the channel's airtime
 (unsaturated).  One ns-3 run each.  The calibration (``./vtopa calibrate``)
 uses only synthetic scenes without buildings, so every scene here is held out.
 
+With ``--long S``, every porto position and the first ``--long-positions``
+random saturated ones run again, ``--long-runs`` seeds each with an S-s window:
+a saturated station's throughput in one 1-s window is +-30 % of its long-run
+value by itself, in one 10-s window still about 7 %, so the per-UE error at
+saturation is judged against the mean of those runs.
+
 Reported: aggregate and per-UE throughput errors, the served set and the MCS
 (exact or not), the paper model's aggregate error beside, and the
 optimiser's time per porto case with the airtime model (PSO and exhaustive,
@@ -109,13 +115,14 @@ FAILURE_COLUMNS = ["set", "scene", "load", "position", "run", "x", "y", "z", "du
 
 
 def run_all(cases: list[dict], duration: float, warmup: float, jobs: int | None,
-            repeats: int = 0, partial: Path | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
+            repeats: int = 0, partial: Path | None = None, runs: tuple[int, ...] = (1,)
+            ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Run ns-3 at every position of every case; one row per UE-position and run,
     and one row per run that ns-3 did not finish.
 
     ``repeats``: the first that many random saturated positions are run a second
     time (run 2), to measure ns-3's own run-to-run spread (the floor of any
-    per-UE error against a single run).  ``partial``: the rows so far are kept
+    per-UE error against a single run); ``runs``: the run numbers of every position.  ``partial``: the rows so far are kept
     there after every run, so that an interrupted bench still gives a report
     (``--from-csv``).  A run that ns-3 aborts (ns-3.37 has rare fatal errors,
     e.g. "Invalid WifiPhy state" when its MAC starts a transmission during
@@ -125,11 +132,12 @@ def run_all(cases: list[dict], duration: float, warmup: float, jobs: int | None,
     extra = 0
     for ci, c in enumerate(cases):
         for pname, xyz in c["positions"].items():
-            runs = [1]
-            if c["set"] == "random" and c["load"] == "saturated" and extra < repeats:
-                runs.append(2)
+            these = list(runs)
+            if (c["set"] == "random" and c["load"] == "saturated" and extra < repeats
+                    and 2 not in these):
+                these.append(2)
                 extra += 1
-            for r in runs:
+            for r in these:
                 key = f"{ci}-{pname}-r{r}"
                 tasks.append((key, {**_spec(c["doc"], xyz, c["demands"], duration, warmup),
                                     "run": r}))
@@ -229,15 +237,33 @@ def failure_lines(failures: pd.DataFrame, csv_name: str) -> list[str]:
     return out + [""]
 
 
+#: The bench's positions per case, in its order (random_cases).
+POSITION_ORDER = ("vtopa-paper", "vtopa-airtime", "centroid")
+
+
+def long_positions(df: pd.DataFrame, n: int) -> pd.DataFrame:
+    """The positions that get long runs: every porto position (all saturated), then
+    the first ``n`` random saturated positions in the bench's order (scene, then
+    POSITION_ORDER: the ones ``--repeats`` runs twice come first)."""
+    cols = ["set", "scene", "load", "position"]
+    porto = df[df.set == "porto"][cols].drop_duplicates().sort_values(["scene", "position"])
+    keys = df[(df.set == "random") & (df.load == "saturated")][cols].drop_duplicates()
+    rank = keys.scene.str.split("-").str[1].astype(int) * len(POSITION_ORDER) + keys.position.map(
+        {p: i for i, p in enumerate(POSITION_ORDER)}).fillna(len(POSITION_ORDER))
+    random = keys.assign(rank=rank).sort_values("rank").head(n).drop(columns="rank")
+    return pd.concat([porto, random], ignore_index=True)
+
+
 def run_long(df: pd.DataFrame, docs: dict[str, dict], seconds: float, warmup: float,
-             jobs: int | None) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """The positions run twice (``--repeats``) run once more with a long window
-    (``seconds`` of measurement after ``warmup``): what a station gets over many DCF
-    cycles, against which a per-UE model is judged (one 1-s window of a saturated
-    position is itself +-30 % per UE)."""
-    rep = df[df.run == 2][["set", "scene", "load", "position"]].drop_duplicates()
+             jobs: int | None, positions: int, runs: int = 3) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The porto positions and the first ``positions`` random saturated ones
+    (:func:`long_positions`), each run ``runs`` times (runs 1..runs, other seeds) with a long window (``seconds`` of
+    measurement after ``warmup``): what a station gets over many DCF cycles, against
+    which a per-UE model is judged.  One 1-s window of a saturated position is itself
+    +-30 % per UE, and one 10-s window still about 7 % (two of them differ by 10 %),
+    so the truth is the mean of the runs."""
     cases = []
-    for _, k in rep.iterrows():
+    for _, k in long_positions(df, positions).iterrows():
         g = df[(df.run == 1) & (df.scene == k.scene) & (df.load == k.load)
                & (df.position == k.position)]
         cases.append({"set": k.set, "scene": k.scene, "load": k.load,
@@ -245,29 +271,65 @@ def run_long(df: pd.DataFrame, docs: dict[str, dict], seconds: float, warmup: fl
                       "demands": dict(zip(g.ue, g.demand_mbps)),
                       "positions": {k.position: [float(g.x.iloc[0]), float(g.y.iloc[0]),
                                                  float(g.z.iloc[0])]}})
-    return run_all(cases, warmup + seconds, warmup, jobs)
+    return run_all(cases, warmup + seconds, warmup, jobs, runs=tuple(range(1, runs + 1)))
 
 
 def long_window(df: pd.DataFrame, long: pd.DataFrame) -> pd.DataFrame:
-    """Per UE (served in the long run) and aggregate: the model and one short run,
-    each against the long run of the same position."""
-    keys = ["scene", "load", "position", "ue"]
-    a = df[df.run == 1].merge(long[keys + ["measured_mbps", "measured_served", "duration_s",
-                                           "warmup_s"]], on=keys, suffixes=("", "_long"))
+    """Per UE and aggregate, against the mean of each position's long runs: the model,
+    one short run, and (where a position has two long runs or more) one long run
+    against the mean of the others (ns-3's own spread at that window, the floor of
+    the model's error).  Per UE over the UEs served in every long run of their
+    position; a position keeps the runs ns-3 finished."""
+    pos = ["scene", "load", "position"]
+    keys = pos + ["ue"]
+    n_runs = long.groupby(pos).run.nunique().rename("k")
+    per_ue = long.groupby(keys).agg(mean=("measured_mbps", "mean"), n=("run", "nunique"),
+                                    served=("measured_served", "all")).join(n_runs, on=pos)
+    per_ue = per_ue[per_ue.n == per_ue.k]
+    a = df[df.run == 1].merge(per_ue.reset_index(), on=keys)
     if a.empty:
         return pd.DataFrame()
-    ref = a.measured_mbps_long
-    ok = a.measured_served_long & (ref > 0)
-    agg = a.groupby(["scene", "load", "position"]).agg(
-        p=("predicted_mbps", "sum"), m=("measured_mbps", "sum"), lg=("measured_mbps_long", "sum"))
-    return pd.DataFrame([{
-        "positions": len(agg), "UE-positions": int(ok.sum()),
-        "long window s": float((a.duration_s_long - a.warmup_s_long).iloc[0]),
-        "per-UE, model vs long run, MAE %": 100 * ((a.predicted_mbps - ref).abs() / ref)[ok].mean(),
-        "per-UE, short run vs long run, MAE %": 100 * ((a.measured_mbps - ref).abs() / ref)[ok].mean(),
-        "aggregate, model vs long run, MAE %": 100 * ((agg.p - agg.lg).abs() / agg.lg).mean(),
-        "aggregate, short run vs long run, MAE %": 100 * ((agg.m - agg.lg).abs() / agg.lg).mean(),
-    }])
+    ref = a["mean"]
+    ok = a.served & (ref > 0)
+    agg = a.groupby(pos).agg(p=("predicted_mbps", "sum"), m=("measured_mbps", "sum"),
+                             lg=("mean", "sum"))
+    ks = sorted(set(n_runs.reindex(agg.index).astype(int)))
+    row = {"positions": len(agg), "UE-positions": int(ok.sum()),
+           "long window s": float((long.duration_s - long.warmup_s).iloc[0]),
+           "long runs": f"{ks[0]}" if len(ks) == 1 else f"{ks[0]}-{ks[-1]}",
+           "per-UE, model vs mean of long runs, MAE %":
+               100 * ((a.predicted_mbps - ref).abs() / ref)[ok].mean()}
+    if ks[-1] >= 2:
+        mine = a[ok & (a.k >= 2)].set_index(keys)
+        wide = long.set_index(keys).loc[mine.index.intersection(long.set_index(keys).index)]
+        wide = wide.reset_index().pivot_table(index=keys, columns="run", values="measured_mbps")
+        total, k = wide.sum(axis=1), wide.notna().sum(axis=1)
+        dev = [((wide[r] - (total - wide[r]) / (k - 1)).abs() / ((total - wide[r]) / (k - 1)))
+               for r in wide.columns]
+        row["per-UE, one long run vs mean of the others, MAE %"] = 100 * float(
+            pd.concat(dev).dropna().mean())
+    row.update({
+        "per-UE, short run vs mean of long runs, MAE %":
+            100 * ((a.measured_mbps - ref).abs() / ref)[ok].mean(),
+        "aggregate, model vs mean of long runs, MAE %": 100 * ((agg.p - agg.lg).abs() / agg.lg).mean(),
+        "aggregate, short run vs mean of long runs, MAE %":
+            100 * ((agg.m - agg.lg).abs() / agg.lg).mean()})
+    return pd.DataFrame([row])
+
+
+def long_table(df: pd.DataFrame, long: pd.DataFrame) -> pd.DataFrame:
+    """:func:`long_window` per data set (porto, random saturated) and over both."""
+    parts = [(f"{st} / {ld}", long[(long.set == st) & (long.load == ld)])
+             for st, ld in long[["set", "load"]].drop_duplicates().sort_values(["set", "load"])
+             .itertuples(index=False)]
+    if len(parts) > 1:
+        parts.append(("all", long))
+    rows = [long_window(df, part).assign(data=name) for name, part in parts]
+    rows = [r for r in rows if len(r)]
+    if not rows:
+        return pd.DataFrame()
+    out = pd.concat(rows, ignore_index=True)
+    return out[["data"] + [c for c in out.columns if c != "data"]]
 
 
 def served_mask_of(rows: pd.DataFrame) -> pd.Series:
@@ -434,14 +496,22 @@ def main(argv: list[str] | None = None) -> int:
                     help="the calibration table to predict with (default: the shipped one), "
                          "e.g. a re-fit to compare with the shipped table on the same runs")
     ap.add_argument("--long", type=float, default=0.0, metavar="S",
-                    help="run the repeated positions once more with S s of measurement "
+                    help="run the porto positions and random saturated ones again with S s "
+                         "of measurement "
                          "(written to <out>-long-ues.csv) and compare the model and the "
-                         "short runs with them (default 0: off; with --from-csv, a "
-                         "<csv stem>-long-ues.csv beside the CSV is read instead of "
-                         "running ns-3)")
+                         "short runs with the mean of those runs (default 0: off; with "
+                         "--from-csv, a <csv stem>-long-ues.csv beside the CSV is read "
+                         "instead of running ns-3)")
+    ap.add_argument("--long-runs", type=int, default=3, metavar="K",
+                    help="runs (seeds) per long position (default 3)")
+    ap.add_argument("--long-positions", type=int, default=None, metavar="N",
+                    help="the first N random saturated positions get long runs, beside "
+                         "every porto position (default: --repeats)")
     ap.add_argument("--no-timing", action="store_true",
                     help="skip the optimiser timing (PSO and exhaustive per porto case)")
     args = ap.parse_args(argv)
+    if args.long_runs < 1 or (args.long_positions is not None and args.long_positions < 1):
+        ap.error("--long-runs and --long-positions: expected a whole number >= 1")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     cal = load_calibration(args.calibration)
     warnings = check_calibration(cal, AirtimeModel().mac, simulator_identity())
@@ -491,7 +561,8 @@ def main(argv: list[str] | None = None) -> int:
     long_note = ""
     stored = _beside(args.from_csv, "-long-ues.csv") if args.from_csv is not None else None
     if args.long > 0:
-        long, long_failed = run_long(df, docs, args.long, wup, args.jobs)
+        long, long_failed = run_long(df, docs, args.long, wup, args.jobs,
+                                     args.long_positions or args.repeats, args.long_runs)
         long.to_csv(long_csv, index=False)
         failures = pd.concat([failures, long_failed], ignore_index=True)
     elif stored is not None and stored.is_file():
@@ -503,7 +574,7 @@ def main(argv: list[str] | None = None) -> int:
         long = pd.DataFrame()
     if len(long):
         long = long.assign(measured_served=served_mask_of(long))
-    against_long = long_window(df, long) if len(long) else pd.DataFrame()
+    against_long = long_table(df, long) if len(long) else pd.DataFrame()
     failures.to_csv(failures_csv, index=False)
     lines = ["# Airtime model vs ns-3 (held-out scenes)", "",
              f"{df.groupby(['scene', 'load', 'position']).ngroups} positions, {len(df)} UE-positions; "
@@ -520,8 +591,10 @@ def main(argv: list[str] | None = None) -> int:
              *(["ns-3 against itself (the floor of any per-UE error against one run): "
                 "random saturated positions run twice, and the model against the mean of "
                 "the two runs:", "", to_markdown(noise, ".1f"), ""] if len(noise) else []),
-             *(["The same positions against one long run each (the model's per-UE error "
-                "against what a station gets over many DCF cycles, and one short run's):", "",
+             *(["Saturated positions against the mean of their long runs (the model's "
+                "per-UE error against what a station gets over many DCF cycles, the "
+                "truth the per-UE target is judged by; one long run's and one short "
+                "run's error beside it, ns-3's own spread at each window):", "",
                 to_markdown(against_long, ".1f"), ""] if len(against_long) else []),
              *([] if args.no_timing else
                ["Optimiser time with the airtime model: CPU seconds in one process (single-threaded), the median of 3 PSO runs after a warm-up, one exhaustive run:", "", *timing(), ""]),

@@ -335,16 +335,70 @@ def fit_capture(rows: list[dict[str, Any]], cal: Calibration, mac: MacConfig
     err = np.array([error(float(q)) for q in grid])
     best = int(np.argmin(err))
     best_ratios = ratios(float(grid[best]))
-    scaled = dataclasses.replace(cal, capture_scale_db=float(grid[best]), capture_cost={})
-    return {"model": "1 - exp(-margin_db / scale_db)", "scale_db": float(grid[best]),
-            "threshold_db": round(cal.min_rx_dbm - ns3_noise_dbm(mac.channel_width_mhz * 1e6), 4),
-            "fit": {"measured_ratio": [round(float(v), 4) for v in measured],
-                    "predicted_ratio": [round(float(v), 4) for v in best_ratios],
-                    "delta_db": [r["delta_db"] for r in rows],
-                    "stations": [r["stations"] for r in rows],
-                    "rms_log_error": round(float(np.sqrt(err[best] / ok.sum())), 4)},
-            "cost": fit_capture_cost(rows + mix, cases + [_ring_case(r, cal, mac) for r in mix],
-                                     scaled)}
+    scaled = dataclasses.replace(cal, capture_scale_db=float(grid[best]),
+                                 capture_mixed_scale_db=None, capture_cost={})
+    mix_cases = [_ring_case(r, cal, mac) for r in mix]
+    out = {"model": "1 - exp(-margin_db / scale_db)", "scale_db": float(grid[best]),
+           "threshold_db": round(cal.min_rx_dbm - ns3_noise_dbm(mac.channel_width_mhz * 1e6), 4),
+           "fit": {"measured_ratio": [round(float(v), 4) for v in measured],
+                   "predicted_ratio": [round(float(v), 4) for v in best_ratios],
+                   "delta_db": [r["delta_db"] for r in rows],
+                   "stations": [r["stations"] for r in rows],
+                   "rms_log_error": round(float(np.sqrt(err[best] / ok.sum())), 4)}}
+    if mix:
+        mixed, mix_fit = fit_mixed_scale(mix, mix_cases, scaled)
+        scaled = dataclasses.replace(scaled, capture_mixed_scale_db=mixed)
+        out["mixed_scale_db"] = mixed
+        out["fit"]["mix"] = mix_fit
+    out["cost"] = fit_capture_cost(rows + mix, cases + mix_cases, scaled)
+    return out
+
+
+def _mix_group_errors(rows: list[dict[str, Any]], cases: list[tuple], cal: Calibration
+                      ) -> np.ndarray:
+    """Per group of stations at one SNR (one MCS) of every mix run: log of the
+    predicted over the measured share (the group's mean throughput over the run's)."""
+    import dataclasses
+
+    out = []
+    for r, (model, ids, snr, dem) in zip(rows, cases):
+        thr = dataclasses.replace(model, calibration=cal).predict(snr, dem).throughput_mbps[0]
+        meas = np.array([float(r["per_station_mbps"][k]) for k in ids])
+        if not (meas.mean() > 0 and thr.mean() > 0):
+            continue
+        key = np.round(np.asarray(snr, float)[0], 3)
+        for q in np.unique(key):
+            sel = key == q
+            if meas[sel].mean() > 0 and thr[sel].mean() > 0:
+                out.append(np.log(thr[sel].mean() / thr.mean())
+                           - np.log(meas[sel].mean() / meas.mean()))
+    return np.array(out)
+
+
+def fit_mixed_scale(rows: list[dict[str, Any]], cases: list[tuple], cal: Calibration
+                    ) -> tuple[float, dict[str, Any]]:
+    """The capture scale (dB, 0.5-30 to 0.1 dB) between stations at different MCS,
+    from the mix runs: the one whose predicted share of each MCS group (its mean
+    throughput over the run's) matches the measured one best (log least squares),
+    with ``cal``'s one-MCS scale for pairs at the same MCS.  ns-3's stronger, faster
+    stations win more of their collisions with slower ones than the one-MCS rings'
+    scale predicts."""
+    import dataclasses
+
+    def error(scale: float) -> float:
+        e = _mix_group_errors(rows, cases, dataclasses.replace(cal, capture_mixed_scale_db=scale))
+        return float((e ** 2).mean()) if len(e) else float("inf")
+
+    coarse = min(np.round(np.arange(5, 301, 10) / 10.0, 1), key=error)
+    grid = np.round(np.arange(max(5, round(coarse * 10) - 10),
+                              min(300, round(coarse * 10) + 10) + 1) / 10.0, 1)
+    err = np.array([error(float(q)) for q in grid])
+    best = float(grid[int(np.argmin(err))])
+    one = dataclasses.replace(cal, capture_mixed_scale_db=None)
+    return best, {"groups": int(len(_mix_group_errors(rows, cases, one))),
+                  "rms_log_error": round(float(np.sqrt(err.min())), 4),
+                  "rms_log_error_at_scale_db": round(float(np.sqrt(
+                      (_mix_group_errors(rows, cases, one) ** 2).mean())), 4)}
 
 
 #: The grid of the capture cost's ramp: where it starts (dB of SNR gap) and its width;
@@ -468,7 +522,7 @@ def add_capture(path: Path, out: Path | None = None, jobs: int | None = None,
                    ] + rows
     doc["capture"] = capture
     return _write_table(doc, Path(out or path), log,
-                        f"capture scale {capture['scale_db']:.1f} dB, cost {_cost_text(capture)} "
+                        f"{_scale_text(capture)}, cost {_cost_text(capture)} "
                         f"(measured strong/weak "
                         f"ratios {capture['fit']['measured_ratio']}, predicted "
                         f"{capture['fit']['predicted_ratio']})")
@@ -577,6 +631,12 @@ def dcf_fit_of_runs(rows: list[dict[str, Any]], mac: MacConfig):
     return fit_dcf(n, t, x, mac.cw_min, mac.cw_max, mac.aifs_us, mac.slot_us)
 
 
+def _scale_text(capture: dict[str, Any]) -> str:
+    mixed = capture.get("mixed_scale_db")
+    return (f"capture scale {capture['scale_db']:.1f} dB"
+            + (f" ({mixed:.1f} dB between MCS)" if mixed is not None else ""))
+
+
 def _cost_text(capture: dict[str, Any]) -> str:
     c = capture.get("cost") or {}
     return (f"{c.get('per_load', 0):.4f} per unit of load, pairs {c.get('from_db', 0):g}-"
@@ -597,7 +657,7 @@ def refit(path: Path, out: Path | None = None, log: Callable[[str], None] = prin
         of.append("capture")
     doc["refit"] = {"made": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
                     "of": "+".join(of), "source": "./vtopa calibrate --refit"}
-    extra = (f"; capture scale {doc['capture']['scale_db']:.1f} dB, cost "
+    extra = (f"; {_scale_text(doc['capture'])}, cost "
              f"{_cost_text(doc['capture'])}" if "capture" in of else "")
     return _write_table(doc, Path(out or path), log,
                         f"contention re-fitted from {len(doc.get('runs') or [])} stored runs: "
@@ -637,7 +697,7 @@ def calibrate(out: Path, mac: MacConfig | None = None, duration: float = 2.0,
         + ", ".join(f"N={n}: {a:.0f} us + {b:.3f} x PPDU"
                     for n, (a, b) in sorted(cal.contention.items()))
         + f"; queues start at {cal.queue_start_s:.3f} s; served above {cal.min_rx_dbm:.2f} dBm"
-        + f"; capture scale {cal.capture_scale_db:.1f} dB, cost {_cost_text(cal.capture)}")
+        + f"; {_scale_text(cal.capture)}, cost {_cost_text(cal.capture)}")
     return cal
 
 

@@ -119,8 +119,13 @@ class Calibration:
     capture_scale_db : how fast a station's survival of collisions with a weaker
     contender grows with the margin of its SINR over the preamble threshold
     (:func:`optimizer.dcf.survival_share`: 1 - exp(-margin / scale)), measured by the
-    calibration's capture runs (two groups of stations 2-10 dB apart); 0 (no
-    capture) for a table made without them.
+    calibration's capture runs (two groups of stations 2-14 dB apart, all at MCS 9);
+    0 (no capture) for a table made without them.
+    capture_mixed_scale_db : the same for a pair of stations at different MCS, whose
+    PPDUs differ in length (measured by the mix runs, where the stronger, faster
+    station wins more than the one-MCS rings predict: 1.65 against 1.31 for four
+    MCS 9 among four MCS 7 at scale_db); None: ``capture_scale_db`` for every pair
+    (a table made before the mix runs set it).
     capture_cost : {per_load, from_db, full_db}: the airtime ns-3 loses where contenders
     lie far apart in SNR (the capture runs' totals fall by 8-26 % at a 10 dB gap
     while capture alone predicts none); :meth:`AirtimeModel.capture_cost_us`.  {}
@@ -137,6 +142,7 @@ class Calibration:
     fit: dict[str, Any] = field(default_factory=dict)
     dcf: DcfFit | None = None
     capture_scale_db: float = 0.0
+    capture_mixed_scale_db: float | None = None
     capture: dict[str, Any] = field(default_factory=dict)
     capture_cost: dict[str, float] = field(default_factory=dict)
 
@@ -222,8 +228,16 @@ def calibration_from_dict(doc: Any, source: str = "<calibration>") -> Calibratio
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 < v < math.inf:
             raise bad("capture", "expected {scale_db: a positive number of dB, ...}")
         scale = float(v)
+    mixed = None
+    if isinstance(capture, dict) and capture.get("mixed_scale_db") is not None:
+        v = capture["mixed_scale_db"]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 < v < math.inf:
+            raise bad("capture.mixed_scale_db", "expected a positive number of dB (or leave "
+                                                "it out: scale_db for every pair)")
+        mixed = float(v)
     cost = _capture_cost_of(capture, bad)
-    return Calibration(dcf=dcf, capture_scale_db=scale, capture=dict(capture or {}),
+    return Calibration(dcf=dcf, capture_scale_db=scale, capture_mixed_scale_db=mixed,
+                       capture=dict(capture or {}),
                        capture_cost=cost,
                        contention=contention, queue_start_s=float(doc["queue_start_s"]),
                        min_rx_dbm=float(doc["min_rx_dbm"]), radio=dict(radio),
@@ -476,8 +490,12 @@ class AirtimeModel(ItuModel):
         if cal.capture_scale_db <= 0:
             return np.ones(np.shape(served))
         threshold_db = cal.min_rx_dbm - self.radio.noise_dbm   # ns-3's preamble SNR rule
-        survive = survival_share(capture_margin_db(snr_db, served, threshold_db),
-                                 cal.capture_scale_db)
+        scale = cal.capture_scale_db
+        if cal.capture_mixed_scale_db is not None:
+            mcs = link_mcs(snr_db)
+            scale = np.where(mcs[:, :, None] == mcs[:, None, :], scale,
+                             cal.capture_mixed_scale_db)
+        survive = survival_share(capture_margin_db(snr_db, served, threshold_db), scale)
         w = capture_access_weights(survive, served, self.mac.cw_min, self.mac.cw_max)
         return np.where(served, np.maximum(w, 1e-6), 1.0)
 

@@ -176,17 +176,22 @@ def capture_margin_db(snr_db: np.ndarray, mask: np.ndarray, threshold_db: float)
     return out
 
 
-def survival_share(margin_db: np.ndarray, scale_db: float) -> np.ndarray:
+def survival_share(margin_db: np.ndarray, scale_db) -> np.ndarray:
     """The share of its collisions with a contender that a station survives, from the
     margin of its SINR over the preamble threshold: 1 - exp(-margin / scale) from 0 at
     the threshold (the preamble barely detected, the PHY header and the A-MPDU's
-    tail often lost) towards 1 far above it; 0 below.  ``scale_db`` is calibrated
-    (``./vtopa calibrate``: two groups of stations 2-10 dB apart)."""
+    tail often lost) towards 1 far above it; 0 below.  ``scale_db`` (a number, or one
+    per pair, broadcast with the margins; none where not positive) is calibrated
+    (``./vtopa calibrate``: the capture runs for pairs at one MCS, the mix runs for
+    pairs at different MCS)."""
     m = np.asarray(margin_db, float)
-    if not scale_db > 0:
+    scale = np.asarray(scale_db, float)
+    if not (scale > 0).any():
         return np.zeros_like(m)
-    with np.errstate(invalid="ignore", over="ignore"):
-        return np.where(m >= 0.0, -np.expm1(-np.maximum(m, 0.0) / scale_db), 0.0)
+    ok = scale > 0
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        return np.where((m >= 0.0) & ok,
+                        -np.expm1(-np.maximum(m, 0.0) / np.where(ok, scale, 1.0)), 0.0)
 
 
 def _tau_of_p(p: np.ndarray, cw_min: int, cw_max: int) -> np.ndarray:

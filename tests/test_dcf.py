@@ -137,6 +137,30 @@ def test_survival_share_grows_with_the_margin_from_zero_at_the_threshold():
     assert 0 < share[1, 2] < share[0, 2] < 1 and share[2, 0] == 0 and share[2, 2] == 0
     assert survival_share(margin, 0.0).max() == 0.0                 # no capture
     assert survival_share(np.array([0.0]), 5.0)[0] == 0.0
+    # one scale per pair (the mix runs' for pairs at different MCS): each pair its own
+    per_pair = np.where(np.eye(3, dtype=bool), 5.0, 2.0)
+    per_pair[0, 1] = 0.0                                            # none for this pair
+    both = survival_share(margin, per_pair)
+    assert both[0, 2] == pytest.approx(1 - np.exp(-6.0 / 2.0), abs=1e-3)
+    assert both[0, 1] == 0.0 and both[1, 2] > share[1, 2]
+
+
+def test_a_mixed_scale_moves_only_pairs_at_different_mcs():
+    """capture_mixed_scale_db applies to pairs whose MCS differ: a ring of one MCS is
+    predicted as before, a 9/7 mix gives its faster, stronger stations more."""
+    import dataclasses
+    cal = dataclasses.replace(load_calibration(), capture_mixed_scale_db=None)
+    strong = dataclasses.replace(cal, capture_mixed_scale_db=0.5 * cal.capture_scale_db)
+    one = np.array([[30.0, 36.0, 30.0, 36.0]])                       # all MCS 9
+    mix = np.array([[28.9, 22.6, 28.9, 22.6]])                       # MCS 9 and 7
+    dem = np.full(4, 2000.0)
+    for snr, moves in ((one, False), (mix, True)):
+        a, b = (AirtimeModel(calibration=c).predict(snr, dem).throughput_mbps[0]
+                for c in (cal, strong))
+        if not moves:
+            np.testing.assert_allclose(a, b)
+        else:
+            assert b[0] / b[1] > a[0] / a[1] > 1.0
 
 
 def test_transmission_probability_form_is_bianchis():
@@ -215,6 +239,13 @@ def test_calibration_capture_field_is_validated_and_optional():
         with pytest.raises(ValueError, match="capture"):
             calibration_from_dict({**doc, "capture": bad})
     assert calibration_from_dict({**doc, "capture": {"scale_db": 3.5}}).capture_scale_db == 3.5
+    one = calibration_from_dict({**doc, "capture": {"scale_db": 3.5}})
+    assert one.capture_mixed_scale_db is None                         # before the mix runs
+    assert calibration_from_dict({**doc, "capture": {"scale_db": 3.5, "mixed_scale_db": 2}}
+                                 ).capture_mixed_scale_db == 2.0
+    for bad in (0, -1, "low", True, float("nan")):
+        with pytest.raises(ValueError, match="capture.mixed_scale_db"):
+            calibration_from_dict({**doc, "capture": {"scale_db": 3.5, "mixed_scale_db": bad}})
 
 
 def test_shipped_calibration_has_a_capture_fit_that_its_runs_reproduce():
@@ -230,6 +261,9 @@ def test_shipped_calibration_has_a_capture_fit_that_its_runs_reproduce():
     assert len(rows) >= 12 and len(mix) >= 12 and cal.capture_scale_db > 0
     again = fit_capture(rows + mix, cal, MacConfig())
     assert again["scale_db"] == cal.capture_scale_db
+    # the mix runs' faster, stronger stations win more than the one-MCS scale predicts
+    assert again["mixed_scale_db"] == cal.capture_mixed_scale_db < cal.capture_scale_db
+    assert again["fit"]["mix"]["rms_log_error"] < again["fit"]["mix"]["rms_log_error_at_scale_db"]
     assert {k: again["cost"][k] for k in cal.capture_cost} == cal.capture_cost
     # the totals fall where the groups lie far apart, and the cost follows them
     fit = again["cost"]["fit"]
@@ -387,3 +421,31 @@ def test_calibration_capture_cost_is_validated_and_optional():
         "per_load": 0.03, "from_db": 5, "full_db": 9, "overlap_from": 0.4, "overlap_full": 0.8}}})
     assert lapped.capture_cost["overlap_full"] == 0.8
     assert calibration_from_dict(lapped.to_dict()).capture_cost == lapped.capture_cost
+
+
+def test_mixed_scale_fit_recovers_the_scale_it_was_made_with():
+    """Mix runs whose throughputs the model made with a 2.5 dB scale between MCS (and
+    the table's one-MCS scale): the fit of the MCS groups' shares finds 2.5."""
+    import dataclasses
+
+    from harness.calibrate import fit_mixed_scale, plan_mix_runs
+    from optimizer import evaluate_at
+    from optimizer.mac80211ac import MacConfig
+    from scenes import load_scene
+    mac = MacConfig()
+    base = dataclasses.replace(load_calibration(), capture_mixed_scale_db=None, capture_cost={})
+    made = dataclasses.replace(base, capture_mixed_scale_db=2.5)
+    rows, cases = [], []
+    for _key, spec, labels in plan_mix_runs(mac, runs=(1,))[:8]:
+        sc = load_scene(spec["scene"])
+        ev = evaluate_at(sc, {k: 780.0 for k in spec["demands_mbps"]}, spec["uav"],
+                         model=AirtimeModel.for_scene(sc, calibration=made, mac=mac))
+        rows.append({**labels, "scene": spec["scene"],
+                     "per_station_mbps": {u["id"]: u["rate_mbps"] for u in ev.ues}})
+        ids = list(rows[-1]["per_station_mbps"])
+        snr = {u["id"]: u["snr_db"] for u in ev.ues}
+        cases.append((AirtimeModel.for_scene(sc, calibration=base, mac=mac), ids,
+                      np.array([[snr[k] for k in ids]]), np.full(len(ids), 780.0)))
+    got, fit = fit_mixed_scale(rows, cases, base)
+    assert got == pytest.approx(2.5, abs=0.051)
+    assert fit["rms_log_error"] < 1e-3 < fit["rms_log_error_at_scale_db"]
