@@ -29,6 +29,7 @@ from __future__ import annotations
 import _onecore  # noqa: F401 - pins BLAS threads to one before numpy loads
 
 import argparse  # noqa: E402
+import math  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -308,6 +309,13 @@ def long_window(df: pd.DataFrame, long: pd.DataFrame) -> pd.DataFrame:
                for r in wide.columns]
         row["per-UE, one long run vs mean of the others, MAE %"] = 100 * float(
             pd.concat(dev).dropna().mean())
+        # E[(p - mean)^2] = (p - truth)^2 + var / k: the model's own rms error, the
+        # mean's sampling noise (from the runs' spread) taken out
+        var = wide.var(axis=1, ddof=1) / k
+        m = wide.mean(axis=1)
+        p = mine.loc[wide.index, "predicted_mbps"]
+        row["per-UE, model rms %, the long runs' noise removed"] = 100 * math.sqrt(max(
+            0.0, float((((p - m) / m) ** 2).mean() - (var / m ** 2).mean())))
     row.update({
         "per-UE, short run vs mean of long runs, MAE %":
             100 * ((a.measured_mbps - ref).abs() / ref)[ok].mean(),

@@ -38,6 +38,13 @@ def test_long_window_judges_against_the_mean_of_the_long_runs():
     one = [(6 / 18 + 6 / 22) / 2, (6 / 22 + 6 / 18) / 2, 0.0]
     assert got["per-UE, one long run vs mean of the others, MAE %"] == pytest.approx(
         100 * sum(one) / 3)
+    # (2/20)^2 each, less the mean's variance over 3 runs, (16 / 3) / 20^2 each: the
+    # model's error is within the mean's own noise
+    assert got["per-UE, model rms %, the long runs' noise removed"] == 0.0
+    far = short.assign(predicted_mbps=[30.0, 10.0])
+    got = bench_airtime.long_window(far, long).iloc[0]
+    assert got["per-UE, model rms %, the long runs' noise removed"] == pytest.approx(
+        100 * (0.25 - 16 / 3 / 400) ** 0.5)
 
 
 def test_long_positions_follow_the_benchs_order():
