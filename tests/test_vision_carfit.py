@@ -10,7 +10,7 @@ import pytest
 
 from vision.camera import OrthoCamera
 from vision.carfit import CarFitter
-from vision.detect import Detection
+from vision.detect import Detection, _corners
 from vision.offground import crown_prisms, hidden_ground, view_maps
 from vision.render import RenderOptions, build_world, render_scene
 from vision.scale import Scale, scale_from_fits
@@ -149,3 +149,87 @@ def test_scale_from_fitted_lengths_is_a_median_and_needs_three_cars():
     assert fitted.method == "fitted lengths" and fitted.vehicles_used == 4
     assert fitted.gsd_m == pytest.approx(4.4 / 22.0)      # median 23 px, less the 1 px of blur
     assert scale_from_fits([det(23.0), det(22.0), det(30.0, 0)], first) is first
+
+
+def test_a_highlight_in_one_view_leaves_the_roof_agreeing(scene):
+    """Glossy paint mirrors the sun into one oblique view (the second
+    renderer's cars): that view's roof turns white where the top view's does
+    not.  The ``top`` share leaves the worst view out, so it hardly moves and
+    the car still stands; painted into every view, it is no car's roof."""
+    import cv2
+    images, cam, cams, maps, truth, world = scene
+    obl = [v.image for v in images.obliques]
+    prisms = [(np.array(b["bottom_corners"])[:, :2], b["top_corners"][0][2])
+              for b in truth["buildings"]]
+    for car in _cars(world):
+        c, t, L, W = _car_px(cam, car)
+        judged = list(CarFitter(maps, cam.gsd_m).terms(c, t, L, W, None, 0.1))
+        assert len(judged) >= 2
+        roof = np.column_stack([car.corners, np.full(4, car.z1)])
+
+        def painted(views):
+            imgs = [o.copy() for o in obl]
+            for k in views:
+                uv = cams[k].project(roof)
+                cv2.fillPoly(imgs[k], [np.round((uv - 0.5) * 16).astype(np.int32)],
+                             (250, 250, 250), shift=4)
+            m = view_maps(images.top.image, cam, imgs, cams, prisms)
+            return CarFitter(m, cam.gsd_m).shares(c, t, L, W)
+
+        clean, one = painted([]), painted(judged[:1])
+        assert one["top"] > clean["top"] - 0.1, (clean, one)
+        assert stands(one, appearance=1.0), one
+        assert painted(judged)["top"] < 0.5
+
+
+def test_a_blurred_green_car_is_no_crown_but_a_crown_is():
+    """A green car, widened in the top view by blur and the green light its
+    paint bounces onto the asphalt (2.6 m), is no vegetation; a 4 m crown is."""
+    import cv2
+    from vision.detect import green_areas
+    img = np.full((120, 120, 3), 110, np.uint8)
+    img[20:33, 20:44] = (70, 110, 70)                     # the halo: 2.6 m x 4.8 m
+    img[22:31, 21:43] = (25, 90, 45)                      # the car: 1.8 m x 4.4 m
+    cv2.circle(img, (85, 85), 10, (40, 110, 30), -1)      # a crown, 4.2 m across
+    green = green_areas(img, 0.2)
+    assert not green[15:40, 15:50].any()
+    assert green[85, 85] and green[80:90, 80:90].mean() > 0.9
+
+
+def test_a_strip_along_a_wall_fills_no_car_box():
+    """A sunlit strip 1 m wide at a wall's foot, running on past both ends of
+    the box, is not a solid car-shaped blob; a car-sized blob is."""
+    from vision.detect import TOP_ALONE_FILL, _corners, _refine
+    e = np.zeros((100, 100), np.float32)
+    e[10:90, 40:45] = 1.0                                 # 16 m x 1 m strip
+    e[40:49, 70:92] = 1.0                                 # 4.4 m x 1.8 m car
+    box = lambda c: Detection(np.array(c, float), _corners(np.array(c, float), np.pi / 2, 22, 9),
+                              22.0, 9.0, 0.5)
+    assert _refine(box([42.5, 50.0]), e, 0.2).fill < TOP_ALONE_FILL
+    car = Detection(np.array([81.0, 44.5]), _corners(np.array([81.0, 44.5]), 0.0, 22, 9),
+                    22.0, 9.0, 0.5)
+    assert _refine(car, e, 0.2).fill > 0.9
+
+
+def test_the_dark_patch_screen_passes_cars_and_not_a_shadow(scene):
+    """``VehicleCheck.screened``: the cheap look before a dark patch is fitted."""
+    import cv2
+    from vision.verify import VehicleCheck
+    images, cam, cams, maps, truth, world = scene
+    prisms = [(np.array(b["bottom_corners"])[:, :2], b["top_corners"][0][2])
+              for b in truth["buildings"]]
+    check = VehicleCheck(images.top.image, cam, [v.image for v in images.obliques], cams,
+                         prisms, maps)
+    box = lambda c, t, L, W: Detection(np.asarray(c, float), _corners(np.asarray(c, float), t, L, W),
+                                       L, W, 0.5)
+    for car in _cars(world):
+        assert check.screened(box(*_car_px(cam, car)))
+    fp = np.array(truth["buildings"][0]["bottom_corners"])[:, :2]
+    height = truth["buildings"][0]["top_corners"][0][2]
+    shadow = _mask(cam, prism_shadow(fp, 0.0, height, 0.0, shadow_step(*SUN))) & ~_mask(cam, [fp])
+    far = cv2.distanceTransform((~_mask(cam, [c.corners for c in _cars(world)])).astype(np.uint8),
+                                cv2.DIST_L2, 5)
+    deep = cv2.distanceTransform(shadow.astype(np.uint8), cv2.DIST_L2, 5)
+    y, x = np.unravel_index(np.argmax(np.minimum(far, deep) * (maps.seen > 1)), shadow.shape)
+    for t in (0.0, 0.8, 1.6):
+        assert not check.screened(box((x + 0.5, y + 0.5), t, 22.0, 9.0))

@@ -55,6 +55,11 @@ START_HEADINGS = 2         # ... of which the best start a search
 LEVELS = ((0.6, 10.0), (0.3, 5.0), (0.15, 2.5))
 LEVEL_ROUNDS = 4           # rounds of moves per level at most (each takes the first improvement)
 SHARES = ("top", "hidden", "side", "ground", "beyond", "raised")
+#: a view's ``top`` share is a highlight when the other views' (weighted mean)
+#: is at least HIGHLIGHT_REST and exceeds it by HIGHLIGHT_GAP (highlights:
+#: 0.0-0.36 against 0.64-0.94; a missed roof part: 0.4-0.6 in every view)
+HIGHLIGHT_REST = 0.6
+HIGHLIGHT_GAP = 0.4
 
 
 @dataclass
@@ -83,6 +88,24 @@ def box_corners(c: np.ndarray, t: float, length: float, width: float) -> np.ndar
     x, y = float(c[0]), float(c[1])
     return np.array([[x - ax - bx, y - ay - by], [x + ax - bx, y + ay - by],
                      [x + ax + bx, y + ay + by], [x - ax + bx, y - ay + by]])
+
+
+def without_highlight(vals: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """(share, weight) per view, less the worst view's when it is a highlight.
+
+    Glossy paint mirrors the sun into the one view near the sun's mirror
+    direction: that view's car roof is white where the top view's is not,
+    so it disagrees at car height on nearly the whole box while the other
+    views agree.  A box on the ground or on a roof part the footprints
+    missed agrees middlingly in every view, so no view stands out.
+    """
+    if len(vals) < 2:
+        return vals
+    worst, *rest = sorted(vals)
+    mean = sum(a * w for a, w in rest) / max(sum(w for _, w in rest), 1e-9)
+    if mean >= HIGHLIGHT_REST and mean - worst[0] >= HIGHLIGHT_GAP:
+        return rest
+    return vals
 
 
 def _ramp(d: np.ndarray) -> np.ndarray:
@@ -185,13 +208,21 @@ class CarFitter:
     def shares(self, centre: np.ndarray, angle: float, length_px: float, width_px: float,
                views: list[int] | None = None) -> dict[str, float]:
         """Each prediction's share over the views that judge it, weighted by how
-        much of the box each sees (a prediction no view can judge is absent)."""
+        much of the box each sees (a prediction no view can judge is absent).
+
+        ``top`` leaves out a highlight (``without_highlight``); ``top_all``,
+        present then, is the share over every view.
+        """
         terms = self.terms(centre, angle, length_px, width_px, views, FIT_MIN_VISIBLE)
+        mean = lambda vals: sum(a * w for a, w in vals) / sum(w for _, w in vals)
         out = {}
         for name in SHARES:
             vals = [(t[name], t["_seen"]) for t in terms.values() if name in t]
-            if vals:
-                out[name] = sum(a * w for a, w in vals) / sum(w for _, w in vals)
+            if not vals:
+                continue
+            out[name] = mean(vals)
+            if name == "top" and len(kept := without_highlight(vals)) < len(vals):
+                out["top_all"], out["top"] = out["top"], mean(kept)
         return out
 
     def appearance(self, centre: np.ndarray, angle: float, length_px: float,

@@ -57,6 +57,10 @@ REFINE_GROW_M = 0.8           # the fixed-size match is refitted within this mar
 LIT_MAX_OVER_MEDIAN = 1.9     # brighter than the local median by more: not sunlit ground
 MIN_OBJECT_FRAC = 0.5         # share of a box that must look like neither ground nor shadow
 VEG_EXG = 0.12
+#: a green area narrower than this is no tree crown (crowns are 4 m wide and
+#: more; a green car is 1.7-2 m, and up to 2.6 m with blur and the green light
+#: its paint bounces onto the asphalt, as a path tracer renders it)
+GREEN_MIN_WIDTH_M = 3.2
 SHADOW_MIN_WIDTH_M = 2.6      # a cast shadow divided out is at least this wide (a car and its own shadow are not)
 SHADOW_MAX_OF_SUNLIT = 0.68    # shadow: at most this share of the sunlit ground nearby
 MIN_VEHICLE_PX = 15            # without a scale, vehicles must be this long (gsd <= 0.3 m/px)
@@ -66,6 +70,11 @@ OFF_GROUND_DE = 6.0           # disagreeing (Delta E) with every view that sees 
 MAX_ROOF_SHARE = 0.2          # box share over an extracted footprint (its edge is dm off)
 REJECTED_RADIUS_M = 1.0       # a candidate this close to a rejected one is not checked again
 MAX_VEHICLE_M = 2.5           # a blob whose plane-sweep height is above this is not a car
+#: dark compact patches (``dark_blobs``): darker than this share of the
+#: ground's wide median (Mitsuba's black paint mirroring the sky: 0.6-0.85),
+#: no larger than a car with its own shadow (m2)
+DARK_MAX_RATIO = 0.85
+DARK_MAX_AREA_M2 = 40.0
 #: a box no oblique view judges stands on the top view alone: its object
 #: blob must fill this share of its own minimum-area rectangle (a car is a
 #: solid rectangle; a shadow's corner on a kerb or a sunlit patch's edge,
@@ -218,16 +227,47 @@ def deshadow(img: np.ndarray, buildings: np.ndarray | None, px: float
     return out, big.astype(bool), factor
 
 
+def dark_blobs(smooth: np.ndarray, buildings: np.ndarray | None, px: float) -> np.ndarray:
+    """Compact patches darker than the ground around them, apart from the buildings (bool).
+
+    A black car whose paint mirrors the sky, or a grey one, can be as dark
+    against the asphalt as a shadow is, with no hue of its own; with its own
+    shadow beside it, it is wide enough to pass for a cast shadow, so the
+    object pixels (``_both_lightings``) call it shadow or ground.  Patches
+    darker than DARK_MAX_RATIO of the wide ground median, no larger than a
+    car and its shadow (DARK_MAX_AREA_M2) and touching no building (a
+    building's or a tree's shadow is larger, or lies against its wall), are
+    candidates that only the oblique views can confirm (``_match_boxes``'
+    ``standing``): a shadow lies on the ground, which every view agrees on.
+    """
+    bg = ground_estimate(smooth, buildings, int(round(BACKGROUND_M * 1.2 / px)))
+    g = cv2.cvtColor(smooth, cv2.COLOR_RGB2GRAY).astype(np.float32) + 1
+    ratio = g / (cv2.cvtColor(bg, cv2.COLOR_RGB2GRAY).astype(np.float32) + 1)
+    dark = (ratio < DARK_MAX_RATIO).astype(np.uint8)
+    if buildings is not None:
+        dark[buildings > 0] = 0
+    dark = cv2.morphologyEx(dark, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(dark, connectivity=8)
+    keep = stats[:, cv2.CC_STAT_AREA] * px * px <= DARK_MAX_AREA_M2
+    keep[0] = False
+    if buildings is not None and buildings.any():
+        near = cv2.dilate(buildings.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
+        keep[np.unique(lab[near & (dark > 0)])] = False
+    return keep[lab]
+
+
 def green_areas(img: np.ndarray, px: float) -> np.ndarray:
     """Tree crowns and lawns: green regions too wide to be a car (uint8 0/1).
 
-    Opening with a disc wider than a car keeps crowns and removes a green car.
+    Opening with a disc wider than a car (``GREEN_MIN_WIDTH_M``) keeps
+    crowns and removes a green car, also where blur and the light its paint
+    bounces onto the ground around it widen it in the top view.
     """
     rgb = img.astype(np.float32) + 1
     chrom = rgb / rgb.sum(axis=2, keepdims=True)
     exg = 2 * chrom[..., 1] - chrom[..., 0] - chrom[..., 2]
     green = (exg > VEG_EXG).astype(np.uint8)
-    return cv2.morphologyEx(green, cv2.MORPH_OPEN, _disc(2.4, px))
+    return cv2.morphologyEx(green, cv2.MORPH_OPEN, _disc(GREEN_MIN_WIDTH_M, px))
 
 
 def _disc(size_m: float, px: float) -> np.ndarray:
@@ -270,9 +310,14 @@ def classical(top: np.ndarray, gsd_m: float | None, buildings: np.ndarray | None
     ev = base & ~veg
     if buildings is not None:
         ev = base & (cv2.dilate(buildings.astype(np.uint8), np.ones((3, 3), np.uint8)) == 0)
+    standing = None
+    if views is not None and verify is not None:
+        standing = dark_blobs(smooth, buildings, gsd_m) & (views.seen > 0) & ~veg
+        if buildings is not None:
+            standing &= cv2.dilate(buildings.astype(np.uint8), np.ones((3, 3), np.uint8)) == 0
     if debug is not None:
-        debug.append(("maps", {"strict": strict, "evidence": ev}))
-    return _match_boxes(ev, gsd_m, buildings, elevation, debug, verify, veg)
+        debug.append(("maps", {"strict": strict, "evidence": ev, "standing": standing}))
+    return _match_boxes(ev, gsd_m, buildings, elevation, debug, verify, veg, standing)
 
 
 def _both_lightings(smooth: np.ndarray, buildings: np.ndarray | None, px: float
@@ -377,14 +422,16 @@ def _box_kernel(length: float, width: float, margin: float, angle: float) -> np.
     return k
 
 
-def _match_boxes(evidence, gsd_m, buildings, elevation, debug, verify=None,
-                 vegetation_mask=None) -> list[Detection]:
-    """Matched filter with rotated car-sized boxes over the object-pixel map.
+def _candidates(evidence: np.ndarray, gsd_m: float, buildings: np.ndarray | None,
+                debug: list | None = None) -> tuple[list[tuple], np.ndarray]:
+    """Matched-filter candidates over an object-pixel map, best first, as
+    (box refitted to its blob (``_refine``), match centre, match heading);
+    and the closed map they were found on.
 
     Score = share of object pixels inside a VEHICLE_LENGTH_M x VEHICLE_WIDTH_M
     box minus the share in a ring around it: a car scores high whatever
     touches it (a lane marking, its shadow, a wall), a patch of ground does
-    not.  Peaks above MATCH_SCORE are vehicles.
+    not.  Peaks above MATCH_SCORE are candidates.
     """
     e = cv2.morphologyEx(evidence.astype(np.uint8), cv2.MORPH_CLOSE,
                          np.ones((3, 3), np.uint8)).astype(np.float32)   # fills windows
@@ -401,16 +448,8 @@ def _match_boxes(evidence, gsd_m, buildings, elevation, debug, verify=None,
     if buildings is not None:
         peak &= buildings == 0
     ys, xs = np.nonzero(peak)
-    order = np.argsort(-best[ys, xs])
-    elev = elevation
-    if elevation is not None and buildings is not None and buildings.any():
-        # the plane sweep blurs a roof's height over the ground next to its walls
-        near = cv2.dilate(buildings.astype(np.uint8), cv2.getStructuringElement(
-            cv2.MORPH_ELLIPSE, (int(2 * 1.4 / gsd_m) | 1,) * 2)) > 0
-        elev = np.where(near, 0.0, elevation)
-    out: list[Detection] = []
-    rejected: list[np.ndarray] = []
-    for i in order:
+    out = []
+    for i in np.argsort(-best[ys, xs]):
         y, x = int(ys[i]), int(xs[i])
         t = angles[arg[y, x]]
         c = np.array([x + 0.5, y + 0.5])
@@ -423,6 +462,35 @@ def _match_boxes(evidence, gsd_m, buildings, elevation, debug, verify=None,
                 if den < 0:
                     c[ax] += float(np.clip(0.5 * (lo - hi) / den, -0.5, 0.5))
         d = _refine(Detection(c, _corners(c, t, L, W), L, W, float(best[y, x])), e, gsd_m)
+        out.append((d, c, t))
+    return out, e
+
+
+def _match_boxes(evidence, gsd_m, buildings, elevation, debug, verify=None,
+                 vegetation_mask=None, standing=None) -> list[Detection]:
+    """Vehicles among the matched-filter candidates (``_candidates``) of the
+    object-pixel map, each checked by ``verify`` before it may suppress its
+    weaker neighbours.
+
+    standing (optional, with verify): a second map of object pixels (dark
+    compact blobs, ``dark_blobs``) whose candidates come after the first
+    map's and stand only on the views: ``verify`` is called with
+    ``standing=True`` and must return a box the oblique views judged.
+    """
+    L, W = VEHICLE_LENGTH_M / gsd_m, VEHICLE_WIDTH_M / gsd_m
+    cands, e = _candidates(evidence, gsd_m, buildings, debug)
+    tiers = [(*x, False) for x in cands]
+    if standing is not None and verify is not None and standing.any():
+        tiers += [(*x, True) for x in _candidates(standing, gsd_m, buildings)[0]]
+    elev = elevation
+    if elevation is not None and buildings is not None and buildings.any():
+        # the plane sweep blurs a roof's height over the ground next to its walls
+        near = cv2.dilate(buildings.astype(np.uint8), cv2.getStructuringElement(
+            cv2.MORPH_ELLIPSE, (int(2 * 1.4 / gsd_m) | 1,) * 2)) > 0
+        elev = np.where(near, 0.0, elevation)
+    out: list[Detection] = []
+    rejected: list[np.ndarray] = []
+    for d, c, t, views_only in tiers:
         if any(np.linalg.norm(d.centre - o.centre) < 0.7 * L for o in out):
             continue
         # a template box may lean over the wall its car is parked against;
@@ -437,7 +505,10 @@ def _match_boxes(evidence, gsd_m, buildings, elevation, debug, verify=None,
                 continue
             if any(np.linalg.norm(d.centre - r) < REJECTED_RADIUS_M / gsd_m for r in rejected):
                 continue                      # a neighbour's check already looked here
-            r = verify(d, e) if getattr(verify, "takes_evidence", False) else verify(d)
+            if views_only:
+                r = verify(d, e, standing=True)
+            else:
+                r = verify(d, e) if getattr(verify, "takes_evidence", False) else verify(d)
             if r is None or r is False:
                 rejected.append(d.centre)
                 _note(debug, d, "failed the multi-view check")
@@ -486,7 +557,10 @@ def _refine(d: Detection, e: np.ndarray, gsd_m: float) -> Detection:
     gives a minimum-area rectangle that replaces the match when it has a
     car's size and stays within REFINE_MAX_SHIFT_M of it.  Either way the
     returned box carries the blob's ``fill`` of that rectangle: what a box
-    no oblique view can judge is held to (TOP_ALONE_FILL).
+    no oblique view can judge is held to (TOP_ALONE_FILL).  A blob longer
+    than a car and narrower than one fills nothing: it is a strip that runs
+    on past both ends of the box (a sunlit strip at a wall's foot between
+    the street's shadow and the wall, a kerb), not a car.
     """
     grow = _corners(d.centre, np.arctan2(*(d.corners[1] - d.corners[0])[::-1]),
                     d.length_px + 2 * REFINE_GROW_M / gsd_m, d.width_px + 2 * 0.25 / gsd_m)
@@ -501,6 +575,8 @@ def _refine(d: Detection, e: np.ndarray, gsd_m: float) -> Detection:
     (cx, cy), (w, h), ang = cv2.minAreaRect(np.column_stack([xs, ys]).astype(np.float32))
     length, width = max(w, h) + 1, min(w, h) + 1
     fill = float(len(xs) / (length * width))
+    if length * gsd_m > LENGTH_RANGE_M[1] and width * gsd_m < WIDTH_RANGE_M[0]:
+        fill = 0.0                # a strip running on past the box: a sunlit kerb or wall foot
     keep = Detection(d.centre, d.corners, d.length_px, d.width_px, d.confidence, fill=fill)
     if not (LENGTH_RANGE_M[0] <= length * gsd_m <= LENGTH_RANGE_M[1]
             and WIDTH_RANGE_M[0] <= width * gsd_m <= WIDTH_RANGE_M[1]):

@@ -130,7 +130,9 @@ def stands(shares: dict[str, float], appearance: float) -> bool:
     if shares.get("beyond", 1.0) < BEYOND_MIN:
         return False
     if "hidden" in shares:
-        return (0.5 * (top + shares["hidden"]) >= STANDS_MIN and top >= TOP_MIN
+        # a highlight left out of ``top`` excuses the roof, not the standing
+        standing = 0.5 * (shares.get("top_all", top) + shares["hidden"])
+        return (standing >= STANDS_MIN and top >= TOP_MIN
                 and (top >= TOP_ALONE_MIN or appearance >= APPEARANCE_MIN))
     lift = shares.get("raised", 0.0) - (1.0 - top)
     return top >= TOP_ALONE_MIN and (appearance >= APPEARANCE_ALONE_MIN
@@ -147,6 +149,16 @@ def heading(d: Detection) -> float:
     e01, e12 = d.corners[1] - d.corners[0], d.corners[2] - d.corners[1]
     axis = e01 if np.hypot(*e01) >= np.hypot(*e12) else e12
     return float(np.arctan2(axis[1], axis[0]))
+
+
+#: a dark patch is fitted only if, at its matched box, the views see the
+#: ground behind it hidden or its top off the ground on this share (a
+#: shadow: 0.00-0.03; a black car's patch with its shadow, 0.2-0.6)
+STANDING_SCREEN = 0.15
+#: ... and kept only if the ground around the fitted box agrees this much: a
+#: car the top view cannot see stands in open ground (0.95-0.99), a roof part
+#: the footprints missed shows walls around it in the obliques (0.6-0.83)
+STANDING_GROUND_MIN = 0.9
 
 
 class VehicleCheck:
@@ -168,14 +180,36 @@ class VehicleCheck:
         self.prisms = list(prisms)
         self.fitter = CarFitter(maps, top_cam.gsd_m)
 
-    def __call__(self, d: Detection, evidence: np.ndarray | None = None) -> Detection | None:
+    def __call__(self, d: Detection, evidence: np.ndarray | None = None,
+                 standing: bool = False) -> Detection | None:
+        """The fitted box if the candidate is a car, else None.
+
+        standing: the candidate has nothing but the views to stand on (a
+        dark patch the top view cannot tell from a shadow,
+        ``detect.dark_blobs``): it is first screened (``screened``) and kept
+        only if oblique views judge the fitted box and see open ground
+        around it (STANDING_GROUND_MIN).
+        """
+        if standing and not self.screened(d):
+            return None
         f = self.fitter.fit(d.centre, heading(d), d.length_px, d.width_px, evidence)
         if f.views == 0:
+            if standing:
+                return None
             ok = stands_like_a_car(d, self.top, self.top_cam, self.views, self.cams, self.prisms)
             return d if ok else None
         shares = self.fitter.shares(f.centre, f.angle, f.length_px, f.width_px, f.used)
         if not stands(shares, f.appearance):
             return None
+        if standing and shares.get("ground", 0.0) < STANDING_GROUND_MIN:
+            return None
         shares["appearance"] = f.appearance
         return Detection(f.centre, f.corners, f.length_px, f.width_px, f.score, d.label,
                          f.views, shares)
+
+    def screened(self, d: Detection) -> bool:
+        """A cheap look before the fit (a few ms, the fit takes 0.1-0.2 s): does
+        anything stand at the candidate's box?  A shadow lies on the ground,
+        where the views agree with the top view."""
+        sh = self.fitter.shares(d.centre, heading(d), d.length_px, d.width_px)
+        return max(sh.get("hidden", 0.0), sh.get("raised", 0.0)) >= STANDING_SCREEN
