@@ -296,7 +296,9 @@ def classical(top: np.ndarray, gsd_m: float | None, buildings: np.ndarray | None
     pipeline's multi-view fit, ``verify.VehicleCheck``).
     views (optional, ``offground.ViewMaps``): where an oblique view sees the
     ground, what stands on it (disagrees with every view that sees it) is
-    object evidence too, whatever the light.
+    object evidence too, whatever the light; with a verify that
+    ``takes_standing``, dark compact patches there (``dark_blobs``) are
+    offered to it as a second tier, for the views alone to confirm.
     """
     px = gsd_m if gsd_m else 0.2          # until the scale is known, assume a common GSD
     smooth = cv2.GaussianBlur(top, (0, 0), 0.8)
@@ -311,7 +313,7 @@ def classical(top: np.ndarray, gsd_m: float | None, buildings: np.ndarray | None
     if buildings is not None:
         ev = base & (cv2.dilate(buildings.astype(np.uint8), np.ones((3, 3), np.uint8)) == 0)
     standing = None
-    if views is not None and verify is not None:
+    if views is not None and getattr(verify, "takes_standing", False):
         standing = dark_blobs(smooth, buildings, gsd_m) & (views.seen > 0) & ~veg
         if buildings is not None:
             standing &= cv2.dilate(buildings.astype(np.uint8), np.ones((3, 3), np.uint8)) == 0
@@ -472,10 +474,10 @@ def _match_boxes(evidence, gsd_m, buildings, elevation, debug, verify=None,
     object-pixel map, each checked by ``verify`` before it may suppress its
     weaker neighbours.
 
-    standing (optional, with verify): a second map of object pixels (dark
-    compact blobs, ``dark_blobs``) whose candidates come after the first
-    map's and stand only on the views: ``verify`` is called with
-    ``standing=True`` and must return a box the oblique views judged.
+    standing (optional, with a verify that ``takes_standing``): a second map
+    of object pixels (dark compact blobs, ``dark_blobs``) whose candidates
+    come after the first map's and stand only on the views: ``verify`` is
+    called with ``standing=True`` and must return a box the views judged.
     """
     L, W = VEHICLE_LENGTH_M / gsd_m, VEHICLE_WIDTH_M / gsd_m
     cands, e = _candidates(evidence, gsd_m, buildings, debug)

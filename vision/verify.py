@@ -153,7 +153,8 @@ def heading(d: Detection) -> float:
 
 #: a dark patch is fitted only if, at its matched box, the views see the
 #: ground behind it hidden or its top off the ground on this share (a
-#: shadow: 0.00-0.03; a black car's patch with its shadow, 0.2-0.6)
+#: shadow: 0.00-0.13, mostly under 0.03; a black car's patch with its
+#: shadow, 0.2-0.6)
 STANDING_SCREEN = 0.15
 #: ... and kept only if the ground around the fitted box agrees this much: a
 #: car the top view cannot see stands in open ground (0.95-0.99), a roof part
@@ -172,6 +173,7 @@ class VehicleCheck:
     """
 
     takes_evidence = True      # the detector passes its object-pixel map
+    takes_standing = True      # ... and offers dark patches (``standing=True``)
 
     def __init__(self, top: np.ndarray, top_cam: OrthoCamera, views: list[np.ndarray],
                  cams: list[OrthoCamera], prisms: list[tuple[np.ndarray, float]],
