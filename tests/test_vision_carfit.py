@@ -110,10 +110,11 @@ def test_the_fit_puts_the_box_on_the_car_from_a_poor_start(scene):
         assert stands(shares, appearance=1.0), shares
 
 
-def test_open_ground_and_a_shadow_do_not_stand_like_a_car(scene):
+
+def _deep_shadow_pixel(cam, truth, world, maps) -> tuple[int, int]:
+    """(x, y) of the point deepest inside the first building's ground shadow and
+    farthest from every car, among pixels two views or more see."""
     import cv2
-    images, cam, cams, maps, truth, world = scene
-    fitter = CarFitter(maps, cam.gsd_m)
     fp = np.array(truth["buildings"][0]["bottom_corners"])[:, :2]
     height = truth["buildings"][0]["top_corners"][0][2]
     shadow = _mask(cam, prism_shadow(fp, 0.0, height, 0.0, shadow_step(*SUN))) & ~_mask(cam, [fp])
@@ -121,6 +122,13 @@ def test_open_ground_and_a_shadow_do_not_stand_like_a_car(scene):
                                 cv2.DIST_L2, 5)
     deep = cv2.distanceTransform(shadow.astype(np.uint8), cv2.DIST_L2, 5)
     y, x = np.unravel_index(np.argmax(np.minimum(far, deep) * (maps.seen > 1)), shadow.shape)
+    return x, y
+
+
+def test_open_ground_and_a_shadow_do_not_stand_like_a_car(scene):
+    images, cam, cams, maps, truth, world = scene
+    fitter = CarFitter(maps, cam.gsd_m)
+    x, y = _deep_shadow_pixel(cam, truth, world, maps)
     a = cam.plane_to_image(0.0)
     street = np.array([5.0, 35.0]) @ a[:, :2].T + a[:, 2]
     for c in (street, np.array([x + 0.5, y + 0.5])):     # open street; deep in the shadow
@@ -213,7 +221,6 @@ def test_a_strip_along_a_wall_fills_no_car_box():
 
 def test_the_dark_patch_screen_passes_cars_and_not_a_shadow(scene):
     """``VehicleCheck.screened``: the cheap look before a dark patch is fitted."""
-    import cv2
     from vision.verify import VehicleCheck
     images, cam, cams, maps, truth, world = scene
     prisms = [(np.array(b["bottom_corners"])[:, :2], b["top_corners"][0][2])
@@ -224,12 +231,6 @@ def test_the_dark_patch_screen_passes_cars_and_not_a_shadow(scene):
                                        L, W, 0.5)
     for car in _cars(world):
         assert check.screened(box(*_car_px(cam, car)))
-    fp = np.array(truth["buildings"][0]["bottom_corners"])[:, :2]
-    height = truth["buildings"][0]["top_corners"][0][2]
-    shadow = _mask(cam, prism_shadow(fp, 0.0, height, 0.0, shadow_step(*SUN))) & ~_mask(cam, [fp])
-    far = cv2.distanceTransform((~_mask(cam, [c.corners for c in _cars(world)])).astype(np.uint8),
-                                cv2.DIST_L2, 5)
-    deep = cv2.distanceTransform(shadow.astype(np.uint8), cv2.DIST_L2, 5)
-    y, x = np.unravel_index(np.argmax(np.minimum(far, deep) * (maps.seen > 1)), shadow.shape)
+    x, y = _deep_shadow_pixel(cam, truth, world, maps)
     for t in (0.0, 0.8, 1.6):
         assert not check.screened(box((x + 0.5, y + 0.5), t, 22.0, 9.0))
