@@ -302,8 +302,8 @@ def long_window(df: pd.DataFrame, long: pd.DataFrame) -> pd.DataFrame:
                100 * ((a.predicted_mbps - ref).abs() / ref)[ok].mean()}
     if ks[-1] >= 2:
         mine = a[ok & (a.k >= 2)].set_index(keys)
-        wide = long.set_index(keys).loc[mine.index.intersection(long.set_index(keys).index)]
-        wide = wide.reset_index().pivot_table(index=keys, columns="run", values="measured_mbps")
+        wide = long.pivot_table(index=keys, columns="run", values="measured_mbps").reindex(
+            mine.index)
         total, k = wide.sum(axis=1), wide.notna().sum(axis=1)
         dev = [((wide[r] - (total - wide[r]) / (k - 1)).abs() / ((total - wide[r]) / (k - 1)))
                for r in wide.columns]
@@ -311,11 +311,9 @@ def long_window(df: pd.DataFrame, long: pd.DataFrame) -> pd.DataFrame:
             pd.concat(dev).dropna().mean())
         # E[(p - mean)^2] = (p - truth)^2 + var / k: the model's own rms error, the
         # mean's sampling noise (from the runs' spread) taken out
-        var = wide.var(axis=1, ddof=1) / k
-        m = wide.mean(axis=1)
-        p = mine.loc[wide.index, "predicted_mbps"]
+        var, m = wide.var(axis=1, ddof=1) / k, mine["mean"]
         row["per-UE, model rms %, the long runs' noise removed"] = 100 * math.sqrt(max(
-            0.0, float((((p - m) / m) ** 2).mean() - (var / m ** 2).mean())))
+            0.0, float((((mine.predicted_mbps - m) / m) ** 2).mean() - (var / m ** 2).mean())))
     row.update({
         "per-UE, short run vs mean of long runs, MAE %":
             100 * ((a.measured_mbps - ref).abs() / ref)[ok].mean(),

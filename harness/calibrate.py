@@ -327,24 +327,18 @@ def fit_capture(rows: list[dict[str, Any]], cal: Calibration, mac: MacConfig
     def error(scale: float) -> float:
         return float(((np.log(ratios(scale)[ok]) - np.log(measured[ok])) ** 2).sum())
 
-    # 0.5-30 dB: every 1 dB, then every 0.1 dB within 1 dB of the best (the error is
-    # smooth in the scale; a full 0.1 dB grid gives the same on the shipped runs)
-    coarse = min(np.round(np.arange(5, 301, 10) / 10.0, 1), key=error)
-    grid = np.round(np.arange(max(5, round(coarse * 10) - 10),
-                              min(300, round(coarse * 10) + 10) + 1) / 10.0, 1)
-    err = np.array([error(float(q)) for q in grid])
-    best = int(np.argmin(err))
-    best_ratios = ratios(float(grid[best]))
-    scaled = dataclasses.replace(cal, capture_scale_db=float(grid[best]),
+    scale, least = _scale_on_grid(error)
+    best_ratios = ratios(scale)
+    scaled = dataclasses.replace(cal, capture_scale_db=scale,
                                  capture_mixed_scale_db=None, capture_cost={})
     mix_cases = [_ring_case(r, cal, mac) for r in mix]
-    out = {"model": "1 - exp(-margin_db / scale_db)", "scale_db": float(grid[best]),
+    out = {"model": "1 - exp(-margin_db / scale_db)", "scale_db": scale,
            "threshold_db": round(cal.min_rx_dbm - ns3_noise_dbm(mac.channel_width_mhz * 1e6), 4),
            "fit": {"measured_ratio": [round(float(v), 4) for v in measured],
                    "predicted_ratio": [round(float(v), 4) for v in best_ratios],
                    "delta_db": [r["delta_db"] for r in rows],
                    "stations": [r["stations"] for r in rows],
-                   "rms_log_error": round(float(np.sqrt(err[best] / ok.sum())), 4)}}
+                   "rms_log_error": round(float(np.sqrt(least / ok.sum())), 4)}}
     if mix:
         mixed, mix_fit = fit_mixed_scale(mix, mix_cases, scaled)
         scaled = dataclasses.replace(scaled, capture_mixed_scale_db=mixed)
@@ -389,16 +383,23 @@ def fit_mixed_scale(rows: list[dict[str, Any]], cases: list[tuple], cal: Calibra
         e = _mix_group_errors(rows, cases, dataclasses.replace(cal, capture_mixed_scale_db=scale))
         return float((e ** 2).mean()) if len(e) else float("inf")
 
+    best, least = _scale_on_grid(error)
+    one = _mix_group_errors(rows, cases, dataclasses.replace(cal, capture_mixed_scale_db=None))
+    return best, {"groups": int(len(one)),
+                  "rms_log_error": round(float(np.sqrt(least)), 4),
+                  "rms_log_error_at_scale_db": round(float(np.sqrt((one ** 2).mean())), 4)}
+
+
+def _scale_on_grid(error: Callable[[float], float]) -> tuple[float, float]:
+    """The capture scale (dB) of least ``error`` between 0.5 and 30 dB, and that
+    error: every 1 dB, then every 0.1 dB within 1 dB of the best (the error is
+    smooth in the scale; a full 0.1 dB grid gives the same on the shipped runs)."""
     coarse = min(np.round(np.arange(5, 301, 10) / 10.0, 1), key=error)
     grid = np.round(np.arange(max(5, round(coarse * 10) - 10),
                               min(300, round(coarse * 10) + 10) + 1) / 10.0, 1)
     err = np.array([error(float(q)) for q in grid])
-    best = float(grid[int(np.argmin(err))])
-    one = dataclasses.replace(cal, capture_mixed_scale_db=None)
-    return best, {"groups": int(len(_mix_group_errors(rows, cases, one))),
-                  "rms_log_error": round(float(np.sqrt(err.min())), 4),
-                  "rms_log_error_at_scale_db": round(float(np.sqrt(
-                      (_mix_group_errors(rows, cases, one) ** 2).mean())), 4)}
+    best = int(np.argmin(err))
+    return float(grid[best]), float(err[best])
 
 
 #: The grid of the capture cost's ramp: where it starts (dB of SNR gap) and its width;

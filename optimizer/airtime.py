@@ -468,7 +468,7 @@ class AirtimeModel(ItuModel):
         collision = mean_pairwise_max(tab.full_us[mc], served)
         x = cal.overhead(np.maximum(n_cont, 1), mean_access, collision)[:, None]
         x = x + self.capture_cost_us(snr, served, mean_access[:, None] + x, tab.full_us[mc])
-        w = self.access_weights(snr, served)
+        w = self.access_weights(snr, served, mcs)
         full = tab.full_us[mc] + x
         fixed = tab.fixed_us[mc] + x
         bits = tab.bits_full[mc]
@@ -482,17 +482,20 @@ class AirtimeModel(ItuModel):
                                  throughput_mbps=thr, delay_ms=delay_ms,
                                  access_rate_hz=access_hz, load=load, contenders=n_cont)
 
-    def access_weights(self, snr_db: np.ndarray, served: np.ndarray) -> np.ndarray:
+    def access_weights(self, snr_db: np.ndarray, served: np.ndarray,
+                       mcs: np.ndarray | None = None) -> np.ndarray:
         """(m, n) accesses each served station wins relative to the mean (1 without
         capture): stronger stations survive collisions with weaker ones (ns-3 locks onto
-        the strongest preamble), keep their contention window and access more often."""
+        the strongest preamble), keep their contention window and access more often.
+        ``mcs`` (m, n): the stations' link MCS where the caller has them (``predict``;
+        any value for stations outside ``served``), else looked up from the SNRs."""
         cal = self.calibration
         if cal.capture_scale_db <= 0:
             return np.ones(np.shape(served))
         threshold_db = cal.min_rx_dbm - self.radio.noise_dbm   # ns-3's preamble SNR rule
         scale = cal.capture_scale_db
         if cal.capture_mixed_scale_db is not None:
-            mcs = link_mcs(snr_db)
+            mcs = link_mcs(snr_db) if mcs is None else np.asarray(mcs)
             scale = np.where(mcs[:, :, None] == mcs[:, None, :], scale,
                              cal.capture_mixed_scale_db)
         survive = survival_share(capture_margin_db(snr_db, served, threshold_db), scale)

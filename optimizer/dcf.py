@@ -185,13 +185,12 @@ def survival_share(margin_db: np.ndarray, scale_db) -> np.ndarray:
     (``./vtopa calibrate``: the capture runs for pairs at one MCS, the mix runs for
     pairs at different MCS)."""
     m = np.asarray(margin_db, float)
-    scale = np.asarray(scale_db, float)
-    if not (scale > 0).any():
+    ok = np.asarray(scale_db, float) > 0
+    if not ok.any():
         return np.zeros_like(m)
-    ok = scale > 0
+    scale = np.where(ok, scale_db, 1.0)
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-        return np.where((m >= 0.0) & ok,
-                        -np.expm1(-np.maximum(m, 0.0) / np.where(ok, scale, 1.0)), 0.0)
+        return np.where((m >= 0.0) & ok, -np.expm1(-np.maximum(m, 0.0) / scale), 0.0)
 
 
 def _tau_of_p(p: np.ndarray, cw_min: int, cw_max: int) -> np.ndarray:
