@@ -309,14 +309,16 @@ def classical(top: np.ndarray, gsd_m: float | None, buildings: np.ndarray | None
     base = strict
     if views is not None:
         base = strict | ((views.seen > 0) & (views.off_ground() > OFF_GROUND_DE))
+    off_roofs = (None if buildings is None else
+                 cv2.dilate(buildings.astype(np.uint8), np.ones((3, 3), np.uint8)) == 0)
     ev = base & ~veg
-    if buildings is not None:
-        ev = base & (cv2.dilate(buildings.astype(np.uint8), np.ones((3, 3), np.uint8)) == 0)
+    if off_roofs is not None:
+        ev = base & off_roofs
     standing = None
     if views is not None and getattr(verify, "takes_standing", False):
         standing = dark_blobs(smooth, buildings, gsd_m) & (views.seen > 0) & ~veg
-        if buildings is not None:
-            standing &= cv2.dilate(buildings.astype(np.uint8), np.ones((3, 3), np.uint8)) == 0
+        if off_roofs is not None:
+            standing &= off_roofs
     if debug is not None:
         debug.append(("maps", {"strict": strict, "evidence": ev, "standing": standing}))
     return _match_boxes(ev, gsd_m, buildings, elevation, debug, verify, veg, standing)
