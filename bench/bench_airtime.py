@@ -478,6 +478,13 @@ def figure(df: pd.DataFrame, out: Path) -> Path:
     return out
 
 
+def _shown(path: str | Path) -> Path:
+    """A path as a report shows it: relative to the clone when inside it (no
+    machine-specific prefix in a committed report)."""
+    p = Path(path).resolve()
+    return p.relative_to(ROOT) if p.is_relative_to(ROOT) else Path(path)
+
+
 def _beside(ues_csv: Path, suffix: str) -> Path:
     """The file an earlier invocation wrote beside its ``<out>-ues.csv``, e.g. the
     ``-long-ues.csv`` or ``-failures.csv`` of the same out."""
@@ -585,7 +592,7 @@ def main(argv: list[str] | None = None) -> int:
     lines = ["# Airtime model vs ns-3 (held-out scenes)", "",
              f"{df.groupby(['scene', 'load', 'position']).ngroups} positions, {len(df)} UE-positions; "
              f"one ns-3 run of {dur:g} s ({wup:g} s warm-up) each; "
-             f"calibration `{cal.source}` ({cal.simulator.get('simulator_id')}).",
+             f"calibration `{_shown(cal.source)}` ({cal.simulator.get('simulator_id')}).",
              "Errors: aggregate |sum pred - sum meas| / sum meas per position; per-UE "
              "|pred - meas| / meas over the UEs ns-3 serves (optimizer.service: >= 10 % of "
              "min(demand, the best-off UE's throughput)); served and "
@@ -607,7 +614,7 @@ def main(argv: list[str] | None = None) -> int:
              f"Targets (issue 10): aggregate MAE <= 3 %, max <= 10 %; per-UE MAE <= 8 %; served "
              f"and MCS exact >= 99 %.", "",
              *failure_lines(failures, failures_csv.name),
-             f"Figure: `{png.resolve().relative_to(ROOT) if png.resolve().is_relative_to(ROOT) else png}`; "
+             f"Figure: `{_shown(png)}`; "
              f"data: `{stem.name}-ues.csv`.",
              (f"Wall time {wall / 60:.1f} min" if wall == wall else
               f"Report re-made from `{args.from_csv}` (the ns-3 runs of an earlier invocation)")
