@@ -14,6 +14,7 @@ Writes Markdown, JSON and a PNG plot (atomically).
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
 import shutil
@@ -53,15 +54,49 @@ def _render(renderer: str, scene: dict, folder: Path, opt: RenderOptions) -> Non
         render_scene(scene, folder, opt)
 
 
+#: the renderers' sources: an image set kept by --keep is reused only if none changed
+RENDER_SOURCES = ("vision/render.py", "vision/render_mitsuba.py", "vision/textures.py",
+                  "vision/camera.py", "vision/randomscene.py")
+STAMP = "bench-render.json"
+
+
+def render_key(renderer: str, scene: dict, opt: dict) -> str:
+    """What an image set was made from: the renderer, its sources, the scene and options."""
+    root = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256(json.dumps([renderer, scene, opt], sort_keys=True, default=str).encode())
+    for src in RENDER_SOURCES:
+        f = root / src
+        h.update(f.read_bytes() if f.exists() else b"-")
+    return h.hexdigest()
+
+
+def render_once(renderer: str, scene: dict, folder: Path, kw: dict) -> float:
+    """Render into folder unless it holds this very image set already; the render's seconds
+    (those of the first render when the set is reused)."""
+    key = render_key(renderer, scene, kw)
+    stamp = folder / STAMP
+    if stamp.exists() and (folder / "views.json").exists():
+        try:
+            made = json.loads(stamp.read_text())
+            if made.get("key") == key:
+                return float(made["render_s"])
+        except (ValueError, KeyError, TypeError):
+            pass                                   # a torn or foreign stamp: render again
+    stamp.unlink(missing_ok=True)
+    t = time.perf_counter()
+    _render(renderer, scene, folder, RenderOptions(**kw))
+    seconds = time.perf_counter() - t
+    _write(stamp, json.dumps({"key": key, "render_s": seconds}))
+    return seconds
+
+
 def run_one(family: str, seed: int, renderer: str, work: Path, height_method: str,
             scale: bool = True, los_samples: int = 3000, regret: bool = True) -> dict:
     """Render one member of a family, extract it (and without gsd_m if scale), score it."""
     scene, kw = family_case(family, seed)
     d = work / f"{renderer}-{family}-{seed}"
-    t = time.perf_counter()
     opt = RenderOptions(**kw)
-    _render(renderer, scene, d, opt)
-    t_render = time.perf_counter() - t
+    t_render = render_once(renderer, scene, d, kw)
     t = time.perf_counter()
     ex = extract(d, height_method=height_method)
     t_extract = time.perf_counter() - t
@@ -266,7 +301,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="UAV positions per scene for the LoS agreement (0: no end-to-end)")
     ap.add_argument("--no-regret", action="store_true", help="skip the placement regret")
     ap.add_argument("--out", default="bench/results/vision.md")
-    ap.add_argument("--keep", help="keep the rendered image sets in this folder")
+    ap.add_argument("--keep", help="keep the rendered image sets in this folder; a set already "
+                                   "there from the same scene, options and renderer sources is "
+                                   "reused, not rendered again")
     ap.add_argument("--no-scale", action="store_true",
                     help="skip the second extraction (without gsd_m) of the random family")
     args = ap.parse_args(argv)

@@ -74,6 +74,8 @@ def _placement(problem: Problem, point: np.ndarray, method: str, res: MethodResu
     extra = {"mcs_table": mcs.SOURCE, "demand_total_mbps": float(problem.demands.sum()),
              "objective": problem.objective, "served_count": int(ev.served_count[0]),
              "jain_index": round(float(ev.jain[0]), 6)}
+    if problem.los_margin_m > 0:
+        extra["los_margin_m"] = problem.los_margin_m
     if ev.airtime is not None:
         a = ev.airtime
         rate = float(a.access_rate_hz[0])
@@ -107,19 +109,20 @@ def _placement(problem: Problem, point: np.ndarray, method: str, res: MethodResu
 def build_problem(scene: Scene | str | Mapping, demands_mbps: Mapping[str, float],
                   model: str | LinkModel = "paper", radio: Radio | None = None,
                   nlos_loss_db: float = 20.0, objective: str = "paper",
-                  calibration: object = None) -> Problem:
+                  calibration: object = None, los_margin_m: float = 0.0) -> Problem:
     """Algorithm 1's set-up (spheres, P_a, valid positions) for a scene and demands."""
     sc = _scene(scene)
     lm = model if isinstance(model, LinkModel) else make_model(model, sc, radio, nlos_loss_db,
                                                                calibration)
-    return Problem.build(sc, dict(demands_mbps), lm, objective=objective)
+    return Problem.build(sc, dict(demands_mbps), lm, objective=objective,
+                         los_margin_m=los_margin_m)
 
 
 def place(scene: Scene | str | Mapping, demands_mbps: Mapping[str, float],
           method: str = "pso", model: str | LinkModel = "paper", seed: int = 0,
           count_ties: bool = False, radio: Radio | None = None, nlos_loss_db: float = 20.0,
           objective: str = "paper", calibration: object = None, uavs: int | str = 1,
-          **options: object) -> Placement:
+          los_margin_m: float = 0.0, **options: object) -> Placement:
     """Where VTOPA puts the UAV for ``demands_mbps`` (UE id -> Mbit/s).
 
     method : one of :data:`optimizer.methods.METHODS`; model : "paper", "itu" or
@@ -132,7 +135,11 @@ def place(scene: Scene | str | Mapping, demands_mbps: Mapping[str, float],
     c1, c2, patience).  uavs : K > 1 or "auto" places several UAVs
     (:func:`optimizer.multi.place_many`, which also takes min_separation_m, max_uavs,
     co_channel); 1 (the default) is the single-UAV search, unchanged.
+    los_margin_m > 0 keeps the search off LoS knife edges (``optimizer.problem``;
+    one UAV only).
     """
+    if uavs != 1 and los_margin_m:
+        raise ValueError("los_margin_m is for one UAV; place several UAVs without it")
     if uavs != 1:
         from .multi import place_many
         return place_many(scene, demands_mbps, uavs=uavs, method=method, model=model,
@@ -143,7 +150,7 @@ def place(scene: Scene | str | Mapping, demands_mbps: Mapping[str, float],
         raise ValueError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
     t0 = time.perf_counter()
     problem = build_problem(scene, demands_mbps, model, radio, nlos_loss_db, objective,
-                            calibration)
+                            calibration, los_margin_m)
     res = METHODS[method](problem, seed=seed, **options)
     point = problem.grid.points(np.array([res.best]))[0]
     seconds = time.perf_counter() - t0

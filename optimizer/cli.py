@@ -59,6 +59,11 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--nlos-loss-db", type=bounded(float, 0.0, 300.0), default=20.0,
                     help="L_obs of the paper model (dB, default 20)")
     ap.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    ap.add_argument("--los-margin", type=bounded(float, 0.0, 10.0), default=0.0, metavar="M",
+                    help="count a link as LoS only when it is LoS M metres away from the UAV "
+                         "along each axis too: keeps the search off LoS knife edges on an "
+                         "uncertain scene, e.g. one extracted from images (default 0, the "
+                         "paper; one UAV)")
     ap.add_argument("--at", help="evaluate this position X,Y,Z instead of searching")
     ap.add_argument("--count-ties", action="store_true",
                     help="also count the whole tied set for pso/centroid (one exhaustive "
@@ -304,16 +309,19 @@ def main(argv: list[str] | None = None) -> int:
         if args.channel_width is not None:
             common.update(width_model(args, scene))
         if args.at is not None:
-            if multi:
-                raise ValueError("--at scores one UAV position; it takes no --uavs")
+            if multi or args.los_margin:
+                raise ValueError("--at scores one UAV position; it takes no --uavs and no "
+                                 "--los-margin")
             pos = _xyz("--at", args.at)
             result = evaluate_at(scene, demands, pos, **common)
         elif multi:
             result = place(scene, demands, method=args.method, seed=args.seed,
-                           count_ties=args.count_ties, **common, **options, **multi)
+                           count_ties=args.count_ties, los_margin_m=args.los_margin, **common,
+                           **options, **multi)
         else:
             result = place(scene, demands, method=args.method, seed=args.seed,
-                           count_ties=args.count_ties, **common, **options)
+                           count_ties=args.count_ties, los_margin_m=args.los_margin, **common,
+                           **options)
     except (SceneError, CalibrationError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -20,6 +20,12 @@ on the same candidates and scores them the same way:
     then max R.
 
   Two positions *tie* when the first two key columns are equal.
+
+``los_margin_m`` (default 0, the paper): a link counts as LoS only when it is
+LoS from the position and from the six points ``los_margin_m`` away along
+the axes, so a search keeps off LoS knife edges.  For scenes whose geometry
+is uncertain (extracted from images, a UAV's hover error): a position where
+one metre decides LoS is a position the real scene may not grant.
 """
 
 from __future__ import annotations
@@ -126,16 +132,19 @@ class Problem:
     valid: np.ndarray
     valid_idx: np.ndarray
     objective: str = "paper"
+    los_margin_m: float = 0.0
     _snapper: Snapper | None = field(default=None, repr=False)
 
     @classmethod
     def build(cls, scene: Scene, demands_mbps: dict[str, float], model: LinkModel,
               step: float = 1.0, margin: float = 2.0, z_max: float = 100.0,
-              objective: str = "paper") -> "Problem":
+              objective: str = "paper", los_margin_m: float = 0.0) -> "Problem":
         """Set up the problem; UEs absent from ``demands_mbps`` (or with 0) are ignored."""
         if objective not in OBJECTIVES:
             raise ValueError(f"unknown objective {objective!r}; choose one of "
                              f"{', '.join(OBJECTIVES)}")
+        if not 0.0 <= float(los_margin_m) < np.inf:
+            raise ValueError(f"los_margin_m = {los_margin_m}: expected a distance >= 0 m")
         unknown = set(demands_mbps) - set(scene.ue_ids)
         if unknown:
             raise ValueError(f"demands name UEs not in scene {scene.name!r}: "
@@ -160,7 +169,7 @@ class Problem:
                    demands=demands, mcs_idx=mcs_idx, snr_req_db=snr_req,
                    triangles=scene_triangles(scene), grid=grid, masks=masks,
                    intersections=inter, pa=pa, valid=valid, valid_idx=np.flatnonzero(valid),
-                   objective=objective)
+                   objective=objective, los_margin_m=float(los_margin_m))
 
     @property
     def in_pa(self) -> np.ndarray:
@@ -173,10 +182,18 @@ class Problem:
             self._snapper = Snapper(self.grid, self.valid)
         return self._snapper
 
+    def line_of_sight(self, pts: np.ndarray) -> np.ndarray:
+        """(m, n) LoS; with a margin, LoS only if it holds from every point at the margin."""
+        los = line_of_sight(pts, self.ue_pos, self.triangles)
+        if self.los_margin_m > 0:
+            for d in np.vstack([np.eye(3), -np.eye(3)]) * self.los_margin_m:
+                los &= line_of_sight(pts + d, self.ue_pos, self.triangles)
+        return los
+
     def evaluate(self, points: np.ndarray) -> Evaluation:
         """Links and fitness at positions (m, 3) (Algorithm 1, lines 21-33)."""
         pts = np.asarray(points, float).reshape(-1, 3)
-        los = line_of_sight(pts, self.ue_pos, self.triangles)
+        los = self.line_of_sight(pts)
         dist = distances(pts, self.ue_pos)
         snr = self.model.snr_db(pts, self.ue_pos, los)
         air = None

@@ -83,11 +83,22 @@ def _extract(args: argparse.Namespace) -> int:
     return 0
 
 
+def _margin(text: str) -> float:
+    """--los-margin: a distance from 0 to 10 m."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of metres") from None
+    if not 0.0 <= v <= 10.0:
+        raise argparse.ArgumentTypeError(f"{text}: expected 0 to 10 (m)")
+    return v
+
+
 def _score(args: argparse.Namespace) -> int:
     from .score import format_score, score
     s = score(args.extracted, args.truth, ue_tol_m=args.ue_tol,
               end_to_end=not args.no_end_to_end, los_samples=args.los_samples,
-              regret=not args.no_regret, seed=args.seed)
+              regret=not args.no_regret, seed=args.seed, los_margin_m=args.los_margin)
     print(format_score(s))
     out = _output_file(args.out, "score") if args.out else Path(args.extracted).with_suffix(".score.json")
     _write(out, json.dumps(s.to_dict(), indent=2) + "\n")
@@ -167,6 +178,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="seed of the sampled UAV positions and of the placement (default 0)")
     s.add_argument("--no-regret", action="store_true",
                    help="skip the placement regret (two optimiser runs, a few seconds)")
+    s.add_argument("--los-margin", type=_margin, default=None, metavar="M",
+                   help="LoS margin (m) of the placement on the extracted scene (default 1; "
+                        "0: the plain search; see ./vtopa optimize --los-margin)")
     s.add_argument("--no-end-to-end", action="store_true",
                    help="skip LoS agreement and placement regret (needs the optimizer package)")
     s.set_defaults(func=_score)

@@ -13,7 +13,11 @@ the extracted scene is judged by the optimiser's own tests:
   same demand each), score that position on the true scene, and compare
   with the position placed on the true scene: the ratio of the aggregate
   throughputs and the served-UE counts (airtime model where its
-  calibration loads, else the ITU model).
+  calibration loads, else the ITU model).  The extracted scene's placement
+  keeps a LoS margin (``PLACEMENT_LOS_MARGIN_M``): extracted edges lie
+  tenths of a metre off the true ones, so a position where one metre decides
+  a link's LoS is one the true scene may not grant.  The reference is the
+  true scene's plain optimum (no margin), the best the optimiser knows.
 """
 from __future__ import annotations
 
@@ -25,6 +29,10 @@ import numpy as np
 LOS_SAMPLES = 3000
 #: demand of every UE (Mbit/s) for the placement regret
 DEMAND_MBPS = 20.0
+#: LoS margin (m) of the placement on the extracted scene (optimizer.problem):
+#: on the development scenes 1 m kept every tie-break off the knife edges that
+#: cost a served UE; 2 m already gave up positions that serve every UE
+PLACEMENT_LOS_MARGIN_M = 1.0
 
 
 def _scene(doc: Mapping | str):
@@ -87,12 +95,14 @@ def _model(scene) -> str:
 
 def placement_regret(truth: Mapping | str, extracted: Mapping | str,
                      demand_mbps: float = DEMAND_MBPS, model: str | None = None,
-                     method: str = "pso", seed: int = 0) -> dict:
+                     method: str = "pso", seed: int = 0,
+                     los_margin_m: float = PLACEMENT_LOS_MARGIN_M) -> dict:
     """Place on the extracted scene, score on the true one; compare with the true placement.
 
     ratio = aggregate throughput (true scene) at the extracted scene's
-    position / at the true scene's position; served counts at both.  A
-    position inside a true building (a missed building) serves nobody.
+    position (placed with ``los_margin_m``) / at the true scene's plain
+    optimum; served counts at both.  A position inside a true building (a
+    missed building) serves nobody.
     """
     from optimizer.api import evaluate_at, place
     tr, ex = _scene(truth), _scene(extracted)
@@ -104,12 +114,13 @@ def placement_regret(truth: Mapping | str, extracted: Mapping | str,
         return {"ratio": 1.0, "served_true": 0, "served_extracted": 0, "model": model}
     best = place(tr, d_tr, method=method, model=model, seed=seed, objective=objective)
     out = {"model": model, "objective": objective, "method": method, "demand_mbps": demand_mbps,
-           "true_position": [float(v) for v in best.position],
+           "los_margin_m": float(los_margin_m), "true_position": [float(v) for v in best.position],
            "true_mbps": best.aggregate_mbps, "served_true": best.extra["served_count"]}
     if not d_ex:
         out.update(ratio=0.0, extracted_position=None, extracted_mbps=0.0, served_extracted=0)
         return out
-    mine = place(ex, d_ex, method=method, model=model, seed=seed, objective=objective)
+    mine = place(ex, d_ex, method=method, model=model, seed=seed, objective=objective,
+                 los_margin_m=los_margin_m)
     pos = [float(v) for v in mine.position]
     try:
         at = evaluate_at(tr, d_tr, pos, model=model, objective=objective)
@@ -123,9 +134,10 @@ def placement_regret(truth: Mapping | str, extracted: Mapping | str,
 
 
 def end_to_end(truth: Mapping | str, extracted: Mapping | str, samples: int = LOS_SAMPLES,
-               seed: int = 0, regret: bool = True) -> dict:
+               seed: int = 0, regret: bool = True, los_margin_m: float | None = None) -> dict:
     """Both measures, as ``score.json``'s ``end_to_end`` field."""
     out = {"los": los_agreement(truth, extracted, samples, seed)}
     if regret:
-        out["regret"] = placement_regret(truth, extracted, seed=seed)
+        margin = PLACEMENT_LOS_MARGIN_M if los_margin_m is None else los_margin_m
+        out["regret"] = placement_regret(truth, extracted, seed=seed, los_margin_m=margin)
     return out

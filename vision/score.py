@@ -91,11 +91,13 @@ class Score:
 
 def score(extracted: str | dict | SimpleScene, truth: str | dict | SimpleScene,
           ue_tol_m: float = UE_TOL_M, end_to_end: bool = False, los_samples: int = 3000,
-          regret: bool = True, seed: int = 0) -> Score:
+          regret: bool = True, seed: int = 0, los_margin_m: float | None = None) -> Score:
     """Compare two scenes (paths, dicts or loaded); see the module docstring.
 
     end_to_end adds LoS agreement over ``los_samples`` seeded UAV positions
-    and (``regret``) the placement regret; both need paths or dicts.
+    and (``regret``) the placement regret, its extracted placement with a LoS
+    margin of ``los_margin_m`` (default ``endtoend.PLACEMENT_LOS_MARGIN_M``);
+    both need paths or dicts.
     """
     ex = extracted if isinstance(extracted, SimpleScene) else load_truth(extracted, validate=False)
     tr = truth if isinstance(truth, SimpleScene) else load_truth(truth)
@@ -141,7 +143,7 @@ def score(extracted: str | dict | SimpleScene, truth: str | dict | SimpleScene,
         if isinstance(extracted, SimpleScene) or isinstance(truth, SimpleScene):
             raise TypeError("end_to_end needs the scenes as paths or dicts")
         from .endtoend import end_to_end as measure
-        e2e = measure(truth, extracted, los_samples, seed, regret)
+        e2e = measure(truth, extracted, los_samples, seed, regret, los_margin_m)
     return Score(out, false_b, k / len(ep) if len(ep) else 1.0, k / len(tp) if len(tp) else 1.0,
                  k, len(tp), len(ep), float(np.mean(errs)) if errs else None,
                  float(np.max(errs)) if errs else None, ue_pairs, phantom, missed, e2e)
@@ -175,6 +177,7 @@ def format_score(s: Score) -> str:
         r = s.end_to_end.get("regret")
         if r:
             lines.append(f"placement regret ({r['model']} model, {r['demand_mbps']:g} Mbit/s per "
-                         f"UE): {r['ratio']:.3f} of the true optimum; served UEs "
+                         f"UE, placed with a {r.get('los_margin_m', 0):g} m LoS margin): "
+                         f"{r['ratio']:.3f} of the true optimum; served UEs "
                          f"{r['served_extracted']} vs {r['served_true']}")
     return "\n".join(lines)
