@@ -83,6 +83,10 @@ ADJACENT_M = 2.0
 SHADOW_COVER = 0.8
 SHADOW_TOL_M = 1.0
 BAND_M = 2.5
+VEHICLE_NEAR_M = 1.0      # a car's corner this close to an edge's line parks beside it
+VEHICLE_CLEAR_M = 0.4     # ... and the samples this close to the car are left out
+VEHICLE_MAX_IN_M = 0.7    # ... when its edge is snapped again, inwards only (the car's
+                          # error: 0.5-0.7 m out where it covers much of the edge)
 ROOF_RATIO = 0.75        # a pixel is roof when it matches at roof height this much better
 #: a pixel confirmed as roof matches the views at roof height within this
 #: factor of the roof's own typical disagreement (its noise floor) ...
@@ -555,25 +559,30 @@ def _step_offset(dis: np.ndarray, offs: np.ndarray, band: int,
     return float(offs[k] + 0.5 * step + sub * step), float(np.mean(strength))
 
 
-def _snap_edge(a, b, n, top_lab, view_labs, gsd_m, ground_labs=()):
+def _snap_edge(a, b, n, top_lab, view_labs, gsd_m, ground_labs=(), exclude=None):
     """Move edge a->b along outward normal n to the roof outline; returns (point, dir) or None.
 
     The outline is where the top view stops agreeing with the obliques
     re-projected to the roof's height: inside, both show the same roof;
     outside, the top view shows ground and the obliques walls or ground
     elsewhere.  Image edges on the ground (shadows, curbs, markings) and on
-    walls do not move it.
+    walls do not move it.  ``exclude`` (a mask of the window): samples whose
+    profile crosses it are left out (a car parked at the wall).
     """
     d = b - a
     length = np.linalg.norm(d)
     t = d / length
     s = np.arange(0.12 * length, 0.88 * length, 1.0)
-    if len(s) < 6:
-        return None
     rng = SNAP_RANGE_M / gsd_m
     step = 0.25
     offs = np.arange(-rng, rng + 1e-9, step)
     band = max(int(round(3.0 / step)), 2)
+    if exclude is not None and len(s):
+        cross = a + s[:, None, None] * t + offs[None, :, None] * n
+        q = np.clip(np.floor(cross).astype(int), 0, [exclude.shape[1] - 1, exclude.shape[0] - 1])
+        s = s[~exclude[q[..., 1], q[..., 0]].any(axis=1)]
+    if len(s) < 6:
+        return None
     pts = a + s[:, None, None] * t + offs[None, :, None] * n          # (S, O, 2)
     lt = _sample(top_lab, pts)
     dis = np.stack([np.abs(_sample(v, pts) - lt).sum(axis=-1) for v in view_labs])
@@ -608,6 +617,17 @@ def _snap_edge(a, b, n, top_lab, view_labs, gsd_m, ground_labs=()):
     return p0, (p1 - p0) / np.linalg.norm(p1 - p0)
 
 
+def _moved_in(line, a, b, n, max_in_px: float) -> bool:
+    """The snapped line (point, dir) lies inside edge a->b (outward normal n) at both
+    ends, by at most max_in_px."""
+    p0, d0 = line
+    for q in (a, b):
+        x = _line_intersection(p0, d0, q, n)
+        if x is None or not -max_in_px <= np.dot(x - q, n) <= 0.0:
+            return False
+    return True
+
+
 def _outward(poly: np.ndarray) -> np.ndarray:
     """(k, 2) outward unit normals in pixel coordinates (any winding)."""
     x, y = poly.T
@@ -619,14 +639,19 @@ def _outward(poly: np.ndarray) -> np.ndarray:
 
 def snap_polygon(poly: np.ndarray, top: np.ndarray, top_cam: OrthoCamera, views, cams,
                  z: float, sun_dir: np.ndarray | None = None,
-                 hidden: list[np.ndarray] | None = None) -> np.ndarray | None:
+                 hidden: list[np.ndarray] | None = None, edges: set[int] | None = None,
+                 exclude: np.ndarray | None = None,
+                 max_in_m: float | None = None) -> np.ndarray | None:
     """Snap each edge of a rough roof polygon to the roof outline at height z.
 
     With ``sun_dir`` (unit ground vector towards the sun) only the edges
     whose wall is turned from the sun move, only inwards, and the views
     facing that wall add the step they show at the ground (SHADED_COS),
     those that see the ground in front of it (``hidden``: per view, the
-    top-view pixels of ground the buildings hide from it)."""
+    top-view pixels of ground the buildings hide from it).  ``edges``: only
+    these (edge i runs from vertex i to i + 1) move, the others stay;
+    ``exclude``: a top-view mask whose pixels the snapping leaves out;
+    ``max_in_m``: an edge may only come in, by at most this (else it stays)."""
     gsd = top_cam.gsd_m
     pad = int(SNAP_RANGE_M / gsd) + 6
     x0, y0 = np.maximum(np.floor(poly.min(0)).astype(int) - pad, 0)
@@ -639,6 +664,7 @@ def snap_polygon(poly: np.ndarray, top: np.ndarray, top_cam: OrthoCamera, views,
     normals = _outward(local)
     lines = []
     k = len(local)
+    skip = exclude[y0:y1, x0:x1] > 0 if exclude is not None else None
     if sun_dir is not None:
         ground_labs = [_warped_lab(v, top_cam, c, 0.0, x0, y0, w, h) for v, c in zip(views, cams)]
         o = top_cam.to_plane(np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]), 0.0)[:, :2]
@@ -658,6 +684,10 @@ def snap_polygon(poly: np.ndarray, top: np.ndarray, top_cam: OrthoCamera, views,
                     if facing[i, j] and hm[q[:, 1], q[:, 0]].mean() > 0.2:
                         facing[i, j] = False
     for i in range(k):
+        if edges is not None and i not in edges:
+            a, b = local[i], local[(i + 1) % k]
+            lines.append((a, (b - a) / np.linalg.norm(b - a)))
+            continue
         if sun_dir is not None:
             a, b = local[i], local[(i + 1) % k]
             keep = (a, (b - a) / np.linalg.norm(b - a))
@@ -665,18 +695,15 @@ def snap_polygon(poly: np.ndarray, top: np.ndarray, top_cam: OrthoCamera, views,
             if nw[i] @ sun_dir < -SHADED_COS and facing[i].any():
                 r = _snap_edge(a, b, normals[i], top_lab, view_labs, gsd,
                                [g for g, f in zip(ground_labs, facing[i]) if f])
-            if r is not None:
-                # the spill is outwards: the edge may only come in, by up to
-                # SHADED_MAX_IN_M at either end
-                p0, d0 = r
-                ends = [np.dot(_line_intersection(p0, d0, q, normals[i]) - q, normals[i])
-                        if _line_intersection(p0, d0, q, normals[i]) is not None else np.inf
-                        for q in (a, b)]
-                if not all(-SHADED_MAX_IN_M / gsd <= e <= 0.0 for e in ends):
-                    r = None
+            if r is not None and not _moved_in(r, a, b, normals[i], SHADED_MAX_IN_M / gsd):
+                r = None        # the spill is outwards: the edge may only come in
             lines.append(r if r is not None else keep)
             continue
-        r = _snap_edge(local[i], local[(i + 1) % k], normals[i], top_lab, view_labs, gsd)
+        r = _snap_edge(local[i], local[(i + 1) % k], normals[i], top_lab, view_labs, gsd,
+                       exclude=skip)
+        if r is not None and max_in_m is not None and not _moved_in(
+                r, local[i], local[(i + 1) % k], normals[i], max_in_m / gsd):
+            r = None
         if r is None:
             a, b = local[i], local[(i + 1) % k]
             r = (a, (b - a) / np.linalg.norm(b - a))
@@ -822,6 +849,58 @@ def resnap_shaded(top: np.ndarray, top_cam: OrthoCamera, views, cams,
             continue
         out.append(Footprint(top_cam.project(np.column_stack([world, np.zeros(len(world))])),
                              world, f.stereo_height_m, f.stereo_score, abs(_area(world)), True))
+    return out
+
+
+def resnap_beside_vehicles(top: np.ndarray, top_cam: OrthoCamera, views, cams,
+                           fps: list[Footprint], boxes_px: list[np.ndarray]) -> list[Footprint]:
+    """The edges with a car parked beside them snapped again without the car.
+
+    Seen from above, the strip between a wall and a car parked against it
+    matches the views re-projected to the roof as well as the roof does, so
+    where a car covers a good part of an edge the step is found at the car's
+    side, 0.5-0.7 m out: just the error that matters most downstream, since
+    the links of a car at a wall graze that edge.  Once the cars are known,
+    such an edge is snapped again with the samples across a car (grown by
+    VEHICLE_CLEAR_M) left out; it stays where it was if too few are left.
+    The car's error is outwards, so the edge may only come in, by up to
+    VEHICLE_MAX_IN_M.
+    """
+    from .geometry import is_simple
+    if not fps or not boxes_px:
+        return fps
+    gsd = top_cam.gsd_m
+    cars = np.zeros(top.shape[:2], np.uint8)
+    for c in boxes_px:
+        cv2.fillPoly(cars, [np.round((np.asarray(c) - 0.5) * 16).astype(np.int32)], 1, shift=4)
+    cars = _disc(cars, int(round(VEHICLE_CLEAR_M / gsd)))
+    near = VEHICLE_NEAR_M / gsd
+    corners = np.concatenate([np.asarray(c, float) for c in boxes_px])
+    out = []
+    for f in fps:
+        p = f.polygon_px
+        k = len(p)
+        beside = set()
+        for i in range(k):
+            a, b = p[i], p[(i + 1) % k]
+            t = (b - a) / np.linalg.norm(b - a)
+            w = corners - a
+            along, across = w @ t, np.abs(w @ np.array([-t[1], t[0]]))
+            if np.any((across < near) & (along > 0) & (along < np.linalg.norm(b - a))):
+                beside.add(i)
+        if not beside:
+            out.append(f)
+            continue
+        q = snap_polygon(p, top, top_cam, views, cams, f.stereo_height_m, edges=beside,
+                         exclude=cars, max_in_m=VEHICLE_MAX_IN_M)
+        world = _valid_world_polygon(top_cam, [q]) \
+            if q is not None and len(q) >= 3 and is_simple(q) else None
+        if world is None or not 0.9 < abs(_area(world)) / f.area_m2 < 1.02:
+            out.append(f)
+            continue
+        out.append(Footprint(top_cam.project(np.column_stack([world, np.zeros(len(world))])),
+                             world, f.stereo_height_m, f.stereo_score, abs(_area(world)),
+                             f.snapped))
     return out
 
 

@@ -1,0 +1,59 @@
+"""A car parked against a wall pulled the wall's footprint edge out to the car's side
+(0.5-0.7 m): the error that matters most downstream, since that car's links graze the
+edge.  Once the cars are known, such an edge is snapped again without them, inwards
+only (``vision.footprints.resnap_beside_vehicles``).  A rendered family scene where
+the first snap put the edge 0.70 m out."""
+from __future__ import annotations
+
+import numpy as np
+
+from vision.extract import extract
+from vision.randomscene import family_case
+from vision.render import RenderOptions, render_scene
+
+
+def _outward_offset(poly: np.ndarray, a: np.ndarray, b: np.ndarray, n: np.ndarray) -> float:
+    """Mean distance (m) by which polygon poly's outline lies outside the edge a->b
+    (outward normal n), over the edge's middle."""
+    out = []
+    for f in np.linspace(0.25, 0.75, 5):
+        p = a + f * (b - a)
+        hits = []
+        for c, d in zip(poly, np.roll(poly, -1, axis=0)):
+            m = np.column_stack([n, c - d])
+            if abs(np.linalg.det(m)) > 1e-9:
+                t, s = np.linalg.solve(m, c - p)
+                if 0 <= s <= 1 and abs(t) < 2.5:
+                    hits.append(t)
+        assert hits, "the extracted outline does not run along the true wall"
+        out.append(min(hits, key=abs))
+    return float(np.mean(out))
+
+
+def test_the_wall_beside_a_parked_car_is_not_pulled_out(tmp_path):
+    scene, kw = family_case("low_sun", 702)
+    render_scene(scene, tmp_path / "set", RenderOptions(**kw))
+    ex = extract(tmp_path / "set")
+    car = np.array([u["position"][:2] for u in scene["ues"] if u["id"] == "UE3"][0])
+    # the true wall the car is parked against, and the extracted roof it belongs to
+    best = None
+    for b in scene["buildings"]:
+        poly = np.array(b["bottom_corners"], float)[:, :2]
+        ccw = np.sign(np.sum(poly[:, 0] * np.roll(poly[:, 1], -1)
+                             - poly[:, 1] * np.roll(poly[:, 0], -1)))
+        for a, c in zip(poly, np.roll(poly, -1, axis=0)):
+            t = (c - a) / np.linalg.norm(c - a)
+            n = np.array([t[1], -t[0]]) * ccw
+            gap = float((car - a) @ n)
+            if 0 < gap < 2.5 and 0 < (car - a) @ t < np.linalg.norm(c - a) and (
+                    best is None or gap < best[0]):
+                best = (gap, a, c, n)
+    assert best is not None
+    gap, a, c, n = best
+    assert gap < 2.0                                   # parked against the wall
+    mid = (a + c) / 2 - 0.5 * n
+    roof = [np.array(b["bottom_corners"], float)[:, :2] for b in ex.scene["buildings"]]
+    poly = min(roof, key=lambda p: np.linalg.norm(p.mean(axis=0) - mid))
+    assert abs(_outward_offset(poly, a, c, n)) < 0.35   # the first snap: +0.70 m
+    assert any(np.linalg.norm(np.array(u["position"][:2]) - car) < 1.0
+               for u in ex.scene["ues"])               # and the car is still found
