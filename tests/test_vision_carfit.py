@@ -234,3 +234,35 @@ def test_the_dark_patch_screen_passes_cars_and_not_a_shadow(scene):
     x, y = _deep_shadow_pixel(cam, truth, world, maps)
     for t in (0.0, 0.8, 1.6):
         assert not check.screened(box((x + 0.5, y + 0.5), t, 22.0, 9.0))
+
+
+def test_in_shade_a_dark_cars_small_contrast_hides_the_ground():
+    """A black car in a shadow: the obliques see its body where the top view
+    sees the shaded asphalt behind it, two dark things 5 Delta E apart (the
+    ground agrees to 1.5).  Judged with the top view's shade
+    (``carfit.shade_scale``), that band is hidden ground; in the sun, or
+    without the top view, the same 5 Delta E is hardly a disagreement, and
+    the agreeing ground around the box stays agreeing either way."""
+    import cv2
+    from vision.carfit import box_corners
+    from vision.offground import ViewMaps
+    g, h = 0.2, 1.5
+    size = (120, 120)
+    c, t, L, W = np.array([60.0, 60.0]), 0.0, 22.0, 9.0
+    sweep = np.array([5.3, 5.3]) / h                      # 45 deg, away from the camera
+    ground = np.full(size, 1.5, np.float32)
+    corners = box_corners(c, t, L, W)
+    band = np.zeros(size, np.uint8)
+    cv2.fillConvexPoly(band, cv2.convexHull(np.round(
+        np.vstack([corners, corners + sweep * h]) - 0.5).astype(np.int32)), 1)
+    ground[band > 0] = 5.0
+    maps = ViewMaps([ground], [np.full(size, 1.5, np.float32)], [np.ones(size, bool)],
+                    [sweep], h)
+    shaded = np.full(size + (3,), 50, np.uint8)            # L* about 21: in shadow
+    sunlit = np.full(size + (3,), 130, np.uint8)           # L* about 54
+    plain = CarFitter(maps, g).shares(c, t, L, W)
+    dark = CarFitter(maps, g, shaded).shares(c, t, L, W)
+    lit = CarFitter(maps, g, sunlit).shares(c, t, L, W)
+    assert plain["hidden"] < 0.2 and lit["hidden"] == pytest.approx(plain["hidden"])
+    assert dark["hidden"] > 0.4
+    assert min(dark["ground"], plain["ground"]) > 0.95

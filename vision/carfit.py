@@ -60,6 +60,11 @@ SHARES = ("top", "hidden", "side", "ground", "beyond", "raised")
 #: 0.0-0.36 against 0.64-0.94; a missed roof part: 0.4-0.6 in every view)
 HIGHLIGHT_REST = 0.6
 HIGHLIGHT_GAP = 0.4
+#: the top view's lightness (L*) from which colour distances count in full;
+#: darker, full disagreement comes sooner (``shade_scale``), but never within
+#: MIN_RAMP_DE of the agreement floor
+SHADE_FULL_L = 45.0
+MIN_RAMP_DE = 2.0
 
 
 @dataclass
@@ -108,19 +113,43 @@ def without_highlight(vals: list[tuple[float, float]]) -> list[tuple[float, floa
     return vals
 
 
-def _ramp(d: np.ndarray) -> np.ndarray:
-    """Disagreement share of a colour distance: 0 up to AGREE_DE, 1 from DISAGREE_DE."""
-    return np.clip((d - AGREE_DE) / (DISAGREE_DE - AGREE_DE), 0.0, 1.0).astype(np.float32)
+def _ramp(d: np.ndarray, shade: np.ndarray | float = 1.0) -> np.ndarray:
+    """Disagreement share of a colour distance: 0 up to AGREE_DE, 1 from DISAGREE_DE
+    (from DISAGREE_DE x shade where the top view is dark, ``shade_scale``)."""
+    full = np.maximum(DISAGREE_DE * shade, AGREE_DE + MIN_RAMP_DE)
+    return np.clip((d - AGREE_DE) / (full - AGREE_DE), 0.0, 1.0).astype(np.float32)
+
+
+def shade_scale(top: np.ndarray) -> np.ndarray:
+    """(H, W) in [1/3, 1]: how much less two things differ in colour where the top
+    view is this dark, the detector's own threshold scaling (``detect``).
+
+    In a shadow everything is lit by the sky alone, so a car's body and the
+    shaded asphalt beside it differ by a fraction of what they would in the
+    sun (a black car in shade: 3-5 Delta E on the ground it hides, against
+    1.4-1.8 on the ground around it, with the path tracer); the agreement
+    floor (noise, resampling) stays where it is, so agreeing ground still
+    agrees.
+    """
+    lab = cv2.cvtColor(cv2.GaussianBlur(top, (0, 0), 1.0).astype(np.float32) / 255.0,
+                       cv2.COLOR_RGB2Lab)
+    return np.clip(lab[..., 0] / SHADE_FULL_L, 1.0 / 3.0, 1.0).astype(np.float32)
 
 
 class CarFitter:
-    """Scores and fits vehicle boxes against the per-view agreement maps."""
+    """Scores and fits vehicle boxes against the per-view agreement maps.
 
-    def __init__(self, maps: ViewMaps, gsd_m: float) -> None:
+    top (optional, the top view): judge the ground-plane agreement with the
+    shade's contrast (``shade_scale``), where full disagreement comes sooner
+    the darker the top view is; the car-roof plane is judged as it is.
+    """
+
+    def __init__(self, maps: ViewMaps, gsd_m: float, top: np.ndarray | None = None) -> None:
         self.maps = maps
         self.gsd = gsd_m
         self.h = maps.car_top_m
-        self.q_ground = [_ramp(d) for d in maps.ground]
+        shade = 1.0 if top is None else shade_scale(top)
+        self.q_ground = [_ramp(d, shade) for d in maps.ground]
         self.q_top = [_ramp(d) for d in maps.car_top]
         self.vis_ground = [v.astype(np.uint8) for v in maps.visible]
         self.vis_top = [(v & np.isfinite(d)).astype(np.uint8)

@@ -152,9 +152,10 @@ def heading(d: Detection) -> float:
 
 
 #: a dark patch is fitted only if, at its matched box, the views see the
-#: ground behind it hidden or its top off the ground on this share (a
-#: shadow: 0.00-0.13, mostly under 0.03; a black car's patch with its
-#: shadow, 0.2-0.6)
+#: ground behind it hidden or its top off the ground on this share, judged
+#: with the shade's contrast like its fit (a shadow: 0.00-0.18, mostly under
+#: 0.05; a black car's patch with its shadow, 0.3-0.8; without the shade's
+#: contrast a black car in a shadow had 0.10-0.14)
 STANDING_SCREEN = 0.15
 #: ... and kept only if the ground around the fitted box agrees this much: a
 #: car the top view cannot see stands in open ground (0.95-0.99), a roof part
@@ -181,6 +182,8 @@ class VehicleCheck:
         self.top, self.top_cam, self.views, self.cams = top, top_cam, views, cams
         self.prisms = list(prisms)
         self.fitter = CarFitter(maps, top_cam.gsd_m)
+        # a dark patch is judged with the shade's contrast (``carfit.shade_scale``)
+        self.dark_fitter = CarFitter(maps, top_cam.gsd_m, top)
 
     def __call__(self, d: Detection, evidence: np.ndarray | None = None,
                  standing: bool = False) -> Detection | None:
@@ -190,17 +193,22 @@ class VehicleCheck:
         dark patch the top view cannot tell from a shadow,
         ``detect.dark_blobs``): it is first screened (``screened``) and kept
         only if oblique views judge the fitted box and see open ground
-        around it (STANDING_GROUND_MIN).
+        around it (STANDING_GROUND_MIN).  Such a patch is judged with the
+        shade's contrast (``carfit.shade_scale``): a black car in a shadow
+        differs from the shaded asphalt it hides by 3-5 Delta E only.  Its
+        open-ground gate keeps the dark roof parts the footprints missed out,
+        which the first tier, judged without it, has no gate for.
         """
         if standing and not self.screened(d):
             return None
-        f = self.fitter.fit(d.centre, heading(d), d.length_px, d.width_px, evidence)
+        fitter = self.dark_fitter if standing else self.fitter
+        f = fitter.fit(d.centre, heading(d), d.length_px, d.width_px, evidence)
         if f.views == 0:
             if standing:
                 return None
             ok = stands_like_a_car(d, self.top, self.top_cam, self.views, self.cams, self.prisms)
             return d if ok else None
-        shares = self.fitter.shares(f.centre, f.angle, f.length_px, f.width_px, f.used)
+        shares = fitter.shares(f.centre, f.angle, f.length_px, f.width_px, f.used)
         if not stands(shares, f.appearance):
             return None
         if standing and shares.get("ground", 0.0) < STANDING_GROUND_MIN:
@@ -213,5 +221,5 @@ class VehicleCheck:
         """A cheap look before the fit (a few ms, the fit takes 0.1-0.2 s): does
         anything stand at the candidate's box?  A shadow lies on the ground,
         where the views agree with the top view."""
-        sh = self.fitter.shares(d.centre, heading(d), d.length_px, d.width_px)
+        sh = self.dark_fitter.shares(d.centre, heading(d), d.length_px, d.width_px)
         return max(sh.get("hidden", 0.0), sh.get("raised", 0.0)) >= STANDING_SCREEN
