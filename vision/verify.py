@@ -155,7 +155,7 @@ def heading(d: Detection) -> float:
 #: ground behind it hidden or its top off the ground on this share, judged
 #: with the shade's contrast like its fit (a shadow: 0.00-0.18, mostly under
 #: 0.05; a black car's patch with its shadow, 0.3-0.8; without the shade's
-#: contrast a black car in a shadow had 0.10-0.14)
+#: contrast a black car in a shadow had 0.10-0.21)
 STANDING_SCREEN = 0.15
 #: ... and kept only if the ground around the fitted box agrees this much: a
 #: car the top view cannot see stands in open ground (0.95-0.99), a roof part
