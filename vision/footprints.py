@@ -3,7 +3,9 @@
 1. Segmentation: pixels the plane sweep (``vision.stereo``) puts at least
    ``MIN_HEIGHT_M`` up with a good match, grouped into connected regions;
    a region is a roof when it is large, mostly at one height (roofs are
-   flat; noise is not) and not vegetation.
+   flat; noise is not) and not vegetation.  Where the NCC cannot place a
+   pixel (a uniform, noisy roof), a sweep on the views' colours proposes
+   regions of its own (``colour_elevation``).
 2. Contour and polygon simplification (``cv2.findContours``,
    ``cv2.approxPolyDP``); non-convex shapes are kept as they are.
 3. Edge snapping: every polygon edge is moved (and turned slightly) to the
@@ -82,6 +84,15 @@ SHADED_AGREE_M = 0.4
 ADJACENT_M = 2.0
 SHADOW_COVER = 0.8
 SHADOW_TOL_M = 1.0
+#: The colour and texture checks take the better half of the views.  Ground
+#: the other buildings hide from more than half of them (a canyon street, the
+#: pit between three blocks) is compared, in that half, with a wall or a roof
+#: that view sees instead, and these can line up with it at some height
+#: (colour parallax 2.2-3.2, texture gain 0.35, the blocks' walls as its own
+#: measured): a footprint with more than HIDDEN_COVER of its area in that
+#: ground has no valid witness and is dropped (on the development sets: such
+#: phantoms 0.80-1.00, true roofs at most 0.17)
+HIDDEN_COVER = 0.5
 BAND_M = 2.5
 ROOF_RATIO = 0.75        # a pixel is roof when it matches at roof height this much better
 #: a pixel confirmed as roof matches the views at roof height within this
@@ -91,6 +102,19 @@ CONFIRM_FACTOR = 1.8
 #: foot), whatever it does at the ground: shadows, shaded walls and streets
 #: no view sees are never roof
 REJECT_FACTOR = 3.0
+#: The plane sweep's NCC needs texture the views share; a uniform roof under
+#: sensor or path-tracing noise has none (NCC 0.1-0.4 inside, below
+#: MIN_SCORE), so no region is proposed there at all.  Its colour still
+#: lines up at its height and not at the ground: a second sweep on the Lab
+#: colour disagreement (the better half of the views, averaged over
+#: COLOUR_BOX_M, which spans the edges that pin a uniform interior down)
+#: proposes the pixels the NCC could not place where the best height above
+#: MIN_HEIGHT_M disagrees at most COLOUR_RATIO of the ground's, as regions
+#: of their own after the NCC's.  They are only candidates: the same
+#: parallax, texture and wall checks decide
+COLOUR_BOX_M = 3.0
+COLOUR_STEP_M = 1.0
+COLOUR_RATIO = 0.6
 
 
 @dataclass
@@ -107,6 +131,44 @@ class Footprint:
 
 def _lab(img: np.ndarray) -> np.ndarray:
     return cv2.cvtColor(img.astype(np.float32) / 255.0, cv2.COLOR_RGB2Lab)
+
+
+def colour_elevation(top: np.ndarray, top_cam: OrthoCamera, views, cams, z_max: float,
+                     scale: int) -> tuple[np.ndarray, np.ndarray]:
+    """(height, ratio) on the elevation map's grid: per pixel the height in
+    [MIN_HEIGHT_M, z_max] where the views' colours agree best with the top
+    view, and that disagreement over the ground's (see COLOUR_RATIO)."""
+    h, w = top.shape[0] // scale, top.shape[1] // scale
+    tl = cv2.resize(_lab(top), (w, h), interpolation=cv2.INTER_AREA)
+    labs = [_lab(v) for v in views]
+    k = max(3, int(round(COLOUR_BOX_M / (top_cam.gsd_m * scale))) | 1)
+
+    def dis(z: float) -> np.ndarray:
+        ds = []
+        for v, c in zip(labs, cams):
+            m = _index_affine(view_to_view(top_cam, c, float(z)), 1.0, scale)
+            wv = cv2.warpAffine(v, m, (w, h), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                                borderMode=cv2.BORDER_REFLECT)
+            ds.append(np.abs(wv - tl).sum(-1))
+        return cv2.boxFilter(_best_half(ds), -1, (k, k))
+    ground = dis(0.0)
+    best = np.full((h, w), np.inf, np.float32)
+    best_z = np.zeros((h, w), np.float32)
+    for z in np.arange(MIN_HEIGHT_M, z_max + 1e-9, COLOUR_STEP_M):
+        d = dis(z)
+        upd = d < best
+        best[upd] = d[upd]
+        best_z[upd] = z
+    return best_z, best / (ground + 1e-3)
+
+
+def colour_regions(em: ElevationMap, colour: tuple[np.ndarray, np.ndarray], top: np.ndarray,
+                   gsd_m: float) -> list[tuple[np.ndarray, float]]:
+    """``roof_regions`` of the pixels the NCC sweep could not place and the
+    colour sweep (``colour_elevation``'s maps) puts up (see COLOUR_RATIO)."""
+    up = (em.score < MIN_SCORE) & (colour[1] < COLOUR_RATIO)
+    return roof_regions(ElevationMap(colour[0], np.where(up, 1.0, -1.0).astype(np.float32),
+                                     em.scale), top, gsd_m)
 
 
 def roof_regions(em: ElevationMap, top: np.ndarray, gsd_m: float) -> list[tuple[np.ndarray, float]]:
@@ -388,6 +450,25 @@ def wall_shadows(top: np.ndarray, top_cam: OrthoCamera, views, cams, fps: list[F
                 or not cv2.erode(rest, core).any() \
                 or _rest_parallax(top, top_cam, views, cams, rest, fps[i].stereo_height_m) \
                 < MIN_PARALLAX:
+            out.add(i)
+    return out
+
+
+def hidden_ground(top_cam: OrthoCamera, cams, shape: tuple[int, int], fps: list[Footprint],
+                  masks: list[np.ndarray]) -> set[int]:
+    """Indices of the footprints that lie (HIDDEN_COVER) in ground the other
+    footprints hide from more than half the views (see HIDDEN_COVER)."""
+    from .sun import shadow_mask
+    out = set()
+    for i, m in enumerate(masks):
+        others = [(f.polygon_m, f.stereo_height_m) for j, f in enumerate(fps) if j != i]
+        if not others:
+            continue
+        hidden = sum(shadow_mask(top_cam, shape, others,
+                                 c.horizontal / np.tan(np.radians(c.elevation_deg))).astype(int)
+                     for c in cams)
+        mi = m > 0
+        if (mi & (hidden > len(cams) / 2)).sum() > HIDDEN_COVER * mi.sum():
             out.add(i)
     return out
 
@@ -738,7 +819,12 @@ def extract_footprints(top: np.ndarray, top_cam: OrthoCamera, views: list[np.nda
     out = []
     masks = []
     taken = np.zeros(top.shape[:2], bool)          # roofs found so far
-    regions = sorted(roof_regions(em, top, gsd), key=lambda r: -int(r[0].sum()))
+    colour = colour_elevation(top, top_cam, views, cams, float(em.height.max()), em.scale)
+    # the NCC's regions first, largest first; the colour sweep's only where
+    # they leave a roof to find
+    regions = [r for found in (roof_regions(em, top, gsd),
+                               colour_regions(em, colour, top, gsd))
+               for r in sorted(found, key=lambda r: -int(r[0].sum()))]
     cache: list = [view_lines] if view_lines is not None else []
 
     def lines():
@@ -790,6 +876,7 @@ def extract_footprints(top: np.ndarray, top_cam: OrthoCamera, views: list[np.nda
         out.append(Footprint(poly, world, z, score, abs(_area(world)), ok))
         masks.append(mask)
     drop = wall_shadows(top, top_cam, views, cams, out, masks, lines)
+    drop |= hidden_ground(top_cam, cams, top.shape[:2], out, masks)
     out = [f for i, f in enumerate(out) if i not in drop]
     return resnap_shaded(top, top_cam, views, cams, out)
 

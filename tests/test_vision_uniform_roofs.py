@@ -1,0 +1,58 @@
+"""Dark roofs from the path tracer (issue 15): a uniform roof under the
+renderer's noise shares no texture with the views, so the plane sweep's NCC
+proposed no region on it and whole buildings were missed.  Its colours
+still line up at its height (``footprints.colour_elevation``), which
+proposes it; the usual checks confirm it.  The ground most views cannot see
+(a canyon street), which that sweep proposes too, is never a roof
+(``footprints.hidden_ground``)."""
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from vision.camera import OrthoCamera
+from vision.footprints import Footprint, hidden_ground
+
+
+def _footprint(top_cam: OrthoCamera, poly_m, height: float):
+    poly_m = np.asarray(poly_m, float)
+    px = top_cam.project(np.column_stack([poly_m, np.zeros(len(poly_m))]))[:, :2]
+    m = np.zeros((top_cam.height, top_cam.width), np.uint8)
+    cv2.fillPoly(m, [np.round((px - 0.5) * 16).astype(np.int32)], 1, shift=4)
+    return Footprint(px, poly_m, height, 0.5, 0.0, True), m
+
+
+def test_a_footprint_in_ground_most_views_cannot_see_is_dropped():
+    """A canyon street between two 30 m blocks is hidden from all four views:
+    what the colour sweep proposes there has no valid witness.  A low roof
+    beside one block only (hidden from two views) stays."""
+    top_cam = OrthoCamera(-90.0, 90.0, 0.2, (50.0, 50.0, 0.0), 500, 500)
+    cams = [OrthoCamera(a, 45.0, 0.2, (50.0, 50.0, 0.0), 500, 500) for a in (45, 135, 225, 315)]
+    north = [[20, 20], [80, 20], [80, 40], [20, 40]]
+    south = [[20, 48], [80, 48], [80, 68], [20, 68]]
+    street = [[25, 41], [75, 41], [75, 47], [25, 47]]
+    annex = [[82, 25], [92, 25], [92, 35], [82, 35]]
+    fps, masks = zip(*[_footprint(top_cam, p, h) for p, h in
+                       ((north, 30.0), (south, 30.0), (street, 15.0), (annex, 8.0))])
+    assert hidden_ground(top_cam, cams, (500, 500), list(fps), list(masks)) == {2}
+
+
+def test_mitsuba_dark_roofs_are_all_found_without_a_phantom(tmp_path):
+    """Mitsuba dark_roofs 100: two of the four roofs (27 m and 19 m, bare and
+    uniform) had no region at all (2/4 found, a phantom, LoS agreement
+    73.2 %)."""
+    pytest.importorskip("mitsuba", reason="Mitsuba 3 not installed (./setup.sh --with-mitsuba)")
+    from vision.endtoend import los_agreement
+    from vision.extract import extract
+    from vision.randomscene import family_case
+    from vision.render import RenderOptions
+    from vision.render_mitsuba import render_scene_mitsuba
+    from vision.score import score
+    scene, opts = family_case("dark_roofs", 100)
+    render_scene_mitsuba(scene, tmp_path / "views", RenderOptions(**opts))
+    ex = extract(tmp_path / "views").scene
+    s = score(ex, scene)
+    assert s.phantom_buildings == [] and s.missed_buildings == []
+    assert s.min_iou > 0.8
+    assert los_agreement(scene, ex, n=1000)["agreement"] >= 0.97
