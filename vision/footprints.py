@@ -913,7 +913,6 @@ def resnap_shaded(top: np.ndarray, top_cam: OrthoCamera, views, cams,
     """The edges turned from the measured sun snapped again with the ground
     step at their wall's foot (see SHADED_COS); a footprint stays as it was
     where no sun is measured or the result is not a valid polygon."""
-    from .geometry import is_simple
     from .sun import estimate_sun, shadow_mask
     if not fps:
         return fps
@@ -925,18 +924,22 @@ def resnap_shaded(top: np.ndarray, top_cam: OrthoCamera, views, cams,
     prisms = [(f.polygon_m, f.stereo_height_m) for f in fps]
     hidden = [shadow_mask(top_cam, top.shape[:2], prisms,
                           c.horizontal / np.tan(np.radians(c.elevation_deg))) for c in cams]
-    out = []
-    for f in fps:
-        p = snap_polygon(f.polygon_px, top, top_cam, views, cams, f.stereo_height_m, sun_dir,
-                         hidden)
-        world = _valid_world_polygon(top_cam, [p]) \
-            if p is not None and len(p) >= 3 and is_simple(p) else None
-        if world is None or not 0.85 < abs(_area(world)) / f.area_m2 < 1.01:
-            out.append(f)
-            continue
-        out.append(Footprint(top_cam.project(np.column_stack([world, np.zeros(len(world))])),
-                             world, f.stereo_height_m, f.stereo_score, abs(_area(world)), True))
-    return out
+    return [_resnapped(f, snap_polygon(f.polygon_px, top, top_cam, views, cams,
+                                       f.stereo_height_m, sun_dir, hidden),
+                       top_cam, (0.85, 1.01), True) for f in fps]
+
+
+def _resnapped(f: Footprint, poly: np.ndarray | None, top_cam: OrthoCamera,
+               area_ratio: tuple[float, float], snapped: bool) -> Footprint:
+    """Footprint f with its outline snapped again to poly (top-view pixels), if that is a
+    valid simple polygon whose area stays within area_ratio of f's; else f as it was."""
+    from .geometry import is_simple
+    world = _valid_world_polygon(top_cam, [poly]) \
+        if poly is not None and len(poly) >= 3 and is_simple(poly) else None
+    if world is None or not area_ratio[0] < abs(_area(world)) / f.area_m2 < area_ratio[1]:
+        return f
+    return Footprint(top_cam.project(np.column_stack([world, np.zeros(len(world))])),
+                     world, f.stereo_height_m, f.stereo_score, abs(_area(world)), snapped)
 
 
 def resnap_beside_vehicles(top: np.ndarray, top_cam: OrthoCamera, views, cams,
@@ -953,7 +956,6 @@ def resnap_beside_vehicles(top: np.ndarray, top_cam: OrthoCamera, views, cams,
     The car's error is outwards, so the edge may only come in, by up to
     VEHICLE_MAX_IN_M.
     """
-    from .geometry import is_simple
     if not fps or not boxes_px:
         return fps
     gsd = top_cam.gsd_m
@@ -980,14 +982,7 @@ def resnap_beside_vehicles(top: np.ndarray, top_cam: OrthoCamera, views, cams,
             continue
         q = snap_polygon(p, top, top_cam, views, cams, f.stereo_height_m, edges=beside,
                          exclude=cars, max_in_m=VEHICLE_MAX_IN_M)
-        world = _valid_world_polygon(top_cam, [q]) \
-            if q is not None and len(q) >= 3 and is_simple(q) else None
-        if world is None or not 0.9 < abs(_area(world)) / f.area_m2 < 1.02:
-            out.append(f)
-            continue
-        out.append(Footprint(top_cam.project(np.column_stack([world, np.zeros(len(world))])),
-                             world, f.stereo_height_m, f.stereo_score, abs(_area(world)),
-                             f.snapped))
+        out.append(_resnapped(f, q, top_cam, (0.9, 1.02), f.snapped))
     return out
 
 
