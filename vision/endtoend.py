@@ -30,8 +30,8 @@ LOS_SAMPLES = 3000
 #: demand of every UE (Mbit/s) for the placement regret
 DEMAND_MBPS = 20.0
 #: LoS margin (m) of the placement on the extracted scene (optimizer.problem):
-#: on the development scenes 1 m kept every tie-break off the knife edges that
-#: cost a served UE; 2 m already gave up positions that serve every UE
+#: on 48 kept image sets 1 m served more true UEs on 9 and fewer on none; 2 m
+#: lost a UE against 1 m on four (docs/vision.md)
 PLACEMENT_LOS_MARGIN_M = 1.0
 
 
