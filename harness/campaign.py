@@ -112,6 +112,7 @@ class Position:
     model: str | None = None       # a method position's own link model (default: optimizer.model)
     objective: str | None = None   # and objective (default: optimizer.objective)
     uavs: int | str | None = None  # a method position's number of UAVs (K or "auto"; None: one)
+    los_margin_m: float | None = None  # its LoS margin (optimizer --los-margin; None: 0)
     workloads: tuple[str, ...] = ()  # the workloads it is simulated for (empty: all)
 
 
@@ -219,7 +220,8 @@ def _position(source: str, i: int, entry: Any, offset_m: float) -> Position:
         if not isinstance(at, (list, tuple)) or len(at) != 3:
             raise _fail(source, f"{where}.at", "expected [x, y, z]")
         return Position(name, "at", at=tuple(_number(source, f"{where}.at", v) for v in at))
-    if "method" in keys and keys <= {"method", "options", "model", "objective", "uavs"}:
+    if "method" in keys and keys <= {"method", "options", "model", "objective", "uavs",
+                                      "los_margin_m"}:
         if entry["method"] not in METHODS:
             raise _fail(source, f"{where}.method", f"unknown method {entry['method']!r}; choose one of {', '.join(METHODS)}")
         for k, allowed in (("model", MODELS), ("objective", OBJECTIVES)):
@@ -236,10 +238,19 @@ def _position(source: str, i: int, entry: Any, offset_m: float) -> Position:
                                                     or not 1 <= uavs <= MAX_UAVS):
             raise _fail(source, f"{where}.uavs", f"expected a number of UAVs in [1, {MAX_UAVS}] or 'auto' "
                         f"(the fewest that serve every UE), got {uavs!r}")
+        margin = entry.get("los_margin_m")
+        if margin is not None:
+            margin = _number(source, f"{where}.los_margin_m", margin)
+            if not 0.0 <= margin <= 10.0:
+                raise _fail(source, f"{where}.los_margin_m", f"expected 0 to 10 (metres), got "
+                            f"{margin:g}")
+            if uavs not in (None, 1):
+                raise _fail(source, f"{where}.los_margin_m", "a LoS margin is for one UAV; drop "
+                            "it or uavs")
         return Position(name, "method", method=entry["method"],
                         options=tuple(sorted((str(k), _freeze(v)) for k, v in options.items())),
                         model=entry.get("model"), objective=entry.get("objective"),
-                        uavs=None if uavs == 1 else uavs)
+                        uavs=None if uavs == 1 else uavs, los_margin_m=margin or None)
     if keys <= {"from", "offset"} and "offset" in keys:
         off = entry["offset"]
         if not isinstance(off, (list, tuple)) or len(off) != 3:

@@ -127,6 +127,8 @@ def _placement_key(pos: Position, opt: dict[str, Any]) -> str:
     key = method if not pos.options else f"{method}:{canonical(pos.options)}"
     if pos.uavs is not None:
         key += f"|uavs={pos.uavs}"
+    if pos.los_margin_m:
+        key += f"|los_margin_m={pos.los_margin_m:g}"
     for name in ("model", "objective"):
         value = getattr(pos, name)
         if value is not None and value != opt[name]:
@@ -143,13 +145,14 @@ def applies(pos: Position, workload: Workload) -> bool:
 
 
 def _methods_needed(campaign: Campaign, workload: Workload
-                    ) -> dict[str, tuple[str, dict[str, Any], str, str, int | str]]:
-    """Placement key -> (method, options, model, objective, uavs) for every method position
-    of the workload."""
+                    ) -> dict[str, tuple[str, dict[str, Any], str, str, int | str, float]]:
+    """Placement key -> (method, options, model, objective, uavs, LoS margin) for every
+    method position of the workload."""
     opt = campaign.optimizer
     out = {_placement_key(p, opt): (p.method or opt["method"], dict(p.options),
                                     p.model or opt["model"], p.objective or opt["objective"],
-                                    p.uavs if p.uavs is not None else 1)
+                                    p.uavs if p.uavs is not None else 1,
+                                    p.los_margin_m or 0.0)
            for p in campaign.positions if p.kind == "method" and applies(p, workload)}
     return dict(sorted(out.items()))
 
@@ -273,7 +276,7 @@ def make_plan(campaign: Campaign, sim_id: str,
                 # queues: the placements' predicted delays are those of these runs
                 predictor = _predictor(campaign, scene_obj, radio, progress)
                 needed = _methods_needed(campaign, workload)
-                for key, (method, options, model, objective, uavs) in needed.items():
+                for key, (method, options, model, objective, uavs, margin) in needed.items():
                     progress(f"optimising {scene_label} {workload.name} with {key}")
                     if model == "airtime" and not isinstance(predictor, str):
                         model = predictor
@@ -281,7 +284,8 @@ def make_plan(campaign: Campaign, sim_id: str,
                         placement = place(scene_obj, demands, method=method, model=model,
                                           objective=objective, seed=int(opt.get("seed", 0)),
                                           nlos_loss_db=float(opt.get("nlos_loss_db", 20.0)),
-                                          calibration=opt.get("calibration"), uavs=uavs, **options)
+                                          calibration=opt.get("calibration"), uavs=uavs,
+                                          los_margin_m=margin, **options)
                     except ValueError as exc:
                         raise CampaignError(f"{campaign.source}: {scene_label} {workload.name}: "
                                             f"method {key}: {exc}") from exc

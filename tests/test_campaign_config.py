@@ -158,3 +158,26 @@ def test_paper_campaign_file_equals_the_default():
 
     assert load_campaign(REPO / "campaigns" / "paper-porto.yaml").resolved() | {"source": None, "description": None} \
         == default_campaign().resolved() | {"source": None, "description": None}
+
+
+def test_a_method_position_may_keep_a_los_margin():
+    """los_margin_m gives a placement of its own, made with the margin (optimizer
+    --los-margin), and is refused where it means nothing."""
+    from harness.plan import make_plan
+
+    c = parse_campaign({"format": "vtopa-campaign/1", "cases": ["A"], "runs": 1,
+                        "positions": ["optimal",
+                                      {"name": "robust", "method": "pso", "los_margin_m": 1.0}]})
+    assert c.positions[1].los_margin_m == 1.0
+    plan = make_plan(c, "sim")
+    g = plan.groups[0]
+    assert sorted(g.placements) == ["pso", "pso|los_margin_m=1"]
+    assert g.placements["pso|los_margin_m=1"]["los_margin_m"] == 1.0
+    assert "los_margin_m" not in g.placements["pso"]
+    for bad, why in ((-1, "0 to 10"), (11, "0 to 10"), ("x", "los_margin_m")):
+        with pytest.raises(CampaignError, match=why):
+            parse_campaign({"format": "vtopa-campaign/1", "cases": ["A"], "positions": [
+                {"name": "r", "method": "pso", "los_margin_m": bad}]})
+    with pytest.raises(CampaignError, match="one UAV"):
+        parse_campaign({"format": "vtopa-campaign/1", "cases": ["A"], "positions": [
+            {"name": "r", "method": "pso", "uavs": 2, "los_margin_m": 1}]})
