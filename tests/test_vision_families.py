@@ -6,11 +6,10 @@ import numpy as np
 import pytest
 
 from scenes import load_scene
-from vision.extract import extract
 from vision.geometry import polygon_distance
 from vision.randomscene import FAMILIES, family_case
-from vision.render import RenderOptions, render_scene
-from vision.score import score
+from vision.render import RenderOptions
+from visionkit import extracted_family
 
 
 @pytest.mark.parametrize("family", FAMILIES)
@@ -52,8 +51,6 @@ def test_low_sun_and_shadow_cars_options():
 
 
 def test_canyon_has_no_phantom_building(tmp_path):
-    scene, opts = family_case("canyon", 2)
-    render_scene(scene, tmp_path / "views", RenderOptions(**opts))
-    s = score(extract(tmp_path / "views").scene, scene)
+    scene, _, s = extracted_family(tmp_path / "views", "canyon", 2)
     assert s.phantom_buildings == []
     assert s.missed_buildings == []

@@ -15,11 +15,11 @@ from vision.footprints import (MIN_NCC_GAIN, MIN_PARALLAX, MIN_WALL_CORNERS, sha
                                texture_gain, wall_corners)
 from vision.heights import vertical_lines
 from vision.geometry import iou
-from vision.randomscene import family_case
 from vision.render import RenderOptions, render_scene
 from vision.scene_io import scene_dict
 from vision.score import score
 from vision.views import read_views
+from visionkit import extracted_family
 
 BUILDING = np.array([[30.0, 35.0], [50.0, 35.0], [50.0, 65.0], [30.0, 65.0]])
 HEIGHT = 20.0
@@ -94,9 +94,7 @@ def test_the_lone_block_extracts_without_a_phantom(lone_block):
 def test_dark_roofs_come_back_whole_not_in_phantom_pieces(tmp_path):
     """Roofs as dark as the shaded street: the plane sweep finds them in
     pieces; the parallax-confirmed roof grows them back whole."""
-    scene, opts = family_case("dark_roofs", 100)
-    render_scene(scene, tmp_path / "views", RenderOptions(**opts))
-    s = score(extract(tmp_path / "views").scene, scene)
+    scene, _, s = extracted_family(tmp_path / "views", "dark_roofs", 100)
     assert s.phantom_buildings == [] and s.missed_buildings == []
     assert s.min_iou > 0.8
 
@@ -105,10 +103,7 @@ def test_canyon_roofs_stay_out_of_the_shadowed_street(tmp_path):
     """Blocks 20-30 m tall with narrow shadowed streets: no footprint spreads
     into the street, so the LoS decisions agree end to end."""
     from vision.endtoend import los_agreement
-    scene, opts = family_case("canyon", 100)
-    render_scene(scene, tmp_path / "views", RenderOptions(**opts))
-    ex = extract(tmp_path / "views").scene
-    s = score(ex, scene)
+    scene, ex, s = extracted_family(tmp_path / "views", "canyon", 100)
     assert s.phantom_buildings == []
     assert s.min_iou > 0.95
     for b in s.buildings:
@@ -132,10 +127,7 @@ def test_a_roof_whose_colours_show_little_parallax_is_not_lost(tmp_path, family,
     texture lines up at roof height and confirms it (it used to be dropped:
     LoS agreement 80.7 % and 70.3 %)."""
     from vision.endtoend import los_agreement
-    scene, opts = family_case(family, seed)
-    render_scene(scene, tmp_path / "views", RenderOptions(**opts))
-    ex = extract(tmp_path / "views").scene
-    s = score(ex, scene)
+    scene, ex, s = extracted_family(tmp_path / "views", family, seed)
     assert s.phantom_buildings == [] and s.missed_buildings == []
     assert s.min_iou > 0.9
     assert los_agreement(scene, ex, n=1000)["agreement"] >= 0.98

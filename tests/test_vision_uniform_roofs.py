@@ -44,15 +44,8 @@ def test_mitsuba_dark_roofs_are_all_found_without_a_phantom(tmp_path):
     73.2 %)."""
     pytest.importorskip("mitsuba", reason="Mitsuba 3 not installed (./setup.sh --with-mitsuba)")
     from vision.endtoend import los_agreement
-    from vision.extract import extract
-    from vision.randomscene import family_case
-    from vision.render import RenderOptions
-    from vision.render_mitsuba import render_scene_mitsuba
-    from vision.score import score
-    scene, opts = family_case("dark_roofs", 100)
-    render_scene_mitsuba(scene, tmp_path / "views", RenderOptions(**opts))
-    ex = extract(tmp_path / "views").scene
-    s = score(ex, scene)
+    from visionkit import extracted_family
+    scene, ex, s = extracted_family(tmp_path / "views", "dark_roofs", 100, "mitsuba")
     assert s.phantom_buildings == [] and s.missed_buildings == []
     assert s.min_iou > 0.8
     assert los_agreement(scene, ex, n=1000)["agreement"] >= 0.97

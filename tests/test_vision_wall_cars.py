@@ -7,9 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from vision.extract import extract
-from vision.randomscene import family_case
-from vision.render import RenderOptions, render_scene
+from visionkit import extracted_family
 
 
 def _outward_offset(poly: np.ndarray, a: np.ndarray, b: np.ndarray, n: np.ndarray) -> float:
@@ -31,9 +29,7 @@ def _outward_offset(poly: np.ndarray, a: np.ndarray, b: np.ndarray, n: np.ndarra
 
 
 def test_the_wall_beside_a_parked_car_is_not_pulled_out(tmp_path):
-    scene, kw = family_case("low_sun", 702)
-    render_scene(scene, tmp_path / "set", RenderOptions(**kw))
-    ex = extract(tmp_path / "set")
+    scene, extracted, _ = extracted_family(tmp_path / "set", "low_sun", 702)
     car = np.array([u["position"][:2] for u in scene["ues"] if u["id"] == "UE3"][0])
     # the true wall the car is parked against, and the extracted roof it belongs to
     best = None
@@ -52,8 +48,8 @@ def test_the_wall_beside_a_parked_car_is_not_pulled_out(tmp_path):
     gap, a, c, n = best
     assert gap < 2.0                                   # parked against the wall
     mid = (a + c) / 2 - 0.5 * n
-    roof = [np.array(b["bottom_corners"], float)[:, :2] for b in ex.scene["buildings"]]
+    roof = [np.array(b["bottom_corners"], float)[:, :2] for b in extracted["buildings"]]
     poly = min(roof, key=lambda p: np.linalg.norm(p.mean(axis=0) - mid))
     assert abs(_outward_offset(poly, a, c, n)) < 0.35   # the first snap: +0.70 m
     assert any(np.linalg.norm(np.array(u["position"][:2]) - car) < 1.0
-               for u in ex.scene["ues"])               # and the car is still found
+               for u in extracted["ues"])               # and the car is still found
