@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from .detect import VEHICLE_LENGTH_M, VEHICLE_WIDTH_M
+from .detect import VEHICLE_LENGTH_M, VEHICLE_WIDTH_M, shade_factor
 from .offground import ViewMaps
 
 #: colour distances (Delta E) below AGREE count as agreement, above DISAGREE as
@@ -60,10 +60,8 @@ SHARES = ("top", "hidden", "side", "ground", "beyond", "raised")
 #: 0.0-0.36 against 0.64-0.94; a missed roof part: 0.4-0.6 in every view)
 HIGHLIGHT_REST = 0.6
 HIGHLIGHT_GAP = 0.4
-#: the top view's lightness (L*) from which colour distances count in full;
-#: darker, full disagreement comes sooner (``shade_scale``), but never within
-#: MIN_RAMP_DE of the agreement floor
-SHADE_FULL_L = 45.0
+#: where the top view is dark, full disagreement comes sooner (``shade_scale``),
+#: but never within MIN_RAMP_DE of the agreement floor
 MIN_RAMP_DE = 2.0
 
 
@@ -122,7 +120,7 @@ def _ramp(d: np.ndarray, shade: np.ndarray | float = 1.0) -> np.ndarray:
 
 def shade_scale(top: np.ndarray) -> np.ndarray:
     """(H, W) in [1/3, 1]: how much less two things differ in colour where the top
-    view is this dark, the detector's own threshold scaling (``detect``).
+    view is this dark: the detector's own threshold scaling (``detect.shade_factor``).
 
     In a shadow everything is lit by the sky alone, so a car's body and the
     shaded asphalt beside it differ by a fraction of what they would in the
@@ -133,7 +131,7 @@ def shade_scale(top: np.ndarray) -> np.ndarray:
     """
     lab = cv2.cvtColor(cv2.GaussianBlur(top, (0, 0), 1.0).astype(np.float32) / 255.0,
                        cv2.COLOR_RGB2Lab)
-    return np.clip(lab[..., 0] / SHADE_FULL_L, 1.0 / 3.0, 1.0).astype(np.float32)
+    return shade_factor(lab[..., 0]).astype(np.float32)
 
 
 class CarFitter:

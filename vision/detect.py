@@ -44,6 +44,9 @@ WIDTH_RANGE_M = (1.4, 2.3)
 ASPECT_RANGE = (1.5, 3.8)
 MIN_RECTANGULARITY = 0.65
 DIFF_THRESHOLD = 16.0         # colour distance (Lab, Delta E) from the ground
+#: the ground's lightness (L*) from which colour distances count in full; in
+#: shade two things differ by less, down to a third (``shade_factor``)
+SHADE_FULL_L = 45.0
 SHADOW_RATIO = (0.28, 0.8)    # darker than the ground by this factor, same hue: shadow
 SHADOW_CHROMA = 10.0
 MATCH_SCORE = 0.4            # matched-filter score of a vehicle (inside share - ring share)
@@ -95,6 +98,12 @@ class Detection:
     views: int = 0             # oblique views that confirmed it (multi-view fit), 0: top view only
     shares: dict | None = None  # the multi-view fit's prediction shares (carfit)
     fill: float = 1.0          # share of its min-area rectangle the object blob fills (_refine)
+
+
+def shade_factor(lightness: np.ndarray) -> np.ndarray:
+    """In [1/3, 1]: how much less two things differ in colour at this L* than in the
+    sun (in a shadow everything is lit by the sky alone)."""
+    return np.clip(lightness / SHADE_FULL_L, 1.0 / 3.0, 1.0)
 
 
 def _lab(img: np.ndarray) -> np.ndarray:
@@ -369,7 +378,7 @@ def _object_pixels(smooth: np.ndarray, buildings: np.ndarray | None, px: float
     chroma = np.abs(lab[..., 1] - lab_bg[..., 1]) + np.abs(lab[..., 2] - lab_bg[..., 2])
     shadow = (ratio > SHADOW_RATIO[0]) & (ratio < SHADOW_RATIO[1]) & (chroma < SHADOW_CHROMA)
     # in shadow the same paint differs less from the ground: scale the threshold
-    thr = np.clip(DIFF_THRESHOLD * lab_bg[..., 0] / 45.0, DIFF_THRESHOLD / 3, DIFF_THRESHOLD)
+    thr = DIFF_THRESHOLD * shade_factor(lab_bg[..., 0])
     # shadows and sunlit ground judged against the sunlit ground nearby: near
     # a shadow's edge the median is neither, and would make a shadow or a
     # sunlit patch look like an object
