@@ -218,7 +218,8 @@ def markdown(rows: list[dict], groups: dict, cmd: str, height_method: str) -> st
            f"Height method: `{height_method}`; detector: `classical`; 0.2 m/px; 4 oblique "
            "views at 45 deg elevation. Renderers: `raster` (built in) and `mitsuba` (Mitsuba 3 "
            "path tracer, CPU). LoS agreement over 3000 seeded UAV positions per scene; regret: "
-           "airtime model, 20 Mbit/s per UE, PSO on both scenes.", ""]
+           "airtime model, 20 Mbit/s per UE, PSO on both scenes, the extracted scene's with "
+           "the widest LoS margin that costs no UE (`optimizer --los-margin auto`).", ""]
     for fam in families:
         out += [f"## {fam}", "", "| metric | " + " | ".join(renderers) + " |",
                 "|---|" + "---|" * len(renderers)]

@@ -157,6 +157,51 @@ def place(scene: Scene | str | Mapping, demands_mbps: Mapping[str, float],
     return _placement(problem, point, method, res, seconds, seed, count_ties)
 
 
+#: margins (m) tried by the widest-margin placement (``los_margin_m="auto"``), widest first
+AUTO_LOS_MARGINS_M = (3.0, 2.0, 1.0, 0.0)
+#: ... whose position's throughput (no margin) is within this share of the best
+AUTO_MARGIN_MBPS_TOL = 0.01
+
+
+def place_widest_margin(scene: Scene | str | Mapping, demands_mbps: Mapping[str, float],
+                        margins: tuple[float, ...] = AUTO_LOS_MARGINS_M,
+                        **options: object) -> Placement:
+    """The placement with the widest LoS margin that costs no served UE.
+
+    One placement per margin (``place`` with ``los_margin_m``); each position is
+    scored on the scene as it is (no margin), and the widest margin wins whose
+    position serves as many UEs as the best of them, with an aggregate
+    throughput within AUTO_MARGIN_MBPS_TOL of the best at that count (a wide
+    margin can keep every UE only from farther away, at a lower MCS).  On an
+    uncertain scene (one extracted from images) a fixed margin either stays on
+    a knife edge wider than it or, where the region that serves everyone is
+    thinner than it, gives up a UE that a narrower one keeps.  ``extra``
+    records the margin chosen and, per margin tried, the served count and
+    throughput.
+    """
+    if not margins or any(not 0.0 <= float(m) < np.inf for m in margins):
+        raise ValueError(f"margins {margins!r}: expected distances >= 0 m")
+    if options.get("uavs", 1) != 1:
+        raise ValueError("the widest-margin placement is for one UAV")
+    keep = {k: options[k] for k in ("model", "radio", "nlos_loss_db", "objective",
+                                    "calibration") if k in options}
+    tried, placed = [], []
+    for m in sorted({float(m) for m in margins}, reverse=True):
+        pl = place(scene, demands_mbps, los_margin_m=m, **options)
+        at = evaluate_at(scene, demands_mbps, pl.position, **keep)
+        tried.append({"los_margin_m": m, "served_count": int(at.extra["served_count"]),
+                      "aggregate_mbps": round(float(at.aggregate_mbps), 3)})
+        placed.append(pl)
+    most = max(t["served_count"] for t in tried)
+    fastest = max(t["aggregate_mbps"] for t in tried if t["served_count"] == most)
+    k = next(i for i, t in enumerate(tried) if t["served_count"] == most
+             and t["aggregate_mbps"] >= (1.0 - AUTO_MARGIN_MBPS_TOL) * fastest)
+    pl = placed[k]
+    pl.extra.update(los_margin_m=tried[k]["los_margin_m"], los_margin_auto=tried,
+                    served_count_plain=most)
+    return pl
+
+
 def evaluate_at(scene: Scene | str | Mapping, demands_mbps: Mapping[str, float],
                 position: np.ndarray | list[float], model: str | LinkModel = "paper",
                 radio: Radio | None = None, nlos_loss_db: float = 20.0,

@@ -12,7 +12,7 @@ from pathlib import Path
 from scenes import SceneError, cases_path_for, load_cases, load_scene
 
 from . import mcs
-from .api import evaluate_at, place
+from .api import AUTO_LOS_MARGINS_M, evaluate_at, place, place_widest_margin
 from .links import MODELS
 from . import rltopa
 from .airtime import CalibrationError
@@ -59,11 +59,13 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--nlos-loss-db", type=bounded(float, 0.0, 300.0), default=20.0,
                     help="L_obs of the paper model (dB, default 20)")
     ap.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    ap.add_argument("--los-margin", type=bounded(float, 0.0, 10.0), default=0.0, metavar="M",
+    ap.add_argument("--los-margin", type=los_margin, default=0.0, metavar="M|auto",
                     help="count a link as LoS only when it is LoS M metres away from the UAV "
                          "along each axis too: keeps the search off LoS knife edges on an "
                          "uncertain scene, e.g. one extracted from images (default 0, the "
-                         "paper; one UAV)")
+                         "paper; one UAV); auto: the widest of "
+                         f"{', '.join(f'{m:g}' for m in AUTO_LOS_MARGINS_M)} m that serves as "
+                         "many UEs as any of them")
     ap.add_argument("--at", help="evaluate this position X,Y,Z instead of searching")
     ap.add_argument("--count-ties", action="store_true",
                     help="also count the whole tied set for pso/centroid (one exhaustive "
@@ -126,6 +128,17 @@ def bounded(kind: type, lo: float, hi: float):
         return v
     parse.__name__ = kind.__name__
     return parse
+
+
+def los_margin(text: str) -> float | str:
+    """--los-margin: metres from 0 to 10, or "auto" (``optimizer.api.place_widest_margin``)."""
+    if text.strip().lower() == "auto":
+        return "auto"
+    try:
+        return bounded(float, 0.0, 10.0)(text)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"expected metres from 0 to 10 or 'auto', got "
+                                         f"{text!r}") from None
 
 
 #: (flag, option, type, help) of the RLTOPA options on the command line.
@@ -318,6 +331,9 @@ def main(argv: list[str] | None = None) -> int:
             result = place(scene, demands, method=args.method, seed=args.seed,
                            count_ties=args.count_ties, los_margin_m=args.los_margin, **common,
                            **options, **multi)
+        elif args.los_margin == "auto":
+            result = place_widest_margin(scene, demands, method=args.method, seed=args.seed,
+                                         count_ties=args.count_ties, **common, **options)
         else:
             result = place(scene, demands, method=args.method, seed=args.seed,
                            count_ties=args.count_ties, los_margin_m=args.los_margin, **common,

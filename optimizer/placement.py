@@ -95,6 +95,13 @@ class Placement:
             lines.append(f"satisfied     {mu['satisfied_count']} of {len(self.ues)} UEs: "
                          f"{mu['service_rule']}")
         lines.append(f"LoS           {self.los_count} of {len(self.ues)} links")
+        if self.extra.get("los_margin_m"):
+            tried = self.extra.get("los_margin_auto")
+            why = ("" if not tried else ", the widest that serves as many UEs as any, at "
+                   "99 % of the best throughput: " + ", ".join(
+                       f"{t['los_margin_m']:g} m {t['served_count']} UEs "
+                       f"{t['aggregate_mbps']:.1f} Mbit/s" for t in tried))
+            lines.append(f"LoS margin    {self.extra['los_margin_m']:g} m{why}")
         if "served_count" in self.extra:
             lines.append(f"served        {self.extra['served_count']} of {len(self.ues)} UEs "
                          f"(>= 10 % of demand), Jain's index {self.extra['jain_index']:.3f}, "

@@ -69,3 +69,36 @@ def test_a_margin_that_is_no_distance_is_refused(bad):
     dem = load_cases(SCENES_DIR / "cases.json", porto)["A"].demands_mbps
     with pytest.raises(ValueError, match="los_margin_m"):
         Problem.build(porto, dem, make_model("paper", porto), los_margin_m=bad)
+
+
+def test_auto_margin_is_the_widest_that_costs_no_ue():
+    # a tall block drawn 0.4 m small: the plain search loses two UEs on the true
+    # block, a 3 m margin leaves no position that sees all four; auto takes 2 m
+    truth = _scene((25, 25, 60, 60), 40.0)
+    extracted = _scene((25.4, 25.4, 59.6, 59.6), 39.7)
+    wide = placement_regret(truth, extracted, los_margin_m=3.0)
+    auto = placement_regret(truth, extracted, los_margin_m="auto")
+    assert wide["served_extracted"] < wide["served_true"] == 4
+    assert auto["served_extracted"] == 4 and auto["ratio"] == pytest.approx(1.0)
+    assert auto["los_margin_m"] == "auto" and auto["los_margin_chosen_m"] == 2.0
+    pl = optimizer.place_widest_margin(load_scene(extracted), {f"UE{i}": 20.0 for i in range(1, 5)},
+                                       method="pso", model="airtime",
+                                       objective="served-throughput")
+    tried = pl.extra["los_margin_auto"]
+    assert [t["los_margin_m"] for t in tried] == [3.0, 2.0, 1.0, 0.0]
+    assert pl.extra["los_margin_m"] == 2.0
+    assert max(t["served_count"] for t in tried) == pl.extra["served_count_plain"] == 4
+
+
+def test_auto_margin_on_the_command_line(capsys):
+    from optimizer.cli import main
+    assert main([str(SCENES_DIR / "porto.json"), "--case", "A", "--los-margin", "auto"]) == 0
+    out = capsys.readouterr().out
+    assert "LoS margin" in out and "the widest that serves as many UEs as any" in out
+    with pytest.raises(SystemExit) as exc:
+        main([str(SCENES_DIR / "porto.json"), "--case", "A", "--los-margin", "wide"])
+    assert exc.value.code == 2
+    assert "expected metres from 0 to 10 or 'auto'" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="one UAV"):
+        optimizer.place_widest_margin(load_scene(SCENES_DIR / "porto.json"), {"UE1": 10.0},
+                                      uavs=2)

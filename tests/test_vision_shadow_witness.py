@@ -177,5 +177,7 @@ def test_edges_turned_from_the_sun_come_in(tmp_path):
     folder = tmp_path / f"{family}-{seed}"
     render_scene(scene, folder, RenderOptions(**kw))
     off = _shaded_edge_offsets(scene, kw, extract(folder))
-    assert len(off) >= 4
+    # the regularised outline (vision.rectify) draws a wall that came in
+    # kinked pieces as one edge: fewer, longer edges to judge
+    assert len(off) >= 3
     assert off.mean() <= 0.2 and off.max() <= 0.5

@@ -83,12 +83,15 @@ def _extract(args: argparse.Namespace) -> int:
     return 0
 
 
-def _margin(text: str) -> float:
-    """--los-margin: a distance from 0 to 10 m."""
+def _margin(text: str) -> float | str:
+    """--los-margin: a distance from 0 to 10 m, or auto."""
+    if text.strip().lower() == "auto":
+        return "auto"
     try:
         v = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number of metres") from None
+        raise argparse.ArgumentTypeError(f"{text!r} is neither a number of metres nor auto"
+                                         ) from None
     if not 0.0 <= v <= 10.0:
         raise argparse.ArgumentTypeError(f"{text}: expected 0 to 10 (m)")
     return v
@@ -178,9 +181,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="seed of the sampled UAV positions and of the placement (default 0)")
     s.add_argument("--no-regret", action="store_true",
                    help="skip the placement regret (two optimiser runs, a few seconds)")
-    s.add_argument("--los-margin", type=_margin, default=None, metavar="M",
-                   help="LoS margin (m) of the placement on the extracted scene (default 1; "
-                        "0: the plain search; see ./vtopa optimize --los-margin)")
+    s.add_argument("--los-margin", type=_margin, default=None, metavar="M|auto",
+                   help="LoS margin (m) of the placement on the extracted scene (default auto: "
+                        "the widest of 3, 2, 1, 0 m that costs no extracted UE; 0: the plain "
+                        "search; see ./vtopa optimize --los-margin)")
     s.add_argument("--no-end-to-end", action="store_true",
                    help="skip LoS agreement and placement regret (needs the optimizer package)")
     s.set_defaults(func=_score)

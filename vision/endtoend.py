@@ -18,6 +18,10 @@ the extracted scene is judged by the optimiser's own tests:
   tenths of a metre off the true ones, so a position where one metre decides
   a link's LoS is one the true scene may not grant.  The reference is the
   true scene's plain optimum (no margin), the best the optimiser knows.
+  By default the margin is chosen per scene ("auto",
+  ``optimizer.api.place_widest_margin``): the widest of 3, 2, 1 and 0 m whose
+  position serves as many extracted UEs as the best of them, at 99 % of the
+  best throughput.
 """
 from __future__ import annotations
 
@@ -29,10 +33,11 @@ import numpy as np
 LOS_SAMPLES = 3000
 #: demand of every UE (Mbit/s) for the placement regret
 DEMAND_MBPS = 20.0
-#: LoS margin (m) of the placement on the extracted scene (optimizer.problem):
-#: on 48 kept image sets 1 m served more true UEs on 9 and fewer on none; 2 m
-#: lost a UE against 1 m on four (docs/vision.md)
-PLACEMENT_LOS_MARGIN_M = 1.0
+#: LoS margin of the placement on the extracted scene (optimizer.problem): "auto"
+#: (the widest of optimizer.api.AUTO_LOS_MARGINS_M that costs no extracted UE)
+#: or metres.  On 92 extracted image sets auto served as many true UEs as the
+#: true optimum on 70, a fixed 1 m on 64, 1.5 m on 66, none on 55 (docs/vision.md)
+PLACEMENT_LOS_MARGIN_M: float | str = "auto"
 
 
 def _scene(doc: Mapping | str):
@@ -96,15 +101,15 @@ def _model(scene) -> str:
 def placement_regret(truth: Mapping | str, extracted: Mapping | str,
                      demand_mbps: float = DEMAND_MBPS, model: str | None = None,
                      method: str = "pso", seed: int = 0,
-                     los_margin_m: float = PLACEMENT_LOS_MARGIN_M) -> dict:
+                     los_margin_m: float | str = PLACEMENT_LOS_MARGIN_M) -> dict:
     """Place on the extracted scene, score on the true one; compare with the true placement.
 
     ratio = aggregate throughput (true scene) at the extracted scene's
-    position (placed with ``los_margin_m``) / at the true scene's plain
+    position (placed with ``los_margin_m``, metres or "auto") / at the true scene's plain
     optimum; served counts at both.  A position inside a true building (a
     missed building) serves nobody.
     """
-    from optimizer.api import evaluate_at, place
+    from optimizer.api import evaluate_at, place, place_widest_margin
     tr, ex = _scene(truth), _scene(extracted)
     model = model or _model(tr)
     objective = "served-throughput" if model == "airtime" else "paper"
@@ -114,13 +119,19 @@ def placement_regret(truth: Mapping | str, extracted: Mapping | str,
         return {"ratio": 1.0, "served_true": 0, "served_extracted": 0, "model": model}
     best = place(tr, d_tr, method=method, model=model, seed=seed, objective=objective)
     out = {"model": model, "objective": objective, "method": method, "demand_mbps": demand_mbps,
-           "los_margin_m": float(los_margin_m), "true_position": [float(v) for v in best.position],
+           "los_margin_m": los_margin_m if los_margin_m == "auto" else float(los_margin_m),
+           "true_position": [float(v) for v in best.position],
            "true_mbps": best.aggregate_mbps, "served_true": best.extra["served_count"]}
     if not d_ex:
         out.update(ratio=0.0, extracted_position=None, extracted_mbps=0.0, served_extracted=0)
         return out
-    mine = place(ex, d_ex, method=method, model=model, seed=seed, objective=objective,
-                 los_margin_m=los_margin_m)
+    if los_margin_m == "auto":
+        mine = place_widest_margin(ex, d_ex, method=method, model=model, seed=seed,
+                                   objective=objective)
+        out["los_margin_chosen_m"] = mine.extra["los_margin_m"]
+    else:
+        mine = place(ex, d_ex, method=method, model=model, seed=seed, objective=objective,
+                     los_margin_m=los_margin_m)
     pos = [float(v) for v in mine.position]
     try:
         at = evaluate_at(tr, d_tr, pos, model=model, objective=objective)
@@ -134,7 +145,8 @@ def placement_regret(truth: Mapping | str, extracted: Mapping | str,
 
 
 def end_to_end(truth: Mapping | str, extracted: Mapping | str, samples: int = LOS_SAMPLES,
-               seed: int = 0, regret: bool = True, los_margin_m: float | None = None) -> dict:
+               seed: int = 0, regret: bool = True, los_margin_m: float | str | None = None
+               ) -> dict:
     """Both measures, as ``score.json``'s ``end_to_end`` field."""
     out = {"los": los_agreement(truth, extracted, samples, seed)}
     if regret:

@@ -19,7 +19,7 @@ import numpy as np
 from .camera import OrthoCamera
 from .detect import Detection, detect_vehicles
 from .errors import VisionError
-from .footprints import Footprint, extract_footprints, resnap_beside_vehicles
+from .footprints import Footprint, extract_footprints, rectify_footprints, resnap_beside_vehicles
 from .heights import HeightEstimate, estimate_height, vertical_lines
 from .offground import crown_prisms, view_maps
 from .scale import Scale, scale_from_fits, scale_from_vehicles
@@ -143,6 +143,7 @@ def _extract_at(images: ImageSet, scale: Scale, backend: str, weights: str | Non
     fps = resnap_beside_vehicles(top_img, top_cam, obl_imgs, obl_cams, fps,
                                  [d.corners for d in dets])
     times["edges_beside_vehicles"] = time.perf_counter() - t
+    fps = rectify_footprints(top_cam, fps)
 
     buildings = []
     for i, (f, he) in enumerate(zip(fps, heights)):

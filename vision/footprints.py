@@ -986,6 +986,18 @@ def resnap_beside_vehicles(top: np.ndarray, top_cam: OrthoCamera, views, cams,
     return out
 
 
+def rectify_footprints(top_cam: OrthoCamera, fps: list[Footprint]) -> list[Footprint]:
+    """Every outline regularised to its two main directions (``vision.rectify``)
+    where it is nearly rectilinear already; the others as they were."""
+    from .rectify import rectify_outline
+    out = []
+    for f in fps:
+        q = rectify_outline(f.polygon_px, scale=top_cam.gsd_m)
+        same = q.shape == f.polygon_px.shape and np.allclose(q, f.polygon_px)
+        out.append(f if same else _resnapped(f, q, top_cam, (0.85, 1.15), f.snapped))
+    return out
+
+
 def _valid_world_polygon(top_cam: OrthoCamera, candidates) -> np.ndarray | None:
     """The first candidate that is a simple polygon in metres (vertices 5 cm apart);
     a mask candidate falls back to its convex hull."""

@@ -91,7 +91,8 @@ class Score:
 
 def score(extracted: str | dict | SimpleScene, truth: str | dict | SimpleScene,
           ue_tol_m: float = UE_TOL_M, end_to_end: bool = False, los_samples: int = 3000,
-          regret: bool = True, seed: int = 0, los_margin_m: float | None = None) -> Score:
+          regret: bool = True, seed: int = 0, los_margin_m: float | str | None = None
+          ) -> Score:
     """Compare two scenes (paths, dicts or loaded); see the module docstring.
 
     end_to_end adds LoS agreement over ``los_samples`` seeded UAV positions
@@ -149,6 +150,14 @@ def score(extracted: str | dict | SimpleScene, truth: str | dict | SimpleScene,
                  float(np.max(errs)) if errs else None, ue_pairs, phantom, missed, e2e)
 
 
+def _margin_text(regret: dict) -> str:
+    """How the extracted scene's placement kept off knife edges, for the score's text."""
+    m = regret.get("los_margin_m", 0)
+    if m == "auto":
+        return f"the widest LoS margin that costs no UE ({regret.get('los_margin_chosen_m', 0):g} m)"
+    return f"a {m:g} m LoS margin"
+
+
 def format_score(s: Score) -> str:
     """A short table a person can read."""
     lines = ["building  matched  IoU    vertex mean/max (m)  height true/found/error (m)"]
@@ -177,7 +186,7 @@ def format_score(s: Score) -> str:
         r = s.end_to_end.get("regret")
         if r:
             lines.append(f"placement regret ({r['model']} model, {r['demand_mbps']:g} Mbit/s per "
-                         f"UE, placed with a {r.get('los_margin_m', 0):g} m LoS margin): "
+                         f"UE, placed with {_margin_text(r)}): "
                          f"{r['ratio']:.3f} of the true optimum; served UEs "
                          f"{r['served_extracted']} vs {r['served_true']}")
     return "\n".join(lines)
