@@ -112,7 +112,7 @@ class Position:
     model: str | None = None       # a method position's own link model (default: optimizer.model)
     objective: str | None = None   # and objective (default: optimizer.objective)
     uavs: int | str | None = None  # a method position's number of UAVs (K or "auto"; None: one)
-    los_margin_m: float | None = None  # its LoS margin (optimizer --los-margin; None: 0)
+    los_margin_m: float | str | None = None  # its LoS margin (m or "auto"; optimizer --los-margin; None: 0)
     workloads: tuple[str, ...] = ()  # the workloads it is simulated for (empty: all)
 
 
@@ -239,14 +239,16 @@ def _position(source: str, i: int, entry: Any, offset_m: float) -> Position:
             raise _fail(source, f"{where}.uavs", f"expected a number of UAVs in [1, {MAX_UAVS}] or 'auto' "
                         f"(the fewest that serve every UE), got {uavs!r}")
         margin = entry.get("los_margin_m")
-        if margin is not None:
+        if isinstance(margin, str) and margin.strip().lower() == "auto":
+            margin = "auto"       # optimizer.place_widest_margin
+        elif margin is not None:
             margin = _number(source, f"{where}.los_margin_m", margin)
             if not 0.0 <= margin <= 10.0:
-                raise _fail(source, f"{where}.los_margin_m", f"expected 0 to 10 (metres), got "
-                            f"{margin:g}")
-            if uavs not in (None, 1):
-                raise _fail(source, f"{where}.los_margin_m", "a LoS margin is for one UAV; drop "
-                            "it or uavs")
+                raise _fail(source, f"{where}.los_margin_m", f"expected 0 to 10 (metres) or "
+                            f"'auto', got {margin:g}")
+        if margin and uavs not in (None, 1):
+            raise _fail(source, f"{where}.los_margin_m", "a LoS margin is for one UAV; drop "
+                        "it or uavs")
         return Position(name, "method", method=entry["method"],
                         options=tuple(sorted((str(k), _freeze(v)) for k, v in options.items())),
                         model=entry.get("model"), objective=entry.get("objective"),

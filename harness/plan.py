@@ -128,7 +128,8 @@ def _placement_key(pos: Position, opt: dict[str, Any]) -> str:
     if pos.uavs is not None:
         key += f"|uavs={pos.uavs}"
     if pos.los_margin_m:
-        key += f"|los_margin_m={pos.los_margin_m:g}"
+        m = pos.los_margin_m
+        key += f"|los_margin_m={m if isinstance(m, str) else format(m, 'g')}"
     for name in ("model", "objective"):
         value = getattr(pos, name)
         if value is not None and value != opt[name]:
@@ -251,7 +252,7 @@ def _where(group: Group, name: str, xyz: list[float], radio: dict[str, Any]) -> 
 def make_plan(campaign: Campaign, sim_id: str,
               progress: Callable[[str], None] = lambda message: None) -> Plan:
     """Resolve every scene x workload x radio variant x position x run."""
-    from optimizer import evaluate_at, place
+    from optimizer import evaluate_at, place, place_widest_margin
     from scenes import SceneError, load_scene
     from scenes.names import slug
 
@@ -280,12 +281,17 @@ def make_plan(campaign: Campaign, sim_id: str,
                     progress(f"optimising {scene_label} {workload.name} with {key}")
                     if model == "airtime" and not isinstance(predictor, str):
                         model = predictor
+                    common = dict(method=method, model=model, objective=objective,
+                                  seed=int(opt.get("seed", 0)),
+                                  nlos_loss_db=float(opt.get("nlos_loss_db", 20.0)),
+                                  calibration=opt.get("calibration"))
                     try:
-                        placement = place(scene_obj, demands, method=method, model=model,
-                                          objective=objective, seed=int(opt.get("seed", 0)),
-                                          nlos_loss_db=float(opt.get("nlos_loss_db", 20.0)),
-                                          calibration=opt.get("calibration"), uavs=uavs,
-                                          los_margin_m=margin, **options)
+                        if margin == "auto":
+                            placement = place_widest_margin(scene_obj, demands, **common,
+                                                            **options)
+                        else:
+                            placement = place(scene_obj, demands, uavs=uavs, los_margin_m=margin,
+                                              **common, **options)
                     except ValueError as exc:
                         raise CampaignError(f"{campaign.source}: {scene_label} {workload.name}: "
                                             f"method {key}: {exc}") from exc

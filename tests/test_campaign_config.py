@@ -181,3 +181,26 @@ def test_a_method_position_may_keep_a_los_margin():
     with pytest.raises(CampaignError, match="one UAV"):
         parse_campaign({"format": "vtopa-campaign/1", "cases": ["A"], "positions": [
             {"name": "r", "method": "pso", "uavs": 2, "los_margin_m": 1}]})
+
+
+def test_a_method_position_may_take_the_widest_margin():
+    """los_margin_m: auto places with optimizer.place_widest_margin: its own placement,
+    which records the margin it chose and what each one tried gave."""
+    from harness.plan import make_plan
+
+    c = parse_campaign({"format": "vtopa-campaign/1", "cases": ["A"], "runs": 1,
+                        "positions": ["optimal",
+                                      {"name": "robust", "method": "pso", "los_margin_m": "auto"}]})
+    assert c.positions[1].los_margin_m == "auto"
+    g = make_plan(c, "sim").groups[0]
+    assert sorted(g.placements) == ["pso", "pso|los_margin_m=auto"]
+    auto = g.placements["pso|los_margin_m=auto"]
+    assert [t["los_margin_m"] for t in auto["los_margin_auto"]] == [3.0, 2.0, 1.0, 0.0]
+    assert auto["los_margin_m"] in (3.0, 2.0, 1.0, 0.0)
+    for bad in ("wide", "", True):
+        with pytest.raises(CampaignError, match="los_margin_m"):
+            parse_campaign({"format": "vtopa-campaign/1", "cases": ["A"], "positions": [
+                {"name": "r", "method": "pso", "los_margin_m": bad}]})
+    with pytest.raises(CampaignError, match="one UAV"):
+        parse_campaign({"format": "vtopa-campaign/1", "cases": ["A"], "positions": [
+            {"name": "r", "method": "pso", "uavs": "auto", "los_margin_m": "auto"}]})
