@@ -53,3 +53,16 @@ def test_the_wall_beside_a_parked_car_is_not_pulled_out(tmp_path):
     assert abs(_outward_offset(poly, a, c, n)) < 0.35   # the first snap: +0.70 m
     assert any(np.linalg.norm(np.array(u["position"][:2]) - car) < 1.0
                for u in extracted["ues"])               # and the car is still found
+
+
+def test_a_black_car_at_a_wall_is_found(tmp_path):
+    """Canyon 805: a black car against a wall, in the street's shadow. Two oblique
+    views see it and agree at car height, none sees the wall's foot behind it,
+    and the object map does not call black paint in a shadow an object (it looks
+    like one): the rule for a car no view sees past wanted that appearance, and
+    the car was dropped (``verify.VehicleCheck._black_at_a_wall``)."""
+    scene, extracted, sc = extracted_family(tmp_path / "set", "canyon", 805)
+    car = np.array([u["position"][:2] for u in scene["ues"] if u["id"] == "UE2"][0])
+    found = np.array([u["position"][:2] for u in extracted["ues"]])
+    assert np.linalg.norm(found - car, axis=1).min() < 1.0
+    assert sc.ue_precision == 1.0 and sc.ue_recall == 1.0

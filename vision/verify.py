@@ -27,6 +27,14 @@ CAR_FIT = 0.9
 CAR_MIN_NCC = 0.35
 
 
+def _car_top(shape: tuple[int, int], centre: np.ndarray, corners: np.ndarray) -> np.ndarray:
+    """Mask (uint8) of a box shrunk to 80 %: the car's top, without ground or shadow."""
+    inner = centre + (np.asarray(corners) - centre) * 0.8
+    m = np.zeros(shape, np.uint8)
+    cv2.fillPoly(m, [np.round((inner - 0.5) * 16).astype(np.int32)], 1, shift=4)
+    return m
+
+
 def _very_dark(top: np.ndarray, mask: np.ndarray) -> bool:
     """A box mostly darker than a third of the sunlit ground around it (black paint, glass)."""
     g = cv2.cvtColor(top, cv2.COLOR_RGB2GRAY).astype(np.float32)
@@ -73,10 +81,7 @@ def stands_like_a_car(d: Detection, top: np.ndarray, top_cam: OrthoCamera,
         return True                          # no view sees it: the top view alone decides
     views = [views[k] for k in seen]
     cams = [cams[k] for k in seen]
-    c = d.centre
-    inner = c + (d.corners - c) * 0.8        # the car's top, without ground or shadow
-    m = np.zeros(top.shape[:2], np.uint8)
-    cv2.fillPoly(m, [np.round((inner - 0.5) * 16).astype(np.int32)], 1, shift=4)
+    m = _car_top(top.shape[:2], d.centre, d.corners)
     if _very_dark(top, m):
         return True                          # black paint: no texture to match
     return _car_height_fits(top, top_cam, views, cams, m)
@@ -209,13 +214,23 @@ class VehicleCheck:
             ok = stands_like_a_car(d, self.top, self.top_cam, self.views, self.cams, self.prisms)
             return d if ok else None
         shares = fitter.shares(f.centre, f.angle, f.length_px, f.width_px, f.used)
-        if not stands(shares, f.appearance):
+        if not stands(shares, f.appearance) and not self._black_at_a_wall(f, shares):
             return None
         if standing and shares.get("ground", 0.0) < STANDING_GROUND_MIN:
             return None
         shares["appearance"] = f.appearance
         return Detection(f.centre, f.corners, f.length_px, f.width_px, f.score, d.label,
                          f.views, shares)
+
+    def _black_at_a_wall(self, f, shares: dict[str, float]) -> bool:
+        """A black car against a wall: no view sees the band behind it (the wall), its
+        top agrees at car height, and the top view shows black paint, which the
+        object map does not call object in a shadow (it looks like one) and so
+        gives it no appearance share."""
+        if ("hidden" in shares or shares.get("top", 0.0) < TOP_ALONE_MIN
+                or shares.get("beyond", 1.0) < BEYOND_MIN):
+            return False
+        return _very_dark(self.top, _car_top(self.top.shape[:2], f.centre, f.corners))
 
     def screened(self, d: Detection) -> bool:
         """A cheap look before the fit (a few ms, the fit takes 0.1-0.2 s): does
