@@ -95,7 +95,7 @@ class Placement:
             lines.append(f"satisfied     {mu['satisfied_count']} of {len(self.ues)} UEs: "
                          f"{mu['service_rule']}")
         lines.append(f"LoS           {self.los_count} of {len(self.ues)} links")
-        if self.extra.get("los_margin_m"):
+        if self.extra.get("los_margin_m") or self.extra.get("los_margin_auto"):
             tried = self.extra.get("los_margin_auto")
             why = ("" if not tried else ", the widest that serves as many UEs as any, at "
                    "99 % of the best throughput: " + ", ".join(
