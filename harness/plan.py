@@ -146,9 +146,9 @@ def applies(pos: Position, workload: Workload) -> bool:
 
 
 def _methods_needed(campaign: Campaign, workload: Workload
-                    ) -> dict[str, tuple[str, dict[str, Any], str, str, int | str, float]]:
-    """Placement key -> (method, options, model, objective, uavs, LoS margin) for every
-    method position of the workload."""
+                    ) -> dict[str, tuple[str, dict[str, Any], str, str, int | str, float | str]]:
+    """Placement key -> (method, options, model, objective, uavs, LoS margin: m or "auto")
+    for every method position of the workload."""
     opt = campaign.optimizer
     out = {_placement_key(p, opt): (p.method or opt["method"], dict(p.options),
                                     p.model or opt["model"], p.objective or opt["objective"],
@@ -252,7 +252,7 @@ def _where(group: Group, name: str, xyz: list[float], radio: dict[str, Any]) -> 
 def make_plan(campaign: Campaign, sim_id: str,
               progress: Callable[[str], None] = lambda message: None) -> Plan:
     """Resolve every scene x workload x radio variant x position x run."""
-    from optimizer import evaluate_at, place, place_widest_margin
+    from optimizer import evaluate_at, place
     from scenes import SceneError, load_scene
     from scenes.names import slug
 
@@ -281,17 +281,12 @@ def make_plan(campaign: Campaign, sim_id: str,
                     progress(f"optimising {scene_label} {workload.name} with {key}")
                     if model == "airtime" and not isinstance(predictor, str):
                         model = predictor
-                    common = dict(method=method, model=model, objective=objective,
-                                  seed=int(opt.get("seed", 0)),
-                                  nlos_loss_db=float(opt.get("nlos_loss_db", 20.0)),
-                                  calibration=opt.get("calibration"))
                     try:
-                        if margin == "auto":
-                            placement = place_widest_margin(scene_obj, demands, **common,
-                                                            **options)
-                        else:
-                            placement = place(scene_obj, demands, uavs=uavs, los_margin_m=margin,
-                                              **common, **options)
+                        placement = place(scene_obj, demands, method=method, model=model,
+                                          objective=objective, seed=int(opt.get("seed", 0)),
+                                          nlos_loss_db=float(opt.get("nlos_loss_db", 20.0)),
+                                          calibration=opt.get("calibration"), uavs=uavs,
+                                          los_margin_m=margin, **options)
                     except ValueError as exc:
                         raise CampaignError(f"{campaign.source}: {scene_label} {workload.name}: "
                                             f"method {key}: {exc}") from exc

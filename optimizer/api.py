@@ -122,7 +122,7 @@ def place(scene: Scene | str | Mapping, demands_mbps: Mapping[str, float],
           method: str = "pso", model: str | LinkModel = "paper", seed: int = 0,
           count_ties: bool = False, radio: Radio | None = None, nlos_loss_db: float = 20.0,
           objective: str = "paper", calibration: object = None, uavs: int | str = 1,
-          los_margin_m: float = 0.0, **options: object) -> Placement:
+          los_margin_m: float | str = 0.0, **options: object) -> Placement:
     """Where VTOPA puts the UAV for ``demands_mbps`` (UE id -> Mbit/s).
 
     method : one of :data:`optimizer.methods.METHODS`; model : "paper", "itu" or
@@ -136,10 +136,16 @@ def place(scene: Scene | str | Mapping, demands_mbps: Mapping[str, float],
     (:func:`optimizer.multi.place_many`, which also takes min_separation_m, max_uavs,
     co_channel); 1 (the default) is the single-UAV search, unchanged.
     los_margin_m > 0 keeps the search off LoS knife edges (``optimizer.problem``;
-    one UAV only).
+    one UAV only); "auto" takes the widest that costs no served UE
+    (:func:`place_widest_margin`).
     """
     if uavs != 1 and los_margin_m:
         raise ValueError("los_margin_m is for one UAV; place several UAVs without it")
+    if los_margin_m == "auto":
+        return place_widest_margin(scene, demands_mbps, method=method, model=model, seed=seed,
+                                   count_ties=count_ties, radio=radio,
+                                   nlos_loss_db=nlos_loss_db, objective=objective,
+                                   calibration=calibration, **options)
     if uavs != 1:
         from .multi import place_many
         return place_many(scene, demands_mbps, uavs=uavs, method=method, model=model,

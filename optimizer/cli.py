@@ -12,7 +12,7 @@ from pathlib import Path
 from scenes import SceneError, cases_path_for, load_cases, load_scene
 
 from . import mcs
-from .api import AUTO_LOS_MARGINS_M, evaluate_at, place, place_widest_margin
+from .api import AUTO_LOS_MARGINS_M, evaluate_at, place
 from .links import MODELS
 from . import rltopa
 from .airtime import CalibrationError
@@ -327,17 +327,10 @@ def main(argv: list[str] | None = None) -> int:
                                  "--los-margin")
             pos = _xyz("--at", args.at)
             result = evaluate_at(scene, demands, pos, **common)
-        elif multi:
-            result = place(scene, demands, method=args.method, seed=args.seed,
-                           count_ties=args.count_ties, los_margin_m=args.los_margin, **common,
-                           **options, **multi)
-        elif args.los_margin == "auto":
-            result = place_widest_margin(scene, demands, method=args.method, seed=args.seed,
-                                         count_ties=args.count_ties, **common, **options)
         else:
             result = place(scene, demands, method=args.method, seed=args.seed,
                            count_ties=args.count_ties, los_margin_m=args.los_margin, **common,
-                           **options)
+                           **options, **multi)
     except (SceneError, CalibrationError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -109,7 +109,7 @@ def placement_regret(truth: Mapping | str, extracted: Mapping | str,
     optimum; served counts at both.  A position inside a true building (a
     missed building) serves nobody.
     """
-    from optimizer.api import evaluate_at, place, place_widest_margin
+    from optimizer.api import evaluate_at, place
     tr, ex = _scene(truth), _scene(extracted)
     model = model or _model(tr)
     objective = "served-throughput" if model == "airtime" else "paper"
@@ -125,13 +125,10 @@ def placement_regret(truth: Mapping | str, extracted: Mapping | str,
     if not d_ex:
         out.update(ratio=0.0, extracted_position=None, extracted_mbps=0.0, served_extracted=0)
         return out
+    mine = place(ex, d_ex, method=method, model=model, seed=seed, objective=objective,
+                 los_margin_m=los_margin_m)
     if los_margin_m == "auto":
-        mine = place_widest_margin(ex, d_ex, method=method, model=model, seed=seed,
-                                   objective=objective)
         out["los_margin_chosen_m"] = mine.extra["los_margin_m"]
-    else:
-        mine = place(ex, d_ex, method=method, model=model, seed=seed, objective=objective,
-                     los_margin_m=los_margin_m)
     pos = [float(v) for v in mine.position]
     try:
         at = evaluate_at(tr, d_tr, pos, model=model, objective=objective)
