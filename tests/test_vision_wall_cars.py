@@ -60,9 +60,25 @@ def test_a_black_car_at_a_wall_is_found(tmp_path):
     views see it and agree at car height, none sees the wall's foot behind it,
     and the object map does not call black paint in a shadow an object (it looks
     like one): the rule for a car no view sees past wanted that appearance, and
-    the car was dropped (``verify.VehicleCheck._black_at_a_wall``)."""
+    the car was dropped (``verify.stands``, its ``black_paint``)."""
     scene, extracted, sc = extracted_family(tmp_path / "set", "canyon", 805)
     car = np.array([u["position"][:2] for u in scene["ues"] if u["id"] == "UE2"][0])
     found = np.array([u["position"][:2] for u in extracted["ues"]])
     assert np.linalg.norm(found - car, axis=1).min() < 1.0
     assert sc.ue_precision == 1.0 and sc.ue_recall == 1.0
+
+
+def test_black_paint_stands_only_where_no_view_sees_past_the_box():
+    """The canyon 805 car's shares: without black paint it does not stand; with it,
+    it does; black paint excuses neither a hidden band nor ground hidden past it."""
+    from vision.verify import stands
+    car = {"top": 0.67, "side": 0.97, "ground": 0.99, "raised": 0.02}
+    asked = []
+    black = lambda: asked.append(1) or True
+    assert not stands(car, 0.42) and not stands(car, 0.42, lambda: False)
+    assert stands(car, 0.42, black) and asked
+    asked.clear()
+    assert stands(car, 0.6, black) and not asked          # asked only where it decides
+    assert not stands(car | {"beyond": 0.2}, 0.42, black)
+    assert not stands(car | {"top": 0.6}, 0.42, black)
+    assert not stands(car | {"hidden": 0.2}, 0.42, black)

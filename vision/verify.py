@@ -11,6 +11,8 @@ it from the others.
 """
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import cv2
 import numpy as np
 
@@ -112,7 +114,9 @@ STANDS_MIN = 0.5
 BEYOND_MIN = 0.35
 #: where no view sees the band behind the box (a car against a wall is seen
 #: only from the street), its top must agree, and either the top view see
-#: an object there or the box match better at car height than at the ground
+#: an object there, or the box match better at car height than at the
+#: ground, or the top view show black paint there (in a shadow the object
+#: map takes black paint for more shadow, and gives it no object share)
 TOP_ALONE_MIN = 0.65
 APPEARANCE_ALONE_MIN = 0.55
 LIFT_ALONE_MIN = 0.3
@@ -128,9 +132,11 @@ TOP_MIN = 0.5
 APPEARANCE_MIN = 0.4
 
 
-def stands(shares: dict[str, float], appearance: float) -> bool:
+def stands(shares: dict[str, float], appearance: float,
+           black_paint: Callable[[], bool] | None = None) -> bool:
     """Does a fitted box stand like a car? (shares: ``carfit.CarFitter.shares``;
-    appearance: share of the box the top view calls object)."""
+    appearance: share of the box the top view calls object; black_paint: does
+    the top view show black paint on the box, asked only where it decides)."""
     top = shares.get("top", 0.0)
     if shares.get("beyond", 1.0) < BEYOND_MIN:
         return False
@@ -141,7 +147,8 @@ def stands(shares: dict[str, float], appearance: float) -> bool:
                 and (top >= TOP_ALONE_MIN or appearance >= APPEARANCE_MIN))
     lift = shares.get("raised", 0.0) - (1.0 - top)
     return top >= TOP_ALONE_MIN and (appearance >= APPEARANCE_ALONE_MIN
-                                     or lift >= LIFT_ALONE_MIN)
+                                     or lift >= LIFT_ALONE_MIN
+                                     or (black_paint is not None and black_paint()))
 
 
 def heading(d: Detection) -> float:
@@ -214,23 +221,14 @@ class VehicleCheck:
             ok = stands_like_a_car(d, self.top, self.top_cam, self.views, self.cams, self.prisms)
             return d if ok else None
         shares = fitter.shares(f.centre, f.angle, f.length_px, f.width_px, f.used)
-        if not stands(shares, f.appearance) and not self._black_at_a_wall(f, shares):
+        black = lambda: _very_dark(self.top, _car_top(self.top.shape[:2], f.centre, f.corners))
+        if not stands(shares, f.appearance, black):
             return None
         if standing and shares.get("ground", 0.0) < STANDING_GROUND_MIN:
             return None
         shares["appearance"] = f.appearance
         return Detection(f.centre, f.corners, f.length_px, f.width_px, f.score, d.label,
                          f.views, shares)
-
-    def _black_at_a_wall(self, f, shares: dict[str, float]) -> bool:
-        """A black car against a wall: no view sees the band behind it (the wall), its
-        top agrees at car height, and the top view shows black paint, which the
-        object map does not call object in a shadow (it looks like one) and so
-        gives it no appearance share."""
-        if ("hidden" in shares or shares.get("top", 0.0) < TOP_ALONE_MIN
-                or shares.get("beyond", 1.0) < BEYOND_MIN):
-            return False
-        return _very_dark(self.top, _car_top(self.top.shape[:2], f.centre, f.corners))
 
     def screened(self, d: Detection) -> bool:
         """A cheap look before the fit (a few ms, the fit takes 0.1-0.2 s): does
