@@ -21,6 +21,7 @@ import cv2
 import numpy as np
 
 from .camera import OrthoCamera, view_to_view
+from .geometry import area as polygon_area, line_intersection
 from .stereo import ElevationMap, _index_affine
 
 MIN_HEIGHT_M = 2.5        # lower than this is a car, a hedge or noise
@@ -507,14 +508,6 @@ def _rough_polygon(mask: np.ndarray, gsd_m: float) -> np.ndarray:
     return _drop_short_edges(p, MIN_EDGE_M / gsd_m)
 
 
-def _line_intersection(p1, d1, p2, d2):
-    a = np.array([d1, -d2]).T
-    if abs(np.linalg.det(a)) < 1e-9:
-        return None
-    t = np.linalg.solve(a, p2 - p1)
-    return p1 + t[0] * d1
-
-
 def _drop_short_edges(p: np.ndarray, min_len: float) -> np.ndarray:
     """Replace edges shorter than min_len by the meeting point of their neighbours."""
     p = [np.asarray(v, float) for v in p]
@@ -528,7 +521,7 @@ def _drop_short_edges(p: np.ndarray, min_len: float) -> np.ndarray:
             break
         a0, a1 = p[(i - 1) % k], p[i]
         b0, b1 = p[(i + 1) % k], p[(i + 2) % k]
-        x = _line_intersection(a0, a1 - a0, b1, b0 - b1)
+        x = line_intersection(a0, a1 - a0, b1, b0 - b1)
         mid = (a1 + b0) / 2
         if x is None or np.linalg.norm(x - mid) > 2.5 * min_len:
             x = mid
@@ -703,7 +696,7 @@ def _moved_in(line, a, b, n, max_in_px: float) -> bool:
     ends, by at most max_in_px."""
     p0, d0 = line
     for q in (a, b):
-        x = _line_intersection(p0, d0, q, n)
+        x = line_intersection(p0, d0, q, n)
         if x is None or not -max_in_px <= np.dot(x - q, n) <= 0.0:
             return False
     return True
@@ -794,7 +787,7 @@ def snap_polygon(poly: np.ndarray, top: np.ndarray, top_cam: OrthoCamera, views,
         p1, d1 = lines[i - 1]
         p2, d2 = lines[i]
         ang = np.degrees(np.arccos(np.clip(abs(np.dot(d1, d2)), 0, 1)))
-        x = _line_intersection(p1, d1, p2, d2) if ang > 20 else None
+        x = line_intersection(p1, d1, p2, d2) if ang > 20 else None
         if x is None or np.linalg.norm(x - local[i]) > 3 * SNAP_RANGE_M / gsd:
             # nearly collinear neighbours: keep the vertex on both lines' average
             q1 = p1 + np.dot(local[i] - p1, d1) * d1
@@ -887,7 +880,7 @@ def extract_footprints(top: np.ndarray, top_cam: OrthoCamera, views: list[np.nda
                 snapped = again
         ok = snapped is not None and len(snapped) >= 3 and is_simple(snapped)
         if ok:
-            ratio = abs(_area(snapped)) / max(abs(_area(rough)), 1e-9)
+            ratio = abs(polygon_area(snapped)) / max(abs(polygon_area(rough)), 1e-9)
             ok = 0.75 < ratio < 1.33
         poly = snapped if ok else rough
         simpler = [cv2.approxPolyDP(max(cv2.findContours(mask, cv2.RETR_EXTERNAL,
@@ -900,7 +893,7 @@ def extract_footprints(top: np.ndarray, top_cam: OrthoCamera, views: list[np.nda
             continue
         poly = top_cam.project(np.column_stack([world, np.zeros(len(world))]))
         taken |= mask > 0
-        out.append(Footprint(poly, world, z, score, abs(_area(world)), ok))
+        out.append(Footprint(poly, world, z, score, abs(polygon_area(world)), ok))
         masks.append(mask)
     drop = wall_shadows(top, top_cam, views, cams, out, masks, lines)
     drop |= hidden_ground(top_cam, cams, top.shape[:2], out, masks)
@@ -936,10 +929,10 @@ def _resnapped(f: Footprint, poly: np.ndarray | None, top_cam: OrthoCamera,
     from .geometry import is_simple
     world = _valid_world_polygon(top_cam, [poly]) \
         if poly is not None and len(poly) >= 3 and is_simple(poly) else None
-    if world is None or not area_ratio[0] < abs(_area(world)) / f.area_m2 < area_ratio[1]:
+    if world is None or not area_ratio[0] < abs(polygon_area(world)) / f.area_m2 < area_ratio[1]:
         return f
     return Footprint(top_cam.project(np.column_stack([world, np.zeros(len(world))])),
-                     world, f.stereo_height_m, f.stereo_score, abs(_area(world)), snapped)
+                     world, f.stereo_height_m, f.stereo_score, abs(polygon_area(world)), snapped)
 
 
 def resnap_beside_vehicles(top: np.ndarray, top_cam: OrthoCamera, views, cams,
@@ -1018,6 +1011,3 @@ def _valid_world_polygon(top_cam: OrthoCamera, candidates) -> np.ndarray | None:
     return None
 
 
-def _area(p: np.ndarray) -> float:
-    x, y = p.T
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))

@@ -17,6 +17,15 @@ def area(poly: np.ndarray) -> float:
     return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
 
 
+def line_intersection(p1, d1, p2, d2) -> np.ndarray | None:
+    """Where the lines p1 + t d1 and p2 + s d2 meet; None if (nearly) parallel."""
+    a = np.array([d1, -d2]).T
+    if abs(np.linalg.det(a)) < 1e-9:
+        return None
+    t = np.linalg.solve(a, p2 - p1)
+    return p1 + t[0] * d1
+
+
 def ccw(poly: np.ndarray) -> np.ndarray:
     """The polygon with counter-clockwise winding (in x-right, y-up terms)."""
     poly = np.asarray(poly, float)

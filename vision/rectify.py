@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .geometry import area, is_simple, line_intersection
+
 #: an edge this close (deg) to the outline's dominant directions is turned onto them
 TOL_DEG = 12.0
 #: ... when such edges make up this share of the outline's length
@@ -35,18 +37,6 @@ MAX_SHIFT_M = 3.0
 def _wrap90(deg: np.ndarray | float) -> np.ndarray | float:
     """Angle folded into [-45, 45) degrees: the deviation from the nearest axis."""
     return (np.asarray(deg) + 45.0) % 90.0 - 45.0
-
-
-def _area(p: np.ndarray) -> float:
-    x, y = p.T
-    return 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
-
-
-def _intersection(p1, d1, p2, d2) -> np.ndarray | None:
-    m = np.column_stack([d1, -d2])
-    if abs(np.linalg.det(m)) < 1e-9:
-        return None
-    return p1 + np.linalg.solve(m, p2 - p1)[0] * d1
 
 
 def dominant_direction(poly: np.ndarray, tol_deg: float = TOL_DEG) -> float:
@@ -74,7 +64,6 @@ def rectify_outline(poly: np.ndarray, scale: float = 1.0, tol_deg: float = TOL_D
     scale: metres per unit of ``poly`` (1 for world metres, the GSD for
     top-view pixels); the module's distances are in metres.
     """
-    from .geometry import is_simple
     p = np.asarray(poly, float)[:, :2]
     if len(p) < 4:
         return p
@@ -105,12 +94,13 @@ def rectify_outline(poly: np.ndarray, scale: float = 1.0, tol_deg: float = TOL_D
     out = []
     for i in range(len(lines)):
         a, b = lines[i - 1], lines[i]
-        x = _intersection(a[0], a[1], b[0], b[1])
+        x = line_intersection(a[0], a[1], b[0], b[1])
         if x is None:
             return p
         out.append(x)
     out = np.array(out)
-    if not is_simple(out) or abs(_area(out) - _area(p)) > MAX_AREA_CHANGE * _area(p):
+    before, after = abs(area(p)), abs(area(out))
+    if not is_simple(out) or abs(after - before) > MAX_AREA_CHANGE * before:
         return p
     shift = np.min(np.linalg.norm(out[:, None] - p[None], axis=2), axis=1).max()
     return out if shift * scale <= MAX_SHIFT_M else p
