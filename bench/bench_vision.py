@@ -7,6 +7,8 @@ side.  Per family and renderer: phantom and missed buildings, LoS agreement
 and placement regret (``vision.endtoend``), UE precision and recall,
 footprint IoU, height error, extraction time; on the random family the
 error of the scale found from the vehicles when views.json gives none.
+With ``--los-margins 0,1,2,3,auto`` the extracted scenes are also placed
+with each margin, and their regrets compared in a table of their own.
 Writes Markdown, JSON and a PNG plot (atomically).
 
     ./vtopa bench vision --scenes 3 --out bench/results/vision.md
@@ -31,6 +33,8 @@ from vision.extract import extract  # noqa: E402
 from vision.randomscene import FAMILIES, family_case  # noqa: E402
 from vision.render import RenderOptions, render_scene  # noqa: E402
 from vision.score import score  # noqa: E402
+from vision.endtoend import placement_regrets  # noqa: E402
+from optimizer.margin import parse_los_margin  # noqa: E402
 
 
 def without_scale(folder: Path, out: Path) -> Path:
@@ -91,7 +95,8 @@ def render_once(renderer: str, scene: dict, folder: Path, kw: dict) -> float:
 
 
 def run_one(family: str, seed: int, renderer: str, work: Path, height_method: str,
-            scale: bool = True, los_samples: int = 3000, regret: bool = True) -> dict:
+            scale: bool = True, los_samples: int = 3000, regret: bool = True,
+            los_margins: list | None = None) -> dict:
     """Render one member of a family, extract it (and without gsd_m if scale), score it."""
     scene, kw = family_case(family, seed)
     d = work / f"{renderer}-{family}-{seed}"
@@ -108,6 +113,11 @@ def run_one(family: str, seed: int, renderer: str, work: Path, height_method: st
            "seconds": ex.seconds, "score": sc.to_dict(),
            "buildings": len(scene["buildings"]), "ues": len(scene["ues"]),
            "street_coloured": bool(kw.get("street_coloured")), "scale": ex.scale.gsd_m}
+    if los_margins:
+        # the placement regret at each LoS margin asked for, the true optimum placed once
+        row["margins"] = {str(r["los_margin_m"]): {k: r.get(k) for k in (
+            "ratio", "served_true", "served_extracted", "los_margin_chosen_m")}
+            for r in placement_regrets(scene, ex.scene, los_margins)}
     if scale:
         # the same images with the scale left for the extractor to find
         t = time.perf_counter()
@@ -165,6 +175,36 @@ def _end_to_end_summary(rows: list[dict]) -> dict:
                    served_same=float(np.mean([x["served_extracted"] >= x["served_true"]
                                               for x in reg])))
     return out
+
+
+def margin_summary(rows: list[dict]) -> list[dict]:
+    """Per LoS margin over the runs: scenes at the true optimum's served count, and
+    the regret (mean, min, share >= 0.99 at that count)."""
+    out = []
+    for m in dict.fromkeys(k for r in rows for k in r.get("margins", {})):
+        reg = [r["margins"][m] for r in rows if m in r.get("margins", {})]
+        same = [x["served_extracted"] >= x["served_true"] for x in reg]
+        out.append({"los_margin_m": m, "scenes": len(reg), "served_same": int(sum(same)),
+                    "regret_mean": float(np.mean([x["ratio"] for x in reg])),
+                    "regret_min": float(min(x["ratio"] for x in reg)),
+                    "target_met": int(sum(s and x["ratio"] >= 0.99 for s, x in zip(same, reg)))})
+    return out
+
+
+def _margin_table(rows: list[dict]) -> list[str]:
+    """The section comparing LoS margins (``--los-margins``), empty without them."""
+    if not any("margins" in r for r in rows):
+        return []
+    out = ["## Placement regret by LoS margin", "",
+           "The extracted scene's placement with each margin, scored on the true scene "
+           "(`auto`: the widest of 3, 2, 1, 0 m that costs no extracted UE).", "",
+           "| renderer | LoS margin (m) | scenes | same served count | regret >= 0.99 at it "
+           "| regret mean | regret min |", "|---|---|---|---|---|---|---|"]
+    for ren in dict.fromkeys(r["renderer"] for r in rows):
+        for x in margin_summary([r for r in rows if r["renderer"] == ren]):
+            out.append(f"| {ren} | {x['los_margin_m']} | {x['scenes']} | {x['served_same']} "
+                       f"| {x['target_met']} | {x['regret_mean']:.3f} | {x['regret_min']:.3f} |")
+    return out + [""]
 
 
 def _scale_summary(runs: list[dict]) -> dict:
@@ -228,6 +268,7 @@ def markdown(rows: list[dict], groups: dict, cmd: str, height_method: str) -> st
                 _cell(groups[(fam, r)], label, key, f) if (fam, r) in groups else "-"
                 for r in renderers) + " |")
         out.append("")
+    out += _margin_table(rows)
     out += ["## Per scene", "",
             "| family | renderer | seed | bldgs found | phantom | min IoU | max height err (m) "
             "| UEs found/true/reported | LoS agreement | regret (served ex/true) | extract (s) "
@@ -285,6 +326,17 @@ def _write(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
+def _margin_list(text: str) -> list[float | str]:
+    """--los-margins: comma-separated metres (0-10) or auto."""
+    try:
+        out = [parse_los_margin(t) for t in text.split(",") if t.strip()]
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    if not out:
+        raise argparse.ArgumentTypeError("give at least one margin, e.g. 0,1,2,3,auto")
+    return list(dict.fromkeys(out))
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", type=int, default=3, help="scenes per family (default 3)")
@@ -301,6 +353,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--los-samples", type=int, default=3000,
                     help="UAV positions per scene for the LoS agreement (0: no end-to-end)")
     ap.add_argument("--no-regret", action="store_true", help="skip the placement regret")
+    ap.add_argument("--los-margins", type=_margin_list, default=None, metavar="M,M,...",
+                    help="also place the extracted scene with each of these LoS margins (metres "
+                         "or auto, e.g. 0,1,2,3,auto) and compare their regrets in a table")
     ap.add_argument("--out", default="bench/results/vision.md")
     ap.add_argument("--keep", help="keep the rendered image sets in this folder; a set already "
                                    "there from the same scene, options and renderer sources is "
@@ -332,7 +387,8 @@ def main(argv: list[str] | None = None) -> int:
                 for seed in range(args.seed0, args.seed0 + n):
                     r = run_one(fam, seed, ren, work, args.height_method,
                                 scale=not args.no_scale and fam == "random" and ren == "raster",
-                                los_samples=args.los_samples, regret=not args.no_regret)
+                                los_samples=args.los_samples, regret=not args.no_regret,
+                                los_margins=args.los_margins)
                     s = r["score"]["summary"]
                     print(f"{fam} {ren} seed {seed}: phantom {s['phantom_buildings']}, IoU min "
                           f"{s['min_iou']:.3f}, UEs {r['score']['ue_matched']}/"
@@ -352,6 +408,8 @@ def main(argv: list[str] | None = None) -> int:
     _write(out, markdown(rows, groups, cmd.strip(), args.height_method))
     _write(out.with_suffix(".json"), json.dumps(
         {"groups": [{"family": f, "renderer": r, **g} for (f, r), g in groups.items()],
+         "los_margins": {ren: margin_summary([r for r in rows if r["renderer"] == ren])
+                         for ren in renderers},
          "runs": rows}, indent=1, default=float))
     plot(groups, out.with_suffix(".png"))
     print(out.read_text())

@@ -20,6 +20,7 @@ from typing import Any, Mapping
 import yaml
 
 from optimizer.links import MODELS
+from optimizer.margin import parse_los_margin
 from optimizer.methods import METHOD_OPTIONS, METHODS as METHOD_REGISTRY
 from optimizer.problem import OBJECTIVES
 from scenes.jsonfile import MAX_NESTING, nesting_depth
@@ -239,13 +240,11 @@ def _position(source: str, i: int, entry: Any, offset_m: float) -> Position:
             raise _fail(source, f"{where}.uavs", f"expected a number of UAVs in [1, {MAX_UAVS}] or 'auto' "
                         f"(the fewest that serve every UE), got {uavs!r}")
         margin = entry.get("los_margin_m")
-        if isinstance(margin, str) and margin.strip().lower() == "auto":
-            margin = "auto"       # optimizer.place_widest_margin
-        elif margin is not None:
-            margin = _number(source, f"{where}.los_margin_m", margin)
-            if not 0.0 <= margin <= 10.0:
-                raise _fail(source, f"{where}.los_margin_m", f"expected 0 to 10 (metres) or "
-                            f"'auto', got {margin:g}")
+        if margin is not None:
+            try:                  # "auto": optimizer.place_widest_margin
+                margin = parse_los_margin(margin)
+            except ValueError as exc:
+                raise _fail(source, f"{where}.los_margin_m", str(exc)) from None
         if margin and uavs not in (None, 1):
             raise _fail(source, f"{where}.los_margin_m", "a LoS margin is for one UAV; drop "
                         "it or uavs")

@@ -14,6 +14,7 @@ from scenes import SceneError, cases_path_for, load_cases, load_scene
 from . import mcs
 from .api import AUTO_LOS_MARGINS_M, evaluate_at, place
 from .links import MODELS
+from .margin import parse_los_margin
 from . import rltopa
 from .airtime import CalibrationError
 from .methods import METHODS
@@ -132,13 +133,10 @@ def bounded(kind: type, lo: float, hi: float):
 
 def los_margin(text: str) -> float | str:
     """--los-margin: metres from 0 to 10, or "auto" (``optimizer.api.place_widest_margin``)."""
-    if text.strip().lower() == "auto":
-        return "auto"
     try:
-        return bounded(float, 0.0, 10.0)(text)
-    except argparse.ArgumentTypeError:
-        raise argparse.ArgumentTypeError(f"expected metres from 0 to 10 or 'auto', got "
-                                         f"{text!r}") from None
+        return parse_los_margin(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 #: (flag, option, type, help) of the RLTOPA options on the command line.

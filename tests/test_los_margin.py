@@ -10,7 +10,8 @@ import optimizer
 from optimizer.links import make_model
 from optimizer.problem import Problem
 from scenes import SCENES_DIR, load_cases, load_scene
-from vision.endtoend import placement_regret
+from optimizer.margin import parse_los_margin
+from vision.endtoend import placement_regret, placement_regrets
 from vision.scene_io import scene_dict
 
 VENUE = {"x": [0, 100], "y": [0, 100], "z": [0, 100]}
@@ -61,6 +62,29 @@ def test_margin_keeps_the_extracted_placement_off_a_knife_edge():
     assert plain["served_extracted"] < plain["served_true"] and plain["ratio"] < 0.99
     assert kept["served_extracted"] == kept["served_true"] and kept["ratio"] == pytest.approx(1.0)
     assert kept["los_margin_m"] == 1.0
+
+
+def test_several_margins_at_once_are_each_margin_alone():
+    # the true optimum is placed once for all of them; each row is what
+    # placement_regret gives for its margin alone
+    truth = _scene((30, 30, 45, 45), 20.0)
+    extracted = _scene((30.4, 30.4, 44.6, 44.6), 19.7)
+    rows = placement_regrets(truth, extracted, [0.0, 1.0, "auto"])
+    for row, m in zip(rows, [0.0, 1.0, "auto"]):
+        assert row == placement_regret(truth, extracted, los_margin_m=m)
+    assert [r["los_margin_m"] for r in rows] == [0.0, 1.0, "auto"]
+
+
+@pytest.mark.parametrize("text, want", [("auto", "auto"), (" AUTO ", "auto"), ("0", 0.0),
+                                        ("2.5", 2.5), (10, 10.0), (0.5, 0.5)])
+def test_the_one_margin_parser_takes_metres_or_auto(text, want):
+    assert parse_los_margin(text) == want
+
+
+@pytest.mark.parametrize("bad", ["wide", "-1", "10.5", "nan", "inf", True, None, [1]])
+def test_the_one_margin_parser_says_what_it_expected(bad):
+    with pytest.raises(ValueError, match="expected metres from 0 to 10 or 'auto'"):
+        parse_los_margin(bad)
 
 
 @pytest.mark.parametrize("bad", [-1.0, float("nan"), float("inf")])

@@ -84,17 +84,12 @@ def _extract(args: argparse.Namespace) -> int:
 
 
 def _margin(text: str) -> float | str:
-    """--los-margin: a distance from 0 to 10 m, or auto."""
-    if text.strip().lower() == "auto":
-        return "auto"
+    """--los-margin: a distance from 0 to 10 m, or auto (``optimizer.margin``)."""
+    from optimizer.margin import parse_los_margin
     try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is neither a number of metres nor auto"
-                                         ) from None
-    if not 0.0 <= v <= 10.0:
-        raise argparse.ArgumentTypeError(f"{text}: expected 0 to 10 (m)")
-    return v
+        return parse_los_margin(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _score(args: argparse.Namespace) -> int:

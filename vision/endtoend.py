@@ -109,6 +109,16 @@ def placement_regret(truth: Mapping | str, extracted: Mapping | str,
     optimum; served counts at both.  A position inside a true building (a
     missed building) serves nobody.
     """
+    return placement_regrets(truth, extracted, [los_margin_m], demand_mbps, model, method,
+                             seed)[0]
+
+
+def placement_regrets(truth: Mapping | str, extracted: Mapping | str,
+                      los_margins_m: list[float | str], demand_mbps: float = DEMAND_MBPS,
+                      model: str | None = None, method: str = "pso", seed: int = 0
+                      ) -> list[dict]:
+    """``placement_regret`` at each of several LoS margins, the true optimum placed once
+    (which margin to trust is itself measured: ``bench vision --los-margins``)."""
     from optimizer.api import evaluate_at, place
     tr, ex = _scene(truth), _scene(extracted)
     model = model or _model(tr)
@@ -116,29 +126,38 @@ def placement_regret(truth: Mapping | str, extracted: Mapping | str,
     d_tr = {u.id: demand_mbps for u in tr.ues}
     d_ex = {u.id: demand_mbps for u in ex.ues}
     if not d_tr:
-        return {"ratio": 1.0, "served_true": 0, "served_extracted": 0, "model": model}
+        return [{"ratio": 1.0, "served_true": 0, "served_extracted": 0, "model": model,
+                 "los_margin_m": _margin(m)} for m in los_margins_m]
     best = place(tr, d_tr, method=method, model=model, seed=seed, objective=objective)
-    out = {"model": model, "objective": objective, "method": method, "demand_mbps": demand_mbps,
-           "los_margin_m": los_margin_m if los_margin_m == "auto" else float(los_margin_m),
-           "true_position": [float(v) for v in best.position],
-           "true_mbps": best.aggregate_mbps, "served_true": best.extra["served_count"]}
-    if not d_ex:
-        out.update(ratio=0.0, extracted_position=None, extracted_mbps=0.0, served_extracted=0)
-        return out
-    mine = place(ex, d_ex, method=method, model=model, seed=seed, objective=objective,
-                 los_margin_m=los_margin_m)
-    if los_margin_m == "auto":
-        out["los_margin_chosen_m"] = mine.extra["los_margin_m"]
-    pos = [float(v) for v in mine.position]
-    try:
-        at = evaluate_at(tr, d_tr, pos, model=model, objective=objective)
-        mbps, served = at.aggregate_mbps, at.extra["served_count"]
-    except ValueError:                     # inside a true building, or outside the venue
-        mbps, served = 0.0, 0
-    ratio = mbps / best.aggregate_mbps if best.aggregate_mbps > 0 else 1.0
-    out.update(ratio=float(ratio), extracted_position=pos, extracted_mbps=float(mbps),
-               served_extracted=int(served))
+    base = {"model": model, "objective": objective, "method": method, "demand_mbps": demand_mbps,
+            "true_position": [float(v) for v in best.position],
+            "true_mbps": best.aggregate_mbps, "served_true": best.extra["served_count"]}
+    out = []
+    for margin in los_margins_m:
+        row = {**base, "los_margin_m": _margin(margin)}
+        out.append(row)
+        if not d_ex:
+            row.update(ratio=0.0, extracted_position=None, extracted_mbps=0.0,
+                       served_extracted=0)
+            continue
+        mine = place(ex, d_ex, method=method, model=model, seed=seed, objective=objective,
+                     los_margin_m=margin)
+        if margin == "auto":
+            row["los_margin_chosen_m"] = mine.extra["los_margin_m"]
+        pos = [float(v) for v in mine.position]
+        try:
+            at = evaluate_at(tr, d_tr, pos, model=model, objective=objective)
+            mbps, served = at.aggregate_mbps, at.extra["served_count"]
+        except ValueError:                 # inside a true building, or outside the venue
+            mbps, served = 0.0, 0
+        ratio = mbps / best.aggregate_mbps if best.aggregate_mbps > 0 else 1.0
+        row.update(ratio=float(ratio), extracted_position=pos, extracted_mbps=float(mbps),
+                   served_extracted=int(served))
     return out
+
+
+def _margin(m: float | str) -> float | str:
+    return m if m == "auto" else float(m)
 
 
 def end_to_end(truth: Mapping | str, extracted: Mapping | str, samples: int = LOS_SAMPLES,
