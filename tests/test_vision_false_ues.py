@@ -65,3 +65,54 @@ def test_heading_follows_the_long_side_whichever_corner_comes_first():
     for corners in (long_first, short_first):
         d = Detection(corners.mean(axis=0), corners, 22.0, 9.0, 1.0)
         assert abs(np.sin(heading(d))) < 1e-9             # along x either way
+
+
+def test_a_box_on_uniform_ground_that_hides_nothing_does_not_stand():
+    # the second renderer's false boxes on shaded asphalt (development sets
+    # mitsuba dark_roofs 100, low_sun 800/803): the ground is uniform, so the
+    # obliques agree with the top view at car height as well as at the ground
+    # (top ~ 1), but they see nothing hidden behind the box: half the
+    # evidence, which is no car
+    flat = {"top": 0.95, "hidden": 0.06, "side": 0.94, "ground": 0.74, "beyond": 1.0,
+            "raised": 0.33}
+    assert not stands(flat, appearance=0.34)
+    assert not stands(flat | {"top": 0.83, "hidden": 0.18}, appearance=0.0)
+    # a grey car the top view does not see, hiding a third of the band behind it
+    assert stands({"top": 0.96, "hidden": 0.33, "side": 0.67, "ground": 0.99, "beyond": 0.99,
+                   "raised": 0.35}, appearance=0.0)
+
+
+def _roof_scene(car_lab, gap_lab=None):
+    """A 200 x 200 px Lab image (0.2 m/px): a roof (mask) left of x = 100 in one colour,
+    ground elsewhere, and a car box centred 1.6 m right of the roof's edge."""
+    from vision.detect import _corners
+    roof_lab, ground_lab = np.array([70.0, 8.0, 12.0]), np.array([40.0, 0.0, 0.0])
+    lab = np.tile(ground_lab, (200, 200, 1)).astype(np.float32)
+    buildings = np.zeros((200, 200), np.uint8)
+    buildings[:, :100] = 1
+    lab[:, :100] = roof_lab
+    c = np.array([100 + 1.6 / 0.2, 100.0])
+    corners = _corners(c, np.pi / 2, 4.4 / 0.2, 1.8 / 0.2)
+    x0 = int(corners[:, 0].min())
+    lab[:, 100:x0] = roof_lab if gap_lab is None else gap_lab
+    lab[int(corners[:, 1].min()):int(corners[:, 1].max()), x0:int(corners[:, 0].max())] = car_lab
+    return lab, buildings, Detection(c, corners, 4.4 / 0.2, 1.8 / 0.2, 0.9)
+
+
+def test_a_roof_part_outside_the_outline_is_no_car():
+    from vision.detect import _roof_continues
+    roof = np.array([70.0, 8.0, 12.0])
+    # the roof's colour from the outline to the box and on it: a roof part
+    lab, b, d = _roof_scene(roof + 1.0)
+    assert _roof_continues(lab, b, d, 0.2)
+    # a car of another colour beside the roof (the strip between is roof-coloured
+    # paving): a car
+    lab, b, d = _roof_scene(np.array([30.0, 20.0, -20.0]))
+    assert not _roof_continues(lab, b, d, 0.2)
+    # a car of the roof's colour with the street between them: a car
+    lab, b, d = _roof_scene(roof, gap_lab=np.array([40.0, 0.0, 0.0]))
+    assert not _roof_continues(lab, b, d, 0.2)
+    # far from any roof: not asked
+    lab, b, d = _roof_scene(roof)
+    b[:] = 0
+    assert not _roof_continues(lab, b, d, 0.2)

@@ -108,7 +108,7 @@ def _car_height_fits(top, top_cam, views, cams, m) -> bool:
 #: a fitted box stands like a car when, over the views that judge it, the
 #: ground behind it is hidden or its top agrees at car height (mean of the
 #: two shares) at least this much ...
-STANDS_MIN = 0.5
+STANDS_MIN = 0.53
 #: ... and the ground just past the hidden band is seen (taller things, a
 #: wall or a roof the footprints missed, hide it too) at least this much
 BEYOND_MIN = 0.35
