@@ -57,6 +57,29 @@ def test_score_lists_phantom_and_missed_buildings():
     assert shifted.phantom_buildings == [] and shifted.missed_buildings == []
 
 
+def test_score_lists_false_and_missed_ues_with_where_they_stand():
+    from vision.score import format_score
+    # UE1 and UE2 found; UE3 reported 2 m off (missed, and a false UE); UE4 not
+    # reported; a false one on the first true roof, 2 m inside its wall x = 30
+    got = [UES[0], (UES[1][0] + 0.4, UES[1][1]), (UES[2][0] + 2.0, UES[2][1]), (32.0, 40.0)]
+    s = score(_scene(TRUTH, ues=got), _scene(TRUTH))
+    assert [u["id"] for u in s.false_ues] == ["UE3", "UE4"]
+    on_roof = s.false_ues[1]
+    assert on_roof["on_true_roof"] and on_roof["nearest_true_wall_m"] == pytest.approx(2.0)
+    assert not s.false_ues[0]["on_true_roof"]
+    assert [u["id"] for u in s.missed_ues] == ["UE3", "UE4"]
+    assert s.missed_ues[0]["nearest_reported_m"] == pytest.approx(2.0)
+    # UE4 (50, 80): nearest the second block's corner (55, 70)
+    assert s.missed_ues[1]["nearest_true_wall_m"] == pytest.approx(np.hypot(5, 10), abs=0.01)
+    d = s.to_dict()
+    assert d["false_ues"] == s.false_ues and d["missed_ues"] == s.missed_ues
+    text = format_score(s)
+    assert "false UE4 at (32.0, 40.0): on a true roof, 2.0 m from the nearest true wall" in text
+    assert "missed UE3 at (50.0, 20.0): " in text and "nearest reported UE 2.0 m away" in text
+    # all found: nothing listed
+    assert score(_scene(TRUTH), _scene(TRUTH)).false_ues == []
+
+
 def test_regret_is_one_for_the_truth_and_drops_when_the_extraction_misleads():
     truth = _scene(TRUTH)
     same = placement_regret(truth, _scene(TRUTH), seed=1)

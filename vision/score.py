@@ -4,7 +4,8 @@ Buildings are paired by footprint IoU (Hungarian assignment, pairs with
 IoU 0 left unpaired); per pair: IoU, vertex error (each true vertex to the
 nearest extracted vertex, mean and max, metres), height error.  UEs are
 paired by distance (Hungarian, within ``ue_tol_m``): precision, recall and
-horizontal position error.
+horizontal position error; the unpaired ones are listed (``false_ues``,
+``missed_ues``) with where they stand against the true buildings.
 
 Phantom buildings are extracted footprints of more than ``PHANTOM_MIN_M2``
 that overlap no true building by IoU ``PHANTOM_IOU`` or more (a shadow or
@@ -19,7 +20,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from .geometry import area, iou
+from .geometry import area, iou, point_polygon_distance, points_in_polygon
 from .scene_io import SimpleScene, load_truth
 
 FORMAT = "vtopa-vision-score/1"
@@ -57,6 +58,8 @@ class Score:
     phantom_buildings: list[dict] = field(default_factory=list)
     missed_buildings: list[str] = field(default_factory=list)
     end_to_end: dict | None = None
+    false_ues: list[dict] = field(default_factory=list)
+    missed_ues: list[dict] = field(default_factory=list)
 
     @property
     def min_iou(self) -> float:
@@ -133,6 +136,7 @@ def score(extracted: str | dict | SimpleScene, truth: str | dict | SimpleScene,
                     for r, c in zip(rows, cols) if dist[r, c] <= ue_tol_m]
     k = len(ue_pairs)
     errs = [p["error_m"] for p in ue_pairs]
+    false_ues, missed_ues = _unpaired_ues(tr, ex, ue_pairs)
     phantom = [{"id": e.id, "area_m2": round(float(abs(area(e.footprint))), 2),
                 "height_m": e.height, "best_iou": round(float(m[:, j].max()) if nb else 0.0, 3)}
                for j, e in enumerate(ex.buildings)
@@ -147,7 +151,40 @@ def score(extracted: str | dict | SimpleScene, truth: str | dict | SimpleScene,
         e2e = measure(truth, extracted, los_samples, seed, regret, los_margin_m)
     return Score(out, false_b, k / len(ep) if len(ep) else 1.0, k / len(tp) if len(tp) else 1.0,
                  k, len(tp), len(ep), float(np.mean(errs)) if errs else None,
-                 float(np.max(errs)) if errs else None, ue_pairs, phantom, missed, e2e)
+                 float(np.max(errs)) if errs else None, ue_pairs, phantom, missed, e2e,
+                 false_ues, missed_ues)
+
+
+def _unpaired_ues(tr: SimpleScene, ex: SimpleScene, pairs: list[dict]
+                  ) -> tuple[list[dict], list[dict]]:
+    """The false UEs and the missed ones, each with where it stands against the true
+    buildings (a false UE on a true roof is a roof part the footprints missed; a
+    missed one 1.3-1.7 m from a wall is a car parked against it), and, for a missed
+    UE, the nearest reported one (within a few metres: found, but placed too far)."""
+    fps = [b.footprint for b in tr.buildings]
+    wall = lambda p: (float(min(point_polygon_distance(p[None], f)[0] for f in fps))
+                      if fps else None)
+    r2 = lambda v: None if v is None else round(v, 2)
+    got = {p["extracted"] for p in pairs}
+    found = {p["truth"] for p in pairs}
+    ep = np.array([u.position[:2] for u in ex.ues], float).reshape(-1, 2)
+    false = []
+    for u in ex.ues:
+        if u.id in got:
+            continue
+        p = np.asarray(u.position[:2], float)
+        false.append({"id": u.id, "position": [round(float(v), 2) for v in p],
+                      "on_true_roof": any(bool(points_in_polygon(p[None], f)[0]) for f in fps),
+                      "nearest_true_wall_m": r2(wall(p))})
+    missed = []
+    for u in tr.ues:
+        if u.id in found:
+            continue
+        p = np.asarray(u.position[:2], float)
+        near = float(np.linalg.norm(ep - p, axis=1).min()) if len(ep) else None
+        missed.append({"id": u.id, "position": [round(float(v), 2) for v in p],
+                       "nearest_true_wall_m": r2(wall(p)), "nearest_reported_m": r2(near)})
+    return false, missed
 
 
 def _margin_text(regret: dict) -> str:
@@ -156,6 +193,10 @@ def _margin_text(regret: dict) -> str:
     if m == "auto":
         return f"the widest LoS margin that costs no UE ({regret.get('los_margin_chosen_m', 0):g} m)"
     return f"a {m:g} m LoS margin"
+
+
+def _m(v: float | None) -> str:
+    return "-" if v is None else f"{v:.1f} m"
 
 
 def format_score(s: Score) -> str:
@@ -178,6 +219,14 @@ def format_score(s: Score) -> str:
     lines.append(f"UEs: {s.ue_matched} of {s.ue_truth} found, {s.ue_extracted} reported; "
                  f"precision {s.ue_precision:.2f}, recall {s.ue_recall:.2f}, "
                  f"error mean/max {err} m")
+    for u in s.false_ues:
+        where = "on a true roof" if u["on_true_roof"] else "on the ground"
+        lines.append(f"  false {u['id']} at ({u['position'][0]:.1f}, {u['position'][1]:.1f}): "
+                     f"{where}, {_m(u['nearest_true_wall_m'])} from the nearest true wall")
+    for u in s.missed_ues:
+        lines.append(f"  missed {u['id']} at ({u['position'][0]:.1f}, {u['position'][1]:.1f}): "
+                     f"{_m(u['nearest_true_wall_m'])} from the nearest wall, the nearest "
+                     f"reported UE {_m(u['nearest_reported_m'])} away")
     if s.end_to_end:
         lo = s.end_to_end["los"]
         lines.append(f"LoS agreement: {lo['agreement'] * 100:.2f} % of {lo['links']} UAV-UE links "
