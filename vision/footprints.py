@@ -59,6 +59,15 @@ MIN_PARALLAX = 2.0
 MIN_PARALLAX_TEXTURE = 1.2
 MIN_NCC_GAIN = 0.3
 MIN_WALL_CORNERS = 1
+#: A wall witness skips only the corners with a wall seen nearly end-on (its
+#: image within this angle of vertical), not the height stage's 25 deg: a
+#: building turned 26-64 deg from the axes has, in every 45-deg view, a wall
+#: within 25 deg of vertical at each of its corners, so the height stage's
+#: rule left it no corner at all (raster dark roofs 800's low dark roof,
+#: walls plain in all four views: missed).  A ground line slanted 10 deg
+#: leaves the traced column after about 3 m, short of the roof height the
+#: edge must reach (within 2 m) on any roof above 5 m
+WITNESS_END_ON_DEG = 10.0
 #: A block's shadow along its wall is hidden from the views behind the block,
 #: so its colours can show a roof's parallax (2.3-3.1 measured); it has no
 #: texture parallax and no wall of its own, but neither do some dark roofs.
@@ -364,7 +373,7 @@ def wall_corners(mask: np.ndarray, top_cam: OrthoCamera, lines, z: float,
     if len(poly) < 3:
         return 0
     world = top_cam.to_plane(poly, 0.0)[:, :2]
-    est = estimate_height(world, lines, z, float("inf"))
+    est = estimate_height(world, lines, z, float("inf"), WITNESS_END_ON_DEG)
     if not len(others) or not est.corners_used:
         return est.corners_used
     own = np.ones(len(world), bool)

@@ -136,9 +136,10 @@ def _corner_height(vl: ViewLines, foot_uv: np.ndarray) -> tuple[float, float, fl
 
 
 def estimate_height(footprint: np.ndarray, views: list[ViewLines], stereo_m: float | None,
-                    z_max: float) -> HeightEstimate:
+                    z_max: float, end_on_deg: float = END_ON_DEG) -> HeightEstimate:
     """Median over views of the per-view median corner height, with the plane
-    sweep's height as one more vote; see the module doc."""
+    sweep's height as one more vote; see the module doc.  end_on_deg: a corner
+    with a wall whose image is this close to vertical is skipped in that view."""
     fp = ccw(np.asarray(footprint, float))
     normals = outward_normals(fp)
     k = len(fp)
@@ -159,7 +160,7 @@ def estimate_height(footprint: np.ndarray, views: list[ViewLines], stereo_m: flo
             for j in ((i - 1) % k, (i + 1) % k):
                 d = feet[j] - feet[i]
                 ang = np.degrees(np.arctan2(abs(d[0]), abs(d[1]) + 1e-12))
-                if ang < END_ON_DEG:
+                if ang < end_on_deg:
                     end_on = True
             if end_on or abs(tops[i][0] - feet[i][0]) > 1e-6:
                 continue
