@@ -34,7 +34,7 @@ from vision.randomscene import FAMILIES, family_case  # noqa: E402
 from vision.render import RenderOptions, render_scene  # noqa: E402
 from vision.score import score  # noqa: E402
 from vision.endtoend import placement_regrets  # noqa: E402
-from optimizer.margin import parse_los_margin  # noqa: E402
+from optimizer.margin import los_margin_arg  # noqa: E402
 
 
 def without_scale(folder: Path, out: Path) -> Path:
@@ -328,10 +328,7 @@ def _write(path: Path, text: str) -> None:
 
 def _margin_list(text: str) -> list[float | str]:
     """--los-margins: comma-separated metres (0-10) or auto."""
-    try:
-        out = [parse_los_margin(t) for t in text.split(",") if t.strip()]
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
+    out = [los_margin_arg(t) for t in text.split(",") if t.strip()]
     if not out:
         raise argparse.ArgumentTypeError("give at least one margin, e.g. 0,1,2,3,auto")
     return list(dict.fromkeys(out))

@@ -14,7 +14,7 @@ from scenes import SceneError, cases_path_for, load_cases, load_scene
 from . import mcs
 from .api import AUTO_LOS_MARGINS_M, evaluate_at, place
 from .links import MODELS
-from .margin import parse_los_margin
+from .margin import los_margin_arg
 from . import rltopa
 from .airtime import CalibrationError
 from .methods import METHODS
@@ -60,7 +60,7 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--nlos-loss-db", type=bounded(float, 0.0, 300.0), default=20.0,
                     help="L_obs of the paper model (dB, default 20)")
     ap.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    ap.add_argument("--los-margin", type=los_margin, default=0.0, metavar="M|auto",
+    ap.add_argument("--los-margin", type=los_margin_arg, default=0.0, metavar="M|auto",
                     help="count a link as LoS only when it is LoS M metres away from the UAV "
                          "along each axis too: keeps the search off LoS knife edges on an "
                          "uncertain scene, e.g. one extracted from images (default 0, the "
@@ -129,14 +129,6 @@ def bounded(kind: type, lo: float, hi: float):
         return v
     parse.__name__ = kind.__name__
     return parse
-
-
-def los_margin(text: str) -> float | str:
-    """--los-margin: metres from 0 to 10, or "auto" (``optimizer.api.place_widest_margin``)."""
-    try:
-        return parse_los_margin(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 #: (flag, option, type, help) of the RLTOPA options on the command line.

@@ -2,10 +2,12 @@
 
 The optimiser's and the vision score's command lines, the campaign file's
 ``los_margin_m`` and the vision benchmark's ``--los-margins`` all take it;
-each reports a refusal in its own way (argparse, file and field).
+each reports a refusal in its own way (``los_margin_arg`` for argparse, the
+campaign with its file and field).
 """
 from __future__ import annotations
 
+import argparse
 import math
 
 #: the widest margin accepted (m): wider is no knife edge but a different scene
@@ -14,19 +16,26 @@ MAX_LOS_MARGIN_M = 10.0
 
 def parse_los_margin(value: str | float | int) -> float | str:
     """"auto" (``optimizer.api.place_widest_margin``) or metres; ValueError saying why not."""
+    refused = lambda got: ValueError(f"expected metres from 0 to {MAX_LOS_MARGIN_M:g} or "
+                                     f"'auto', got {got}")
     if isinstance(value, str):
         if value.strip().lower() == "auto":
             return "auto"
         try:
             value = float(value)
         except ValueError:
-            raise ValueError(f"expected metres from 0 to {MAX_LOS_MARGIN_M:g} or 'auto', "
-                             f"got {value!r}") from None
+            raise refused(repr(value)) from None
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"expected metres from 0 to {MAX_LOS_MARGIN_M:g} or 'auto', "
-                         f"got {value!r}")
+        raise refused(repr(value))
     v = float(value)
     if not (math.isfinite(v) and 0.0 <= v <= MAX_LOS_MARGIN_M):
-        raise ValueError(f"expected metres from 0 to {MAX_LOS_MARGIN_M:g} or 'auto', "
-                         f"got {v:g}")
+        raise refused(f"{v:g}")
     return v
+
+
+def los_margin_arg(text: str) -> float | str:
+    """``parse_los_margin`` as an argparse type (``--los-margin M|auto``)."""
+    try:
+        return parse_los_margin(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None

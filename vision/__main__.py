@@ -84,12 +84,10 @@ def _extract(args: argparse.Namespace) -> int:
 
 
 def _margin(text: str) -> float | str:
-    """--los-margin: a distance from 0 to 10 m, or auto (``optimizer.margin``)."""
-    from optimizer.margin import parse_los_margin
-    try:
-        return parse_los_margin(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
+    """--los-margin: a distance from 0 to 10 m, or auto (imported when asked:
+    ``optimizer.margin.los_margin_arg``)."""
+    from optimizer.margin import los_margin_arg
+    return los_margin_arg(text)
 
 
 def _score(args: argparse.Namespace) -> int:

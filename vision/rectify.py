@@ -45,8 +45,17 @@ def dominant_direction(poly: np.ndarray, tol_deg: float = TOL_DEG) -> float:
     by the length-weighted median deviation of the edges within ``tol_deg`` of
     it (one edge a few degrees off, or a cut corner's diagonal, would pull a
     mean)."""
-    e = np.roll(poly, -1, axis=0) - poly
-    weight, angle = np.hypot(*e.T), np.degrees(np.arctan2(e[:, 1], e[:, 0]))
+    return _direction(*_edge_lengths_angles(np.asarray(poly, float)), tol_deg)
+
+
+def _edge_lengths_angles(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each edge's length and direction (deg) of a closed outline."""
+    e = np.roll(p, -1, axis=0) - p
+    return np.hypot(*e.T), np.degrees(np.arctan2(e[:, 1], e[:, 0]))
+
+
+def _direction(weight: np.ndarray, angle: np.ndarray, tol_deg: float) -> float:
+    """``dominant_direction`` from the edges' lengths and angles."""
     alpha = float(np.degrees(np.angle(np.sum(weight * np.exp(4j * np.radians(angle))))) / 4.0)
     dev = _wrap90(angle - alpha)
     near = np.abs(dev) <= tol_deg
@@ -68,11 +77,10 @@ def rectify_outline(poly: np.ndarray, scale: float = 1.0, tol_deg: float = TOL_D
     if len(p) < 4:
         return p
     e = np.roll(p, -1, axis=0) - p
-    length = np.hypot(*e.T)
+    length, angle = _edge_lengths_angles(p)
     if np.any(length <= 0):
         return p
-    angle = np.degrees(np.arctan2(e[:, 1], e[:, 0]))
-    alpha = dominant_direction(p, tol_deg)
+    alpha = _direction(length, angle, tol_deg)
     dev = _wrap90(angle - alpha)
     on = np.abs(dev) <= tol_deg
     if length[on].sum() < MIN_SHARE * length.sum():

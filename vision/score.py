@@ -126,8 +126,8 @@ def score(extracted: str | dict | SimpleScene, truth: str | dict | SimpleScene,
                                  len(b.footprint), len(e.footprint), b.height, e.height,
                                  float(e.height - b.height)))
     false_b = [ex.buildings[j].id for j in range(ne) if j not in pairs.values()]
-    tp = np.array([u.position[:2] for u in tr.ues]).reshape(-1, 2)
-    ep = np.array([u.position[:2] for u in ex.ues]).reshape(-1, 2)
+    tp = np.array([u.position[:2] for u in tr.ues], float).reshape(-1, 2)
+    ep = np.array([u.position[:2] for u in ex.ues], float).reshape(-1, 2)
     ue_pairs = []
     if len(tp) and len(ep):
         dist = np.linalg.norm(tp[:, None] - ep[None], axis=2)
@@ -136,7 +136,7 @@ def score(extracted: str | dict | SimpleScene, truth: str | dict | SimpleScene,
                     for r, c in zip(rows, cols) if dist[r, c] <= ue_tol_m]
     k = len(ue_pairs)
     errs = [p["error_m"] for p in ue_pairs]
-    false_ues, missed_ues = _unpaired_ues(tr, ex, ue_pairs)
+    false_ues, missed_ues = _unpaired_ues(tr, ex, tp, ep, ue_pairs)
     phantom = [{"id": e.id, "area_m2": round(float(abs(area(e.footprint))), 2),
                 "height_m": e.height, "best_iou": round(float(m[:, j].max()) if nb else 0.0, 3)}
                for j, e in enumerate(ex.buildings)
@@ -155,35 +155,27 @@ def score(extracted: str | dict | SimpleScene, truth: str | dict | SimpleScene,
                  false_ues, missed_ues)
 
 
-def _unpaired_ues(tr: SimpleScene, ex: SimpleScene, pairs: list[dict]
-                  ) -> tuple[list[dict], list[dict]]:
-    """The false UEs and the missed ones, each with where it stands against the true
-    buildings (a false UE on a true roof is a roof part the footprints missed; a
-    missed one 1.3-1.7 m from a wall is a car parked against it), and, for a missed
-    UE, the nearest reported one (within a few metres: found, but placed too far)."""
+def _unpaired_ues(tr: SimpleScene, ex: SimpleScene, tp: np.ndarray, ep: np.ndarray,
+                  pairs: list[dict]) -> tuple[list[dict], list[dict]]:
+    """The false UEs and the missed ones (tp, ep: the true and reported UEs'
+    positions), each with where it stands against the true buildings (a false UE
+    on a true roof is a roof part the footprints missed; a missed one 1.3-1.7 m
+    from a wall is a car parked against it), and, for a missed UE, the nearest
+    reported one (within a few metres: found, but placed too far)."""
     fps = [b.footprint for b in tr.buildings]
-    wall = lambda p: (float(min(point_polygon_distance(p[None], f)[0] for f in fps))
+    wall = lambda p: (round(float(min(point_polygon_distance(p[None], f)[0] for f in fps)), 2)
                       if fps else None)
-    r2 = lambda v: None if v is None else round(v, 2)
     got = {p["extracted"] for p in pairs}
     found = {p["truth"] for p in pairs}
-    ep = np.array([u.position[:2] for u in ex.ues], float).reshape(-1, 2)
-    false = []
-    for u in ex.ues:
-        if u.id in got:
-            continue
-        p = np.asarray(u.position[:2], float)
-        false.append({"id": u.id, "position": [round(float(v), 2) for v in p],
-                      "on_true_roof": any(bool(points_in_polygon(p[None], f)[0]) for f in fps),
-                      "nearest_true_wall_m": r2(wall(p))})
-    missed = []
-    for u in tr.ues:
-        if u.id in found:
-            continue
-        p = np.asarray(u.position[:2], float)
-        near = float(np.linalg.norm(ep - p, axis=1).min()) if len(ep) else None
-        missed.append({"id": u.id, "position": [round(float(v), 2) for v in p],
-                       "nearest_true_wall_m": r2(wall(p)), "nearest_reported_m": r2(near)})
+    false = [{"id": u.id, "position": [round(float(v), 2) for v in p],
+              "on_true_roof": any(bool(points_in_polygon(p[None], f)[0]) for f in fps),
+              "nearest_true_wall_m": wall(p)}
+             for u, p in zip(ex.ues, ep) if u.id not in got]
+    missed = [{"id": u.id, "position": [round(float(v), 2) for v in p],
+               "nearest_true_wall_m": wall(p),
+               "nearest_reported_m": (round(float(np.linalg.norm(ep - p, axis=1).min()), 2)
+                                      if len(ep) else None)}
+              for u, p in zip(tr.ues, tp) if u.id not in found]
     return false, missed
 
 
