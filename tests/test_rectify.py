@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vision.rectify import dominant_direction, rectify_outline
+from vision.rectify import dominant_direction, rectify_outline, without_spikes
 
 
 def _rot(p, deg: float, shift=(0.0, 0.0)) -> np.ndarray:
@@ -67,3 +67,30 @@ def test_scale_turns_the_metre_thresholds_into_pixels():
 def test_dominant_direction_ignores_one_edge_off():
     p = _rot([[0, 0], [20, 0], [20, 10.3], [18.8, 11.5], [0, 11.0]], 10.0)
     assert dominant_direction(p) == pytest.approx(10.0, abs=1e-6)
+
+
+@pytest.mark.parametrize("turn", [0.0, 37.0])
+@pytest.mark.parametrize("reverse", [False, True])
+def test_a_spike_over_a_car_at_the_wall_is_cut_off(turn, reverse):
+    # raster low sun 704's outline: the mask ran 4 m out along a car at the wall
+    drawn = _rot([[63.25, 67.31], [63.25, 82.95], [66.93, 83.11], [68.41, 87.18], [69.67, 83.82],
+                  [78.59, 83.79], [79.24, 77.26], [92.47, 77.2], [92.33, 67.23]], turn)
+    drawn = drawn[::-1] if reverse else drawn
+    out = without_spikes(drawn)
+    assert len(out) == len(drawn) - 1
+    tip = _rot([[68.41, 87.18]], turn)[0]
+    kept = np.array([q for q in drawn if np.linalg.norm(q - tip) > 1e-9])
+    assert np.allclose(out, kept)                  # only the tip goes
+
+
+def test_long_sharp_corners_reflex_notches_and_scale_stay():
+    wedge = np.array([[0, 0], [30, 0], [0, 20.0]])                 # 34 deg, long edges
+    assert np.array_equal(without_spikes(np.vstack([wedge, [[-5, 10]]])),
+                          np.vstack([wedge, [[-5, 10]]]))
+    notch = np.array([[0, 0], [20, 0], [20, 10], [11, 10], [10, 5], [9, 10], [0, 10.0]])
+    assert np.array_equal(without_spikes(notch), notch)             # inwards: not a spike
+    spike = np.array([[0, 0], [20, 0], [20, 10], [11, 10], [10, 14], [9, 10], [0, 10.0]])
+    assert len(without_spikes(spike)) == 6
+    # the same spike in 0.2 m pixels is 20 m long: no spike
+    assert len(without_spikes(spike * 5.0, scale=0.2)) == 6
+    assert len(without_spikes(spike * 25.0, scale=0.2)) == 7

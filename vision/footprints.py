@@ -40,6 +40,9 @@ SURE_ROOF_RATIO = 0.75     # ... and surely roof when this much better
 SHADOW_DL = 25.0          # Lab lightness below the roof's that marks its shadow
 NEAR_M = 1.5              # unconfirmed roof pixels stay this close to the coarse region
 GROW_M = 12.0            # parallax-confirmed roof pixels may reach this far beyond it
+GROW_PASSES = 3          # ... and a mask that reaches that limit grows on from itself
+GROW_MIN_GAIN = 1.05     # ... while each pass adds this much
+MERGE_OWN_SHARE = 0.15   # a roof found again with this much of its own joins the first find
 #: mean disagreement at the ground over that at roof height, on the roof's
 #: border band: a roof shifts between the views, so it is far worse at the
 #: ground; a shadow or a marking looks the same there.  At or above
@@ -129,6 +132,19 @@ REJECT_FACTOR = 3.0
 COLOUR_BOX_M = 3.0
 COLOUR_STEP_M = 1.0
 COLOUR_RATIO = 0.6
+#: A roof whose own pixels (``refine_height``'s interior) match the views no
+#: better than this has no texture to sweep (dark roofs: 0.03-0.13 on the
+#: development sets; textured roofs 0.22 and up), and its height comes from
+#: its rim too: RIM_IN_M inside to RIM_OUT_M outside the outline
+TEXTURELESS_NCC = 0.2
+RIM_IN_M = 1.0
+RIM_OUT_M = 0.6
+#: A textureless region's height is swept on its sharpened mask's rim this far
+#: (m) either way, and the mask sharpened again there when it moved at least
+#: RIM_RESHARPEN_M (Mitsuba dark roofs 303: a 21.3 m roof proposed at 23.5 m
+#: and refined to 24.5 m on noise came out with a third cut off)
+RIM_SPAN_M = 3.0
+RIM_RESHARPEN_M = 0.3
 
 
 @dataclass
@@ -351,6 +367,61 @@ def sharpen_mask(top: np.ndarray, top_cam: OrthoCamera, views, cams, mask: np.nd
     return out, _parallax(big, d_roof, d_ground, gsd)
 
 
+def _grown_on(top: np.ndarray, top_cam: OrthoCamera, views, cams, core: np.ndarray,
+              sharp: np.ndarray, z: float) -> np.ndarray:
+    """The sharpened mask grown on from itself while it reaches GROW_M's limit around
+    the coarse region (at most GROW_PASSES more passes, each GROW_MIN_GAIN larger).
+
+    A roof the plane sweep found at one end (its texture: the equipment, a
+    marking) is confirmed only GROW_M from there, and the rest, proposed later
+    as a region of its own, then overlaps a taken roof and is dropped (Mitsuba
+    dark roofs 303: a third of a 27 m roof cut off along that limit).  A pass
+    adds only what lies beyond the reach of the one before: what that one
+    judged (a courtyard notch left out, say) stays judged.
+    """
+    gsd = top_cam.gsd_m
+    seed = core > 0
+    out = sharp > 0
+    for _ in range(GROW_PASSES):
+        limit = _disc(seed, int(round((GROW_M - 1.0) / gsd))) > 0
+        if not out.any() or not (out & ~limit).any():
+            break
+        wider, _ = sharpen_mask(top, top_cam, views, cams, out.astype(np.uint8), z)
+        beyond = (wider > 0) & ~(_disc(seed, int(round(GROW_M / gsd))) > 0)
+        grown = _fill_holes(_component_on(out | beyond, out).astype(np.uint8)) > 0
+        if grown.sum() < GROW_MIN_GAIN * out.sum():
+            break
+        seed, out = out, grown
+    return out.astype(sharp.dtype)
+
+
+def _merged_with(mask: np.ndarray, z: float, taken: np.ndarray, fps: list[Footprint],
+                 masks: list[np.ndarray], gsd: float) -> tuple[np.ndarray, set[int]] | None:
+    """(union mask, {index of the footprint it joins}) for a confirmed roof mask that
+    overlaps a roof already taken but has a part of its own (MERGE_OWN_SHARE of it, at
+    least MIN_AREA_M2), if that roof is at its height (within FLAT_TOL_M) and the only
+    one it touches; else None.
+
+    The same roof found twice, each time in part (its textured end by the
+    plane sweep, the rest by the colour sweep), is one roof: the second find
+    used to be dropped with the part only it had (Mitsuba dark roofs 303: a
+    third of a roof).
+    """
+    m = mask > 0
+    own = int((m & ~taken).sum())
+    if own < max(MERGE_OWN_SHARE * m.sum(), MIN_AREA_M2 / gsd ** 2):
+        return None
+    gone = {i for i, (f, k) in enumerate(zip(fps, masks))
+            if (m & (k > 0)).any() and abs(f.stereo_height_m - z) <= FLAT_TOL_M}
+    others = [k > 0 for i, k in enumerate(masks) if i not in gone]
+    if len(gone) != 1 or any((m & k).any() for k in others):
+        return None                       # another height, or two roofs (and the street between)
+    union = m.copy()
+    for i in gone:
+        union |= masks[i] > 0
+    return _fill_holes(union.astype(np.uint8)), gone
+
+
 def texture_gain(top: np.ndarray, top_cam: OrthoCamera, views, cams, mask: np.ndarray,
                  z: float) -> float:
     """NCC of the views with the top view on the mask re-projected at height z,
@@ -553,39 +624,87 @@ def _warped_lab(view_img: np.ndarray, top_cam: OrthoCamera, cam: OrthoCamera, z:
 
 
 def refine_height(top: np.ndarray, top_cam: OrthoCamera, views, cams, mask: np.ndarray,
-                  z0: float, span: float = 1.0, step: float = 0.1) -> tuple[float, float]:
-    """Plane-sweep the roof region alone around z0; returns (height, NCC)."""
-    k = int(round(1.0 / top_cam.gsd_m)) * 2 + 1
+                  z0: float, span: float = 1.0, step: float = 0.1,
+                  rim: bool = False) -> tuple[float, float]:
+    """Plane-sweep the roof region around z0; returns (height, the interior's NCC there).
+
+    The interior (eroded by a metre, what stands on the roof left out) decides
+    where the roof has texture.  Where it has none (best NCC under
+    TEXTURELESS_NCC) the sweep's maximum is noise: on the development sets
+    it landed 0.4 m high on average on dark roofs (up to 1.2 m), and the
+    outline snapped at that height came in by 0.2-0.5 m.  With ``rim`` (the
+    mask is an outline, not a coarse region) the rim's curve (RIM_IN_M
+    inside to RIM_OUT_M outside the outline, whose roof-to-ground step lines
+    up at the roof's height only) is then added to the interior's; a maximum
+    at either end of the sweep is no peak, and the interior's alone decides.
+    """
+    g_all = cv2.cvtColor(top, cv2.COLOR_RGB2GRAY).astype(np.float32)
+    grays = [cv2.cvtColor(v, cv2.COLOR_RGB2GRAY).astype(np.float32) for v in views]
+    zs = np.arange(max(z0 - span, 0), z0 + span + 1e-9, step)
+    if len(zs) == 0:
+        return z0, -2.0
+    inner = _ncc_curve(g_all, _interior_pixels(g_all, mask, top_cam.gsd_m), grays,
+                       top_cam, cams, zs)
+    best = int(np.argmax(inner))
+    if rim and len(zs) >= 3 and inner.max() < TEXTURELESS_NCC:
+        both = inner + _ncc_curve(g_all, _rim_pixels(mask, top_cam.gsd_m), grays,
+                                  top_cam, cams, zs)
+        i = int(np.argmax(both))
+        if 0 < i < len(zs) - 1:
+            best = i
+    return float(zs[best]), float(inner[best])
+
+
+def _interior_pixels(gray: np.ndarray, mask: np.ndarray, gsd_m: float) -> np.ndarray:
+    """(N, 2) pixel centres of the roof a metre in from its outline (all of it if
+    too small), without what stands on it (robust outliers of the top's grey)."""
+    k = int(round(1.0 / gsd_m)) * 2 + 1
     inner = cv2.erode(mask, np.ones((k, k), np.uint8))
     ys, xs = np.nonzero(inner if inner.sum() > 200 else mask)
-    g_all = cv2.cvtColor(top, cv2.COLOR_RGB2GRAY).astype(np.float32)
-    # leave out what stands on the roof (equipment and its shadow): robust outliers
-    vals = g_all[ys, xs]
+    vals = gray[ys, xs]
     med = np.median(vals)
     mad = np.median(np.abs(vals - med)) + 1.0
     keep = np.abs(vals - med) < 3.0 * mad
-    ys, xs = ys[keep], xs[keep]
-    if len(xs) > 6000:
-        sel = np.random.default_rng(0).choice(len(xs), 6000, replace=False)
-        xs, ys = xs[sel], ys[sel]
-    g_top = g_all[ys, xs]
-    uv = np.column_stack([xs + 0.5, ys + 0.5])
-    best = (z0, -2.0)
-    grays = [cv2.cvtColor(v, cv2.COLOR_RGB2GRAY).astype(np.float32) for v in views]
-    for z in np.arange(max(z0 - span, 0), z0 + span + 1e-9, step):
+    return _at_most(np.column_stack([xs[keep] + 0.5, ys[keep] + 0.5]))
+
+
+def _rim_pixels(mask: np.ndarray, gsd_m: float) -> np.ndarray:
+    """(N, 2) pixel centres from RIM_IN_M inside the outline to RIM_OUT_M outside it."""
+    m = (mask > 0).astype(np.uint8)
+    inside = cv2.distanceTransform(m, cv2.DIST_L2, 5) * gsd_m
+    outside = cv2.distanceTransform(1 - m, cv2.DIST_L2, 5) * gsd_m
+    ys, xs = np.nonzero(((m > 0) & (inside <= RIM_IN_M)) | ((m == 0) & (outside <= RIM_OUT_M)))
+    return _at_most(np.column_stack([xs + 0.5, ys + 0.5]))
+
+
+def _at_most(uv: np.ndarray, n: int = 6000) -> np.ndarray:
+    """A seeded sample of n of the points (all if fewer): the sweep's cost bound."""
+    if len(uv) <= n:
+        return uv
+    return uv[np.random.default_rng(0).choice(len(uv), n, replace=False)]
+
+
+def _ncc_curve(gray: np.ndarray, uv: np.ndarray, grays: list[np.ndarray],
+               top_cam: OrthoCamera, cams, zs: np.ndarray) -> np.ndarray:
+    """(len(zs),) NCC of the top view's grey at uv with each oblique re-projected
+    to each height, the worst view left out (three or more) and the rest averaged."""
+    if len(uv) < 2:
+        return np.full(len(zs), -2.0)
+    g_top = gray[np.floor(uv[:, 1]).astype(int), np.floor(uv[:, 0]).astype(int)]
+    a_ = g_top - g_top.mean()
+    out = np.empty(len(zs))
+    for n, z in enumerate(zs):
         nccs = []
         for g, cam in zip(grays, cams):
             a = view_to_view(top_cam, cam, float(z))
             q = uv @ a[:, :2].T + a[:, 2] - 0.5
             s = cv2.remap(g, q[:, 0].astype(np.float32).reshape(1, -1),
                           q[:, 1].astype(np.float32).reshape(1, -1), cv2.INTER_LINEAR)[0]
-            a_, b_ = g_top - g_top.mean(), s - s.mean()
+            b_ = s - s.mean()
             nccs.append(float(np.sum(a_ * b_) / np.sqrt(np.sum(a_ ** 2) * np.sum(b_ ** 2) + 1e-6)))
         nccs = np.sort(nccs)
-        agg = float(np.mean(nccs[1:] if len(nccs) >= 3 else nccs))
-        if agg > best[1]:
-            best = (float(z), agg)
-    return best
+        out[n] = float(np.mean(nccs[1:] if len(nccs) >= 3 else nccs))
+    return out
 
 
 def _sample(img: np.ndarray, pts: np.ndarray) -> np.ndarray:
@@ -867,12 +986,28 @@ def extract_footprints(top: np.ndarray, top_cam: OrthoCamera, views: list[np.nda
             continue                      # a piece of a roof already grown whole
         z, score = refine_height(top, top_cam, views, cams, mask, zm)
         sharp, parallax = sharpen_mask(top, top_cam, views, cams, mask, z)
+        if score < TEXTURELESS_NCC and sharp.sum() * gsd ** 2 >= MIN_AREA_M2:
+            # no texture inside: the region's height is the sweep's (the colour
+            # sweep's 1 m steps over 3 m boxes) give or take the noise; the
+            # sharpened mask's rim places it, and the mask is sharpened again there
+            z_rim, _ = refine_height(top, top_cam, views, cams, sharp, z, span=RIM_SPAN_M,
+                                     rim=True)
+            if abs(z_rim - z) >= RIM_RESHARPEN_M:
+                z = z_rim
+                sharp, parallax = sharpen_mask(top, top_cam, views, cams, mask, z)
+        sharp = _grown_on(top, top_cam, views, cams, mask, sharp, z)
         if sharp.sum() * gsd ** 2 < MIN_AREA_M2 or not _confirmed(
                 top, top_cam, views, cams, sharp, z, parallax, lines):
             continue                      # not confirmed by the views: on the ground
         mask = sharp
         if (taken & (mask > 0)).sum() > 0.5 * mask.sum():
-            continue
+            merged = _merged_with(mask, z, taken, out, masks, gsd)
+            if merged is None:
+                continue                  # nothing of its own: that roof again
+            mask, gone = merged
+            out = [f for i, f in enumerate(out) if i not in gone]
+            masks = [m for i, m in enumerate(masks) if i not in gone]
+            taken = np.any([m > 0 for m in masks], axis=0) if masks else np.zeros_like(taken)
         core = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (int(MIN_WIDTH_M / gsd) | 1,) * 2)
         if not cv2.erode(mask, core).any():
             continue                      # a sliver beside a roof, not a building
@@ -883,7 +1018,7 @@ def extract_footprints(top: np.ndarray, top_cam: OrthoCamera, views: list[np.nda
         if snapped is not None and len(snapped) >= 3 and is_simple(snapped):
             m2 = np.zeros_like(mask)
             cv2.fillPoly(m2, [np.round((snapped - 0.5) * 16).astype(np.int32)], 1, shift=4)
-            z, score = refine_height(top, top_cam, views, cams, m2, z)
+            z, score = refine_height(top, top_cam, views, cams, m2, z, rim=True)
             again = snap_polygon(snapped, top, top_cam, views, cams, z)
             if again is not None and len(again) >= 3 and is_simple(again):
                 snapped = again
@@ -989,12 +1124,15 @@ def resnap_beside_vehicles(top: np.ndarray, top_cam: OrthoCamera, views, cams,
 
 
 def rectify_footprints(top_cam: OrthoCamera, fps: list[Footprint]) -> list[Footprint]:
-    """Every outline regularised to its two main directions (``vision.rectify``)
-    where it is nearly rectilinear already; the others as they were."""
-    from .rectify import rectify_outline
+    """Every outline without its spikes and regularised to its two main directions
+    (``vision.rectify``) where it is nearly rectilinear already; the others as they were."""
+    from .rectify import rectify_outline, without_spikes
     out = []
     for f in fps:
-        q = rectify_outline(f.polygon_px, scale=top_cam.gsd_m)
+        # spikes cut off before (a mask's run-out) and after (an edge turned onto a
+        # direction can sharpen the corner it makes with a short one)
+        q = without_spikes(rectify_outline(without_spikes(f.polygon_px, top_cam.gsd_m),
+                                           scale=top_cam.gsd_m), top_cam.gsd_m)
         same = q.shape == f.polygon_px.shape and np.allclose(q, f.polygon_px)
         out.append(f if same else _resnapped(f, q, top_cam, (0.85, 1.15), f.snapped))
     return out

@@ -13,6 +13,11 @@ them) become one edge.
 Edges far from both directions stay as they are, and an outline that would
 change too much (area, vertex shift) or stop being simple is left alone: a
 building that is not rectilinear keeps the outline its evidence gave.
+
+Before that, spikes go (``without_spikes``): a sharp convex corner between
+two short edges, where the roof mask ran out along a car or a shadow by the
+wall (raster low sun 704: a 4 m spike over a car at the wall, 1.6 points of
+LoS agreement).
 """
 from __future__ import annotations
 
@@ -32,6 +37,14 @@ CHAMFER_M = 2.0
 MAX_AREA_CHANGE = 0.15
 #: ... or a vertex lands farther than this (m) from every old one
 MAX_SHIFT_M = 3.0
+#: a convex corner sharper than this (deg) between two edges no longer than
+#: SPIKE_EDGE_M is a spike: none of the 234 true buildings behind the
+#: development sets has a corner under 60 deg, while their extracted outlines
+#: had 13 such spikes (a true acute corner has long edges)
+SPIKE_ANGLE_DEG = 60.0
+SPIKE_EDGE_M = 6.5
+#: ... and it is cut off only if that changes the area by less than this share
+SPIKE_MAX_AREA = 0.1
 
 
 def _wrap90(deg: np.ndarray | float) -> np.ndarray | float:
@@ -112,6 +125,33 @@ def rectify_outline(poly: np.ndarray, scale: float = 1.0, tol_deg: float = TOL_D
         return p
     shift = np.min(np.linalg.norm(out[:, None] - p[None], axis=2), axis=1).max()
     return out if shift * scale <= MAX_SHIFT_M else p
+
+
+def without_spikes(poly: np.ndarray, scale: float = 1.0) -> np.ndarray:
+    """The outline (k, 2) without its spikes (SPIKE_ANGLE_DEG, SPIKE_EDGE_M), one at a
+    time, sharpest first; scale: metres per unit of ``poly``."""
+    p = np.asarray(poly, float)[:, :2]
+    while len(p) > 4:
+        a, c = np.roll(p, 1, axis=0), np.roll(p, -1, axis=0)
+        u, w = a - p, c - p
+        lu, lw = np.hypot(*u.T), np.hypot(*w.T)
+        cos = np.einsum("ij,ij->i", u, w) / np.maximum(lu * lw, 1e-12)
+        turn = (p[:, 0] - a[:, 0]) * (c[:, 1] - p[:, 1]) - (p[:, 1] - a[:, 1]) * (c[:, 0] - p[:, 0])
+        convex = np.sign(turn) == np.sign(area(p))
+        spike = convex & (cos > np.cos(np.radians(SPIKE_ANGLE_DEG))) \
+            & (np.maximum(lu, lw) * scale <= SPIKE_EDGE_M)
+        cut = None
+        for i in np.argsort(-cos):
+            if not spike[i]:
+                break
+            q = np.delete(p, i, axis=0)
+            if is_simple(q) and abs(abs(area(q)) - abs(area(p))) < SPIKE_MAX_AREA * abs(area(p)):
+                cut = q
+                break
+        if cut is None:
+            return p
+        p = cut
+    return p
 
 
 def _without_cut_corners(lines: list, chamfer: float, jog: float) -> list:
