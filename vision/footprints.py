@@ -1000,14 +1000,12 @@ def extract_footprints(top: np.ndarray, top_cam: OrthoCamera, views: list[np.nda
                 top, top_cam, views, cams, sharp, z, parallax, lines):
             continue                      # not confirmed by the views: on the ground
         mask = sharp
+        gone: set[int] = set()            # the roofs this one joins, once it is built
         if (taken & (mask > 0)).sum() > 0.5 * mask.sum():
             merged = _merged_with(mask, z, taken, out, masks, gsd)
             if merged is None:
                 continue                  # nothing of its own: that roof again
             mask, gone = merged
-            out = [f for i, f in enumerate(out) if i not in gone]
-            masks = [m for i, m in enumerate(masks) if i not in gone]
-            taken = np.any([m > 0 for m in masks], axis=0) if masks else np.zeros_like(taken)
         core = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (int(MIN_WIDTH_M / gsd) | 1,) * 2)
         if not cv2.erode(mask, core).any():
             continue                      # a sliver beside a roof, not a building
@@ -1036,9 +1034,12 @@ def extract_footprints(top: np.ndarray, top_cam: OrthoCamera, views: list[np.nda
         if world is None:
             continue
         poly = top_cam.project(np.column_stack([world, np.zeros(len(world))]))
-        taken |= mask > 0
+        if gone:                          # joined: the first find goes only now
+            out = [f for i, f in enumerate(out) if i not in gone]
+            masks = [m for i, m in enumerate(masks) if i not in gone]
         out.append(Footprint(poly, world, z, score, abs(polygon_area(world)), ok))
         masks.append(mask)
+        taken = np.any(masks, axis=0) if gone else taken | (mask > 0)
     drop = wall_shadows(top, top_cam, views, cams, out, masks, lines)
     drop |= hidden_ground(top_cam, cams, top.shape[:2], out, masks)
     out = [f for i, f in enumerate(out) if i not in drop]
