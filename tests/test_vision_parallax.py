@@ -5,11 +5,9 @@ dark roofs (pieces as phantoms) and street canyons (roofs spreading into
 the shadowed street)."""
 from __future__ import annotations
 
-import cv2
 import numpy as np
 import pytest
 
-from vision.camera import OrthoCamera
 from vision.extract import extract
 from vision.footprints import (MIN_NCC_GAIN, MIN_PARALLAX, MIN_WALL_CORNERS, sharpen_mask,
                                texture_gain, wall_corners)
@@ -19,7 +17,7 @@ from vision.render import RenderOptions, render_scene
 from vision.scene_io import scene_dict
 from vision.score import score
 from vision.views import read_views
-from visionkit import extracted_family
+from visionkit import cameras, extracted_family, footprint_mask
 
 BUILDING = np.array([[30.0, 35.0], [50.0, 35.0], [50.0, 65.0], [30.0, 65.0]])
 HEIGHT = 20.0
@@ -35,25 +33,15 @@ def lone_block(tmp_path_factory):
     render_scene(scene, folder, RenderOptions(seed=3, sun_azimuth_deg=180.0,
                                               sun_elevation_deg=30.0, trees=0))
     images = read_views(folder)
-    t = images.top
-    h, w = t.image.shape[:2]
-    top_cam = OrthoCamera(t.azimuth_deg, 90.0, t.gsd_m, t.look_at, w, h)
-    cams = [v.camera(t.gsd_m, (t.look_at[0], t.look_at[1], 0.0)) for v in images.obliques]
-    return scene, folder, t.image, top_cam, [v.image for v in images.obliques], cams
-
-
-def _mask(top_cam: OrthoCamera, poly_m: np.ndarray) -> np.ndarray:
-    px = top_cam.project(np.column_stack([poly_m, np.zeros(len(poly_m))]))
-    m = np.zeros((top_cam.height, top_cam.width), np.uint8)
-    cv2.fillPoly(m, [np.round((px - 0.5) * 16).astype(np.int32)], 1, shift=4)
-    return m
+    top_cam, cams = cameras(images)
+    return scene, folder, images.top.image, top_cam, [v.image for v in images.obliques], cams
 
 
 def test_a_shadow_taken_for_a_roof_is_not_confirmed(lone_block):
     """The shadow region, offered at the block's height, shows no parallax."""
     _, _, top, top_cam, views, cams = lone_block
     shadow = np.array([[53.0, 38.0], [78.0, 38.0], [78.0, 62.0], [53.0, 62.0]])
-    mask = _mask(top_cam, shadow)
+    mask = footprint_mask(top_cam, shadow)
     sharp, parallax = sharpen_mask(top, top_cam, views, cams, mask, HEIGHT)
     assert parallax < MIN_PARALLAX
     # nor do the second witnesses: the shadow keeps the ground's texture and
@@ -66,7 +54,7 @@ def test_a_shadow_taken_for_a_roof_is_not_confirmed(lone_block):
 def test_the_roof_has_texture_parallax_and_walls(lone_block):
     """The witnesses that confirm a roof whose colours are not decisive."""
     _, _, top, top_cam, views, cams = lone_block
-    mask = _mask(top_cam, BUILDING)
+    mask = footprint_mask(top_cam, BUILDING)
     assert texture_gain(top, top_cam, views, cams, mask, HEIGHT) >= MIN_NCC_GAIN
     lines = [vertical_lines(v, c) for v, c in zip(views, cams)]
     assert wall_corners(mask, top_cam, lines, HEIGHT) >= MIN_WALL_CORNERS
@@ -77,9 +65,9 @@ def test_the_roof_is_confirmed_and_kept_out_of_its_shadow(lone_block):
     comes back confirmed and the size of the roof."""
     _, _, top, top_cam, views, cams = lone_block
     grown = BUILDING + np.array([[0, 0], [1.5, 0], [1.5, 0], [0, 0]])
-    sharp, parallax = sharpen_mask(top, top_cam, views, cams, _mask(top_cam, grown), HEIGHT)
+    sharp, parallax = sharpen_mask(top, top_cam, views, cams, footprint_mask(top_cam, grown), HEIGHT)
     assert parallax >= MIN_PARALLAX
-    truth = _mask(top_cam, BUILDING) > 0
+    truth = footprint_mask(top_cam, BUILDING) > 0
     got = sharp > 0
     assert (got & truth).sum() / (got | truth).sum() > 0.93
 

@@ -10,17 +10,16 @@ the roof's height only.  Rendered and extracted.
 """
 from __future__ import annotations
 
-import cv2
 import numpy as np
 import pytest
 
-from vision.camera import OrthoCamera
 from vision.extract import extract
 from vision.footprints import TEXTURELESS_NCC, _rim_pixels, refine_height
 from vision.randomscene import family_case
 from vision.render import RenderOptions, render_scene
 from vision.score import score
 from vision.views import read_views
+from visionkit import cameras, footprint_mask
 
 
 @pytest.fixture(scope="module")
@@ -47,16 +46,11 @@ def test_the_rim_sweep_finds_a_textureless_roof_from_above_it(dark_set):
     scene, folder = dark_set
     images = read_views(folder)
     top = images.top.image
-    h, w = top.shape[:2]
-    gsd, look = images.top.gsd_m, images.top.look_at
-    top_cam = OrthoCamera(images.top.azimuth_deg, 90.0, gsd, look, w, h)
-    cams = [v.camera(gsd, (look[0], look[1], 0.0)) for v in images.obliques]
+    top_cam, cams = cameras(images)
     views = [v.image for v in images.obliques]
     for b in scene["buildings"]:
         height = b["top_corners"][0][2]
-        poly = top_cam.project(np.array(b["bottom_corners"], float))[:, :2]
-        mask = np.zeros((h, w), np.uint8)
-        cv2.fillPoly(mask, [np.round(poly - 0.5).astype(np.int32)], 1)
+        mask = footprint_mask(top_cam, np.array(b["bottom_corners"], float)[:, :2])
         z_in, ncc = refine_height(top, top_cam, views, cams, mask, height + 0.7)
         assert ncc < TEXTURELESS_NCC           # the case: no texture inside
         z_rim, ncc_rim = refine_height(top, top_cam, views, cams, mask, height + 0.7, rim=True)

@@ -31,8 +31,8 @@ def _taken(masks) -> np.ndarray:
 def test_a_second_find_with_a_part_of_its_own_joins_the_first():
     first, m1 = _found(20, 120, 21.4)
     _, again = _found(60, 200, 21.5)          # 60 of its 140 columns its own
-    union, gone = _merged_with(again, 21.5, _taken([m1]), [first], [m1], GSD)
-    assert gone == {0}
+    union, joins = _merged_with(again, 21.5, _taken([m1]), [first], [m1], GSD)
+    assert joins == 0
     assert union.sum() == 100 * 180 and union[100, 25] and union[100, 190]
 
 

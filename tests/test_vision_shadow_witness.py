@@ -21,6 +21,7 @@ from vision.scene_io import scene_dict
 from vision.shadows import shadow_step
 from vision.sun import estimate_sun, shadow_mask
 from vision.views import read_views
+from visionkit import cameras, footprint_mask
 
 #: an L-shaped block: any footprint shape, not a rectangle's special case
 BLOCK = np.array([[30.0, 30.0], [55.0, 30.0], [55.0, 48.0], [42.0, 48.0], [42.0, 68.0],
@@ -43,11 +44,8 @@ def _render(tmp_path_factory, sun, low):
                                               sun_elevation_deg=sun[1], trees=0,
                                               street_coloured=("B2",)))
     images = read_views(folder)
-    t = images.top
-    h, w = t.image.shape[:2]
-    top_cam = OrthoCamera(t.azimuth_deg, 90.0, t.gsd_m, t.look_at, w, h)
-    cams = [v.camera(t.gsd_m, (t.look_at[0], t.look_at[1], 0.0)) for v in images.obliques]
-    return t.image, top_cam, [v.image for v in images.obliques], cams, folder
+    top_cam, cams = cameras(images)
+    return images.top.image, top_cam, [v.image for v in images.obliques], cams, folder
 
 
 @pytest.fixture(scope="module", params=SUNS, ids=lambda s: f"az{s[0][0]:.0f}-el{s[0][1]:.0f}")
@@ -58,9 +56,7 @@ def block(request, tmp_path_factory):
 
 def _footprint(top_cam: OrthoCamera, poly_m: np.ndarray, z: float) -> tuple[Footprint, np.ndarray]:
     px = top_cam.project(np.column_stack([poly_m, np.zeros(len(poly_m))]))
-    m = np.zeros((top_cam.height, top_cam.width), np.uint8)
-    cv2.fillPoly(m, [np.round((px - 0.5) * 16).astype(np.int32)], 1, shift=4)
-    return Footprint(px, poly_m, z, 0.9, 0.0, True), m
+    return Footprint(px, poly_m, z, 0.9, 0.0, True), footprint_mask(top_cam, poly_m)
 
 
 def _region(mask: np.ndarray, top_cam: OrthoCamera, z: float) -> tuple[Footprint, np.ndarray]:

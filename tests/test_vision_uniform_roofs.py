@@ -7,20 +7,18 @@ proposes it; the usual checks confirm it.  The ground most views cannot see
 (``footprints.hidden_ground``)."""
 from __future__ import annotations
 
-import cv2
 import numpy as np
 import pytest
 
 from vision.camera import OrthoCamera
 from vision.footprints import Footprint, hidden_ground
+from visionkit import footprint_mask
 
 
 def _footprint(top_cam: OrthoCamera, poly_m, height: float):
     poly_m = np.asarray(poly_m, float)
-    px = top_cam.project(np.column_stack([poly_m, np.zeros(len(poly_m))]))[:, :2]
-    m = np.zeros((top_cam.height, top_cam.width), np.uint8)
-    cv2.fillPoly(m, [np.round((px - 0.5) * 16).astype(np.int32)], 1, shift=4)
-    return Footprint(px, poly_m, height, 0.5, 0.0, True), m
+    px = top_cam.project(np.column_stack([poly_m, np.zeros(len(poly_m))]))
+    return Footprint(px, poly_m, height, 0.5, 0.0, True), footprint_mask(top_cam, poly_m)
 
 
 def test_a_footprint_in_ground_most_views_cannot_see_is_dropped():

@@ -4,10 +4,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import cv2
+import numpy as np
+
+from vision.camera import OrthoCamera
 from vision.extract import extract
 from vision.randomscene import family_case
 from vision.render import RenderOptions, render_scene
 from vision.score import Score, score
+from vision.views import ImageSet
 
 
 def extracted_family(folder: Path, family: str, seed: int,
@@ -22,3 +27,22 @@ def extracted_family(folder: Path, family: str, seed: int,
         render_scene(scene, folder, RenderOptions(**opts))
     ex = extract(folder).scene
     return scene, ex, score(ex, scene)
+
+
+def cameras(images: ImageSet) -> tuple[OrthoCamera, list[OrthoCamera]]:
+    """The top view's and the obliques' cameras of an image set that gives its gsd_m
+    and look_at, as ``vision.extract`` builds them."""
+    t = images.top
+    h, w = t.image.shape[:2]
+    look = (t.look_at[0], t.look_at[1], 0.0)
+    return (OrthoCamera(t.azimuth_deg, 90.0, t.gsd_m, t.look_at, w, h),
+            [v.camera(t.gsd_m, look) for v in images.obliques])
+
+
+def footprint_mask(top_cam: OrthoCamera, poly_m) -> np.ndarray:
+    """(H, W) uint8 top-view mask of a world polygon (k, 2), filled at 1/16 px."""
+    poly_m = np.asarray(poly_m, float)
+    px = top_cam.project(np.column_stack([poly_m, np.zeros(len(poly_m))]))
+    m = np.zeros((top_cam.height, top_cam.width), np.uint8)
+    cv2.fillPoly(m, [np.round((px - 0.5) * 16).astype(np.int32)], 1, shift=4)
+    return m

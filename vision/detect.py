@@ -337,7 +337,7 @@ def classical(top: np.ndarray, gsd_m: float | None, buildings: np.ndarray | None
     if debug is not None:
         debug.append(("maps", {"strict": strict, "evidence": ev, "standing": standing}))
     return _match_boxes(ev, gsd_m, buildings, elevation, debug, verify, veg, standing,
-                        _lab(smooth))
+                        None if buildings is None else _lab(smooth))
 
 
 def _both_lightings(smooth: np.ndarray, buildings: np.ndarray | None, px: float

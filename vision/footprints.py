@@ -396,8 +396,8 @@ def _grown_on(top: np.ndarray, top_cam: OrthoCamera, views, cams, core: np.ndarr
 
 
 def _merged_with(mask: np.ndarray, z: float, taken: np.ndarray, fps: list[Footprint],
-                 masks: list[np.ndarray], gsd: float) -> tuple[np.ndarray, set[int]] | None:
-    """(union mask, {index of the footprint it joins}) for a confirmed roof mask that
+                 masks: list[np.ndarray], gsd: float) -> tuple[np.ndarray, int] | None:
+    """(union mask, index of the footprint it joins) for a confirmed roof mask that
     overlaps a roof already taken but has a part of its own (MERGE_OWN_SHARE of it, at
     least MIN_AREA_M2), if that roof is at its height (within FLAT_TOL_M) and the only
     one it touches; else None.
@@ -411,15 +411,11 @@ def _merged_with(mask: np.ndarray, z: float, taken: np.ndarray, fps: list[Footpr
     own = int((m & ~taken).sum())
     if own < max(MERGE_OWN_SHARE * m.sum(), MIN_AREA_M2 / gsd ** 2):
         return None
-    gone = {i for i, (f, k) in enumerate(zip(fps, masks))
-            if (m & (k > 0)).any() and abs(f.stereo_height_m - z) <= FLAT_TOL_M}
-    others = [k > 0 for i, k in enumerate(masks) if i not in gone]
-    if len(gone) != 1 or any((m & k).any() for k in others):
-        return None                       # another height, or two roofs (and the street between)
-    union = m.copy()
-    for i in gone:
-        union |= masks[i] > 0
-    return _fill_holes(union.astype(np.uint8)), gone
+    touched = [i for i, k in enumerate(masks) if (m & (k > 0)).any()]
+    if len(touched) != 1 or abs(fps[touched[0]].stereo_height_m - z) > FLAT_TOL_M:
+        return None                       # two roofs (and the street between), or another height
+    i = touched[0]
+    return _fill_holes((m | (masks[i] > 0)).astype(np.uint8)), i
 
 
 def texture_gain(top: np.ndarray, top_cam: OrthoCamera, views, cams, mask: np.ndarray,
@@ -1000,12 +996,12 @@ def extract_footprints(top: np.ndarray, top_cam: OrthoCamera, views: list[np.nda
                 top, top_cam, views, cams, sharp, z, parallax, lines):
             continue                      # not confirmed by the views: on the ground
         mask = sharp
-        gone: set[int] = set()            # the roofs this one joins, once it is built
+        joins = None                      # the roof this one joins, once it is built
         if (taken & (mask > 0)).sum() > 0.5 * mask.sum():
             merged = _merged_with(mask, z, taken, out, masks, gsd)
             if merged is None:
                 continue                  # nothing of its own: that roof again
-            mask, gone = merged
+            mask, joins = merged
         core = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (int(MIN_WIDTH_M / gsd) | 1,) * 2)
         if not cv2.erode(mask, core).any():
             continue                      # a sliver beside a roof, not a building
@@ -1034,12 +1030,11 @@ def extract_footprints(top: np.ndarray, top_cam: OrthoCamera, views: list[np.nda
         if world is None:
             continue
         poly = top_cam.project(np.column_stack([world, np.zeros(len(world))]))
-        if gone:                          # joined: the first find goes only now
-            out = [f for i, f in enumerate(out) if i not in gone]
-            masks = [m for i, m in enumerate(masks) if i not in gone]
+        if joins is not None:             # joined: the first find goes only now
+            del out[joins], masks[joins]
+        taken |= mask > 0                 # a union holds the roof it joined
         out.append(Footprint(poly, world, z, score, abs(polygon_area(world)), ok))
         masks.append(mask)
-        taken = np.any(masks, axis=0) if gone else taken | (mask > 0)
     drop = wall_shadows(top, top_cam, views, cams, out, masks, lines)
     drop |= hidden_ground(top_cam, cams, top.shape[:2], out, masks)
     out = [f for i, f in enumerate(out) if i not in drop]
