@@ -5,7 +5,8 @@
    a region is a roof when it is large, mostly at one height (roofs are
    flat; noise is not) and not vegetation.  Where the NCC cannot place a
    pixel (a uniform, noisy roof), a sweep on the views' colours proposes
-   regions of its own (``colour_elevation``).
+   regions of its own (``colour_elevation``), and so does a rim the NCC
+   placed at one height around pixels it could not place (``rim_regions``).
 2. Contour and polygon simplification (``cv2.findContours``,
    ``cv2.approxPolyDP``); non-convex shapes are kept as they are.
 3. Edge snapping: every polygon edge is moved (and turned slightly) to the
@@ -22,7 +23,7 @@ import numpy as np
 
 from .camera import OrthoCamera, view_to_view
 from .geometry import area as polygon_area, line_intersection
-from .stereo import ElevationMap, _index_affine
+from .stereo import WINDOW_M, ElevationMap, _index_affine
 
 MIN_HEIGHT_M = 2.5        # lower than this is a car, a hedge or noise
 MIN_WIDTH_M = 3.0          # a building holds a disc this wide
@@ -145,6 +146,23 @@ RIM_OUT_M = 0.6
 #: and refined to 24.5 m on noise came out with a third cut off)
 RIM_SPAN_M = 3.0
 RIM_RESHARPEN_M = 0.3
+#: A uniform roof's interior gives the NCC nothing to match, but its rim (the
+#: roof's edge against the ground beside it) does, at the roof's height: a
+#: blob of unmatched pixels (opened over UNMATCHED_OPEN_M, so the ground's
+#: scattered misses go) in a ring of matched ones, the ring often too thin
+#: and broken to survive ``roof_regions``' opening.  In the band RIM_BAND_M
+#: around the blob, a roof's rim is matched above MIN_HEIGHT_M on at least
+#: RIM_HIGH_FRAC, at one height (FLAT_TOL_M) on RIM_AT_FRAC, on the ground on
+#: at most RIM_GROUND_FRAC (development sets: roofs 0.67-0.89, 0.43-0.80,
+#: 0.00-0.20; ground 0.00-0.30 high; a canyon street's floor, walls on either
+#: side, 0.53-0.89 high but 0.10-0.36 at one height).  The blob and its rim
+#: are then a proposal of their own, after the NCC's and the colour sweep's
+UNMATCHED_OPEN_M = 1.2
+RIM_BAND_M = 1.6
+RIM_HIGH_FRAC = 0.6
+RIM_AT_FRAC = 0.4
+RIM_GROUND_FRAC = 0.25
+RIM_EQUIPMENT_M = 4.0
 
 
 @dataclass
@@ -246,6 +264,100 @@ def roof_regions(em: ElevationMap, top: np.ndarray, gsd_m: float) -> list[tuple[
     return out
 
 
+def rim_regions(em: ElevationMap, top: np.ndarray, gsd_m: float) -> list[tuple[np.ndarray, float]]:
+    """Blobs the NCC could not place inside a rim it placed at one height (see
+    UNMATCHED_OPEN_M), with that rim, as ``roof_regions`` gives them."""
+    hm = cv2.medianBlur(em.height.astype(np.float32), 5)
+    matched = em.score >= MIN_SCORE
+    px = gsd_m * em.scale
+    unmatched = cv2.morphologyEx((~matched).astype(np.uint8), cv2.MORPH_CLOSE, _disc_se(1))
+    unmatched = cv2.morphologyEx(unmatched, cv2.MORPH_OPEN,
+                                 _disc_se(max(1, int(round(UNMATCHED_OPEN_M / px)))))
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(unmatched, connectivity=8)
+    band = _disc_se(max(1, int(round(RIM_BAND_M / px))))
+    half_window = _disc_se(max(1, int(round(WINDOW_M / 2 / px))))
+    out = []
+    for j in range(1, n):
+        if stats[j, cv2.CC_STAT_AREA] * px ** 2 < MIN_AREA_M2:
+            continue
+        x, y, w, h = (int(v) for v in stats[j, :4])
+        r = band.shape[0]
+        sl = (slice(max(y - r, 0), y + h + r), slice(max(x - r, 0), x + w + r))
+        blob = lab[sl] == j
+        ring = (cv2.dilate(blob.astype(np.uint8), band) > 0) & ~blob
+        m, hh = matched[sl] & ring, hm[sl]
+        high = m & (hh >= MIN_HEIGHT_M)
+        if not high.any() or high.sum() < RIM_HIGH_FRAC * ring.sum() or \
+                (m & (hh < MIN_HEIGHT_M)).sum() > RIM_GROUND_FRAC * ring.sum():
+            continue
+        zp = float(np.median(hh[high]))
+        at = high & (np.abs(hh - zp) <= FLAT_TOL_M)
+        if at.sum() < RIM_AT_FRAC * ring.sum():
+            continue
+        # the roof: the blob, and what the NCC placed at its rim's height (or on
+        # equipment up to RIM_EQUIPMENT_M above it) joined to that rim (its
+        # textured parts), closed over the band (no notch at a box on the
+        # roof's edge), less the half window the NCC matched beyond the edge
+        level = matched[sl] & (hh >= zp - FLAT_TOL_M) & (hh <= zp + RIM_EQUIPMENT_M)
+        _, parts = cv2.connectedComponents(level.astype(np.uint8), connectivity=8)
+        on_roof = np.isin(parts, np.unique(parts[at])) & level
+        region = np.zeros(hm.shape, np.uint8)
+        region[sl] = cv2.erode(_fill_holes(cv2.morphologyEx(
+            (blob | on_roof).astype(np.uint8), cv2.MORPH_CLOSE, band)), half_window)
+        if region.sum() * px ** 2 < MIN_AREA_M2:
+            continue
+        # equipment across a roof splits its interior in two: blobs sharing a
+        # rim at one height are one roof
+        for i, (other, zo) in enumerate(out):
+            if abs(zo - zp) <= FLAT_TOL_M and (other & region).any():
+                region = _fill_holes(region | other)
+                del out[i]
+                break
+        out.append((region, zp))
+    return [(cv2.resize(r, (top.shape[1], top.shape[0]), interpolation=cv2.INTER_NEAREST), zp)
+            for r, zp in out]
+
+
+def _watershed_edge(top: np.ndarray, mask: np.ndarray, band_px: int) -> np.ndarray:
+    """A coarse roof mask whose edge lies within band_px of the roof's, that
+    edge moved to the top view's strongest colour edge in the band (the
+    watershed from the mask's core and from the ground beyond the band):
+    ``sharpen_mask`` for a roof whose colours the views match at any height."""
+    ys, xs = np.nonzero(mask)
+    pad = 2 * band_px + 2
+    x0, y0 = max(xs.min() - pad, 0), max(ys.min() - pad, 0)
+    x1, y1 = min(xs.max() + pad + 1, top.shape[1]), min(ys.max() + pad + 1, top.shape[0])
+    m = np.ascontiguousarray(mask[y0:y1, x0:x1])
+    se = _disc_se(band_px)
+    markers = np.zeros(m.shape, np.int32)
+    markers[cv2.dilate(m, se) == 0] = 1
+    markers[cv2.erode(m, se) > 0] = 2
+    out = np.zeros_like(mask)
+    if not (markers == 2).any():
+        return out
+    roof = _watershed_roof(top[y0:y1, x0:x1], markers)
+    if roof is not None:
+        out[y0:y1, x0:x1] = roof
+    return out
+
+
+def _watershed_roof(window: np.ndarray, markers: np.ndarray) -> np.ndarray | None:
+    """The roof (marker 2) the watershed grows on a top-view window's colours
+    against the ground (marker 1): its largest part, holes filled; None if
+    nothing is left."""
+    blur = cv2.GaussianBlur(np.ascontiguousarray(window), (0, 0), 0.8)
+    cv2.watershed(cv2.cvtColor(blur, cv2.COLOR_RGB2BGR), markers)
+    m = cv2.morphologyEx((markers == 2).astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=4)
+    if n <= 1:
+        return None
+    return _fill_holes((lab == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))).astype(np.uint8))
+
+
+def _disc_se(radius_px: int) -> np.ndarray:
+    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius_px + 1,) * 2)
+
+
 def _fill_holes(mask: np.ndarray) -> np.ndarray:
     cnts, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     out = np.zeros_like(mask)
@@ -288,8 +400,7 @@ def roof_disagreement(top: np.ndarray, top_cam: OrthoCamera, views, cams, z: flo
 
 
 def _disc(mask: np.ndarray, radius_px: int) -> np.ndarray:
-    se = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius_px + 1,) * 2)
-    return cv2.dilate(mask.astype(np.uint8), se)
+    return cv2.dilate(mask.astype(np.uint8), _disc_se(radius_px))
 
 
 def _component_on(cand: np.ndarray, core: np.ndarray) -> np.ndarray:
@@ -355,14 +466,9 @@ def sharpen_mask(top: np.ndarray, top_cam: OrthoCamera, views, cams, mask: np.nd
     markers = np.zeros((h, w), np.int32)
     markers[sure_ground] = 1
     markers[sure_roof > 0] = 2
-    blur = cv2.GaussianBlur(np.ascontiguousarray(top[y0:y1, x0:x1]), (0, 0), 0.8)
-    cv2.watershed(cv2.cvtColor(blur, cv2.COLOR_RGB2BGR), markers)
-    m = (markers == 2).astype(np.uint8)
-    m = cv2.morphologyEx(m, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
-    n, lab, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=4)
-    if n <= 1:
+    big = _watershed_roof(top[y0:y1, x0:x1], markers)
+    if big is None:
         return out, 0.0
-    big = _fill_holes((lab == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))).astype(np.uint8))
     out[y0:y1, x0:x1] = big
     return out, _parallax(big, d_roof, d_ground, gsd)
 
@@ -964,11 +1070,13 @@ def extract_footprints(top: np.ndarray, top_cam: OrthoCamera, views: list[np.nda
     masks = []
     taken = np.zeros(top.shape[:2], bool)          # roofs found so far
     colour = colour_elevation(top, top_cam, views, cams, float(em.height.max()), em.scale)
-    # the NCC's regions first, largest first; the colour sweep's only where
-    # they leave a roof to find
-    regions = [r for found in (roof_regions(em, top, gsd),
-                               colour_regions(em, colour, top, gsd))
-               for r in sorted(found, key=lambda r: -int(r[0].sum()))]
+    # the NCC's regions first, largest first; the colour sweep's and the
+    # rims' only where they leave a roof to find
+    regions = [(m, zm, found_by) for found_by, found in (
+                   ("ncc", roof_regions(em, top, gsd)),
+                   ("colour", colour_regions(em, colour, top, gsd)),
+                   ("rim", rim_regions(em, top, gsd)))
+               for m, zm in sorted(found, key=lambda r: -int(r[0].sum()))]
     cache: list = [view_lines] if view_lines is not None else []
 
     def lines():
@@ -977,12 +1085,19 @@ def extract_footprints(top: np.ndarray, top_cam: OrthoCamera, views: list[np.nda
             from .heights import vertical_lines
             cache.append([vertical_lines(v, c) for v, c in zip(views, cams)])
         return cache[0]
-    for mask, zm in regions:
+    for mask, zm, found_by in regions:
         if (taken & (mask > 0)).sum() > 0.5 * mask.sum():
             continue                      # a piece of a roof already grown whole
         z, score = refine_height(top, top_cam, views, cams, mask, zm)
-        sharp, parallax = sharpen_mask(top, top_cam, views, cams, mask, z)
-        if score < TEXTURELESS_NCC and sharp.sum() * gsd ** 2 >= MIN_AREA_M2:
+        if found_by == "rim":
+            # inside the rim the colours are the ground's at any height, so
+            # the views cannot sharpen the mask; the top view's edge can
+            z, _ = refine_height(top, top_cam, views, cams, mask, z, span=RIM_SPAN_M, rim=True)
+            sharp = _watershed_edge(top, mask, int(round(RIM_BAND_M / gsd)))
+            parallax = _rest_parallax(top, top_cam, views, cams, sharp, z)
+        else:
+            sharp, parallax = sharpen_mask(top, top_cam, views, cams, mask, z)
+        if found_by != "rim" and score < TEXTURELESS_NCC and sharp.sum() * gsd ** 2 >= MIN_AREA_M2:
             # no texture inside: the region's height is the sweep's (the colour
             # sweep's 1 m steps over 3 m boxes) give or take the noise; the
             # sharpened mask's rim places it, and the mask is sharpened again there
@@ -992,13 +1107,22 @@ def extract_footprints(top: np.ndarray, top_cam: OrthoCamera, views: list[np.nda
                 z = z_rim
                 sharp, parallax = sharpen_mask(top, top_cam, views, cams, mask, z)
         sharp = _grown_on(top, top_cam, views, cams, mask, sharp, z)
-        if sharp.sum() * gsd ** 2 < MIN_AREA_M2 or not _confirmed(
-                top, top_cam, views, cams, sharp, z, parallax, lines):
+        if sharp.sum() * gsd ** 2 < MIN_AREA_M2:
+            continue
+        if found_by == "rim":
+            # the rim is matched at the roof's height already (``rim_regions``);
+            # a uniform roof the ground's colour shows little colour parallax,
+            # so a wall of its own is enough
+            if parallax < MIN_PARALLAX and wall_corners(sharp, top_cam, lines(), z) < MIN_WALL_CORNERS:
+                continue
+        elif not _confirmed(top, top_cam, views, cams, sharp, z, parallax, lines):
             continue                      # not confirmed by the views: on the ground
         mask = sharp
         joins = None                      # the roof this one joins, once it is built
         if (taken & (mask > 0)).sum() > 0.5 * mask.sum():
-            merged = _merged_with(mask, z, taken, out, masks, gsd)
+            # (a rim more than half on a roof found is that roof's, and what it
+            # has of its own the ground beside it)
+            merged = None if found_by == "rim" else _merged_with(mask, z, taken, out, masks, gsd)
             if merged is None:
                 continue                  # nothing of its own: that roof again
             mask, joins = merged
