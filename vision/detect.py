@@ -4,7 +4,8 @@ Backends, chosen by name:
 
 * ``classical`` (default, OpenCV only, nothing to download): the ground is
   modelled by median filters larger than a car with the buildings left
-  out; pixels unlike the ground that are not shadow (only darker than the
+  out (beside a wall, the ground either side of a pixel along the wall);
+  pixels unlike the ground that are not shadow (only darker than the
   ground, with its hue) nor vegetation are object pixels, kept where they
   are objects both with the large cast shadows divided out and without
   (``_both_lightings``); where oblique views see the ground, whatever
@@ -68,6 +69,12 @@ SHADOW_MIN_WIDTH_M = 2.6      # a cast shadow divided out is at least this wide 
 SHADOW_MAX_OF_SUNLIT = 0.68    # shadow: at most this share of the sunlit ground nearby
 MIN_VEHICLE_PX = 15            # without a scale, vehicles must be this long (gsd <= 0.3 m/px)
 BACKGROUND_M = 7.0            # median-filter size: larger than a car
+#: ground this close to a building is judged against the ground WALL_SHIFT_M
+#: either way along its wall, where the wall runs on that far at the same
+#: distance (WALL_SAME_M): ``_ground_along_walls``
+WALL_NEAR_M = 3.0
+WALL_SHIFT_M = 4.5
+WALL_SAME_M = 0.5
 ROBOFLOW_CONFIDENCE = 0.05
 OFF_GROUND_DE = 6.0           # disagreeing (Delta E) with every view that sees it: not ground
 MAX_ROOF_SHARE = 0.2          # box share over an extracted footprint (its edge is dm off)
@@ -371,13 +378,17 @@ def _object_pixels(smooth: np.ndarray, buildings: np.ndarray | None, px: float
     # two ground estimates: a median that just exceeds a car, and a wider
     # one; near a shadow's corner one of them is wrong, a vehicle differs
     # from both
-    diffs = []
-    bg = None
+    diffs, bgs = [], []
     for size_m in (BACKGROUND_M * 0.65, BACKGROUND_M * 1.2):
         bgk = ground_estimate(smooth, buildings, int(round(size_m / px)))
         diffs.append(np.linalg.norm(lab - _lab(bgk), axis=2))
-        bg = bgk if bg is None else bg
+        bgs.append(bgk)
     diff = np.minimum(*diffs)
+    bg = bgs[0]
+    if buildings is not None and buildings.any():
+        beside, d_along, bg_along = _ground_along_walls(lab, bgs[0], buildings, px)
+        diff = np.where(beside, np.minimum(d_along, diffs[1]), diff)
+        bg = np.where(beside[..., None], bg_along, bg)
     lab_bg = _lab(bg)
     g = cv2.cvtColor(smooth, cv2.COLOR_RGB2GRAY).astype(np.float32) + 1
     g_bg = cv2.cvtColor(bg, cv2.COLOR_RGB2GRAY).astype(np.float32) + 1
@@ -401,6 +412,51 @@ def _object_pixels(smooth: np.ndarray, buildings: np.ndarray | None, px: float
     if buildings is not None:
         cand &= buildings == 0
     return cand, cand & ~lit, diff
+
+
+def _ground_along_walls(lab: np.ndarray, bg_small: np.ndarray, buildings: np.ndarray,
+                        px: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Beside a wall, the ground either side along it (see WALL_NEAR_M):
+    (where it applies, the colour distance from the nearer of the two, that
+    ground (RGB)).
+
+    The smaller median window holds 21 m2; beside a wall half of it is
+    building and a car parked there is most of the ground left, so the
+    median is the car's own colour and the car differs from nothing.  The
+    same median WALL_SHIFT_M along the wall either way lies beyond the car; a
+    paving strip along the wall is that strip there too.  Only where the wall
+    runs on that far both ways, as far from it (not round a building's
+    corner, where one side lies on another strip or in another light, nor
+    off the image).
+    """
+    along, near, dist = _along_walls(buildings, px)
+    yy, xx = np.indices(buildings.shape).astype(np.float32)
+    step = along * (WALL_SHIFT_M / px)
+    sides, d_sides = [], []
+    for sgn in (1, -1):
+        mx, my = xx + sgn * step[..., 0], yy + sgn * step[..., 1]
+        side = cv2.remap(bg_small, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        d_there = cv2.remap(dist, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
+                            borderValue=-1.0)
+        runs_on = (d_there > 0) & (np.abs(d_there - dist) * px <= WALL_SAME_M)
+        sides.append(side)
+        d_sides.append(np.where(runs_on, np.linalg.norm(lab - _lab(side), axis=2), np.inf))
+    beside = near & np.isfinite(np.maximum(*d_sides))
+    nearer = (d_sides[0] <= d_sides[1])[..., None]
+    return beside, np.minimum(*d_sides), np.where(nearer, sides[0], sides[1])
+
+
+def _along_walls(buildings: np.ndarray, px: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(unit vector along the nearest wall per pixel (h, w, 2: x, y), ground
+    within WALL_NEAR_M of a building, distance to the nearest building in pixels)."""
+    ground = (buildings == 0).astype(np.uint8)
+    dist = cv2.distanceTransform(ground, cv2.DIST_L2, 5)
+    sm = cv2.GaussianBlur(dist, (0, 0), 2.0)
+    gx = cv2.Sobel(sm, cv2.CV_32F, 1, 0, ksize=3)
+    gy = cv2.Sobel(sm, cv2.CV_32F, 0, 1, ksize=3)
+    norm = np.maximum(np.hypot(gx, gy), 1e-6)
+    along = np.dstack([-gy / norm, gx / norm])
+    return along, (ground > 0) & (dist * px < WALL_NEAR_M), dist
 
 
 def _blob_boxes(cand, strict, diff, gsd_m, debug) -> list[Detection]:
