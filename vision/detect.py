@@ -359,20 +359,22 @@ def _both_lightings(smooth: np.ndarray, buildings: np.ndarray | None, px: float
     the undivided one.
     """
     lit, _, _ = deshadow(smooth, buildings, px)
-    cand, strict, diff = _object_pixels(lit, buildings, px)
-    cand_raw, strict_raw, _ = _object_pixels(smooth, buildings, px)
+    walls = _wall_sides(buildings, px) if buildings is not None and buildings.any() else None
+    cand, strict, diff = _object_pixels(lit, buildings, px, walls)
+    cand_raw, strict_raw, _ = _object_pixels(smooth, buildings, px, walls)
     k = np.ones((3, 3), np.uint8)
     cand &= cv2.dilate(cand_raw.astype(np.uint8), k) > 0
     strict &= cv2.dilate(strict_raw.astype(np.uint8), k) > 0
     return cand, strict, diff
 
 
-def _object_pixels(smooth: np.ndarray, buildings: np.ndarray | None, px: float
-                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _object_pixels(smooth: np.ndarray, buildings: np.ndarray | None, px: float,
+                   walls: tuple | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Pixels unlike the ground around them and not shadow: (cand, strict, diff).
 
     ``strict`` also leaves out neutral pixels as light as the sunlit ground
     nearby; ``diff`` is the colour distance (Delta E) from the ground.
+    ``walls``: ``_wall_sides`` of the buildings, if already known.
     """
     lab = _lab(smooth)
     # two ground estimates: a median that just exceeds a car, and a wider
@@ -386,7 +388,8 @@ def _object_pixels(smooth: np.ndarray, buildings: np.ndarray | None, px: float
     diff = np.minimum(*diffs)
     bg = bgs[0]
     if buildings is not None and buildings.any():
-        beside, d_along, bg_along = _ground_along_walls(lab, bgs[0], buildings, px)
+        beside, d_along, bg_along = _ground_along_walls(
+            lab, bgs[0], walls if walls is not None else _wall_sides(buildings, px))
         diff = np.where(beside, np.minimum(d_along, diffs[1]), diff)
         bg = np.where(beside[..., None], bg_along, bg)
     lab_bg = _lab(bg)
@@ -414,8 +417,8 @@ def _object_pixels(smooth: np.ndarray, buildings: np.ndarray | None, px: float
     return cand, cand & ~lit, diff
 
 
-def _ground_along_walls(lab: np.ndarray, bg_small: np.ndarray, buildings: np.ndarray,
-                        px: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _ground_along_walls(lab: np.ndarray, bg_small: np.ndarray, walls: tuple
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Beside a wall, the ground either side along it (see WALL_NEAR_M):
     (where it applies, the colour distance from the nearer of the two, that
     ground (RGB)).
@@ -429,21 +432,31 @@ def _ground_along_walls(lab: np.ndarray, bg_small: np.ndarray, buildings: np.nda
     corner, where one side lies on another strip or in another light, nor
     off the image).
     """
-    along, near, dist = _along_walls(buildings, px)
-    yy, xx = np.indices(buildings.shape).astype(np.float32)
-    step = along * (WALL_SHIFT_M / px)
+    near, shifts = walls
     sides, d_sides = [], []
-    for sgn in (1, -1):
-        mx, my = xx + sgn * step[..., 0], yy + sgn * step[..., 1]
+    for mx, my, runs_on in shifts:
         side = cv2.remap(bg_small, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-        d_there = cv2.remap(dist, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
-                            borderValue=-1.0)
-        runs_on = (d_there > 0) & (np.abs(d_there - dist) * px <= WALL_SAME_M)
         sides.append(side)
         d_sides.append(np.where(runs_on, np.linalg.norm(lab - _lab(side), axis=2), np.inf))
     beside = near & np.isfinite(np.maximum(*d_sides))
     nearer = (d_sides[0] <= d_sides[1])[..., None]
     return beside, np.minimum(*d_sides), np.where(nearer, sides[0], sides[1])
+
+
+def _wall_sides(buildings: np.ndarray, px: float) -> tuple:
+    """The geometry ``_ground_along_walls`` samples, which depends on the buildings
+    alone: (ground within WALL_NEAR_M of a wall, [(map x, map y, wall runs on
+    there)] for WALL_SHIFT_M either way along it)."""
+    along, near, dist = _along_walls(buildings, px)
+    yy, xx = np.indices(buildings.shape).astype(np.float32)
+    step = along * (WALL_SHIFT_M / px)
+    shifts = []
+    for sgn in (1, -1):
+        mx, my = xx + sgn * step[..., 0], yy + sgn * step[..., 1]
+        d_there = cv2.remap(dist, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
+                            borderValue=-1.0)
+        shifts.append((mx, my, (d_there > 0) & (np.abs(d_there - dist) * px <= WALL_SAME_M)))
+    return near, shifts
 
 
 def _along_walls(buildings: np.ndarray, px: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

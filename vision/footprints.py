@@ -323,15 +323,11 @@ def _watershed_edge(top: np.ndarray, mask: np.ndarray, band_px: int) -> np.ndarr
     edge moved to the top view's strongest colour edge in the band (the
     watershed from the mask's core and from the ground beyond the band):
     ``sharpen_mask`` for a roof whose colours the views match at any height."""
-    ys, xs = np.nonzero(mask)
-    pad = 2 * band_px + 2
-    x0, y0 = max(xs.min() - pad, 0), max(ys.min() - pad, 0)
-    x1, y1 = min(xs.max() + pad + 1, top.shape[1]), min(ys.max() + pad + 1, top.shape[0])
+    x0, y0, x1, y1 = _window(mask, 2 * band_px + 2)
     m = np.ascontiguousarray(mask[y0:y1, x0:x1])
-    se = _disc_se(band_px)
     markers = np.zeros(m.shape, np.int32)
-    markers[cv2.dilate(m, se) == 0] = 1
-    markers[cv2.erode(m, se) > 0] = 2
+    markers[_disc(m, band_px) == 0] = 1
+    markers[cv2.erode(m, _disc_se(band_px)) > 0] = 2
     out = np.zeros_like(mask)
     if not (markers == 2).any():
         return out
@@ -352,6 +348,13 @@ def _watershed_roof(window: np.ndarray, markers: np.ndarray) -> np.ndarray | Non
     if n <= 1:
         return None
     return _fill_holes((lab == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))).astype(np.uint8))
+
+
+def _window(mask: np.ndarray, pad: int) -> tuple[int, int, int, int]:
+    """(x0, y0, x1, y1): the mask's bounding box grown by pad pixels, within the image."""
+    ys, xs = np.nonzero(mask)
+    return (max(xs.min() - pad, 0), max(ys.min() - pad, 0),
+            min(xs.max() + pad + 1, mask.shape[1]), min(ys.max() + pad + 1, mask.shape[0]))
 
 
 def _disc_se(radius_px: int) -> np.ndarray:
@@ -428,10 +431,7 @@ def sharpen_mask(top: np.ndarray, top_cam: OrthoCamera, views, cams, mask: np.nd
     anything else painted on the ground is not (``MIN_PARALLAX``).
     """
     gsd = top_cam.gsd_m
-    pad = int(round(max(3.0, GROW_M + 1.0) / gsd))
-    ys, xs = np.nonzero(mask)
-    x0, y0 = max(xs.min() - pad, 0), max(ys.min() - pad, 0)
-    x1, y1 = min(xs.max() + pad + 1, top.shape[1]), min(ys.max() + pad + 1, top.shape[0])
+    x0, y0, x1, y1 = _window(mask, int(round(max(3.0, GROW_M + 1.0) / gsd)))
     w, h = x1 - x0, y1 - y0
     tl = _lab(np.ascontiguousarray(top[y0:y1, x0:x1]))
     k = max(int(round(1.0 / gsd)) | 1, 3)
@@ -662,10 +662,7 @@ def hidden_ground(top_cam: OrthoCamera, cams, shape: tuple[int, int], fps: list[
 
 def _rest_parallax(top, top_cam: OrthoCamera, views, cams, mask: np.ndarray, z: float) -> float:
     """``_parallax`` of a full-resolution mask at height z (see MIN_PARALLAX)."""
-    ys, xs = np.nonzero(mask)
-    pad = int(round(3.0 / top_cam.gsd_m))
-    x0, y0 = max(xs.min() - pad, 0), max(ys.min() - pad, 0)
-    x1, y1 = min(xs.max() + pad + 1, top.shape[1]), min(ys.max() + pad + 1, top.shape[0])
+    x0, y0, x1, y1 = _window(mask, int(round(3.0 / top_cam.gsd_m)))
     d_roof, d_ground = roof_disagreement(top, top_cam, views, cams, z, x0, y0, x1 - x0, y1 - y0)
     return _parallax(np.ascontiguousarray(mask[y0:y1, x0:x1]), d_roof, d_ground, top_cam.gsd_m)
 
