@@ -120,6 +120,26 @@ CONFIRM_FACTOR = 1.8
 #: foot), whatever it does at the ground: shadows, shaded walls and streets
 #: no view sees are never roof
 REJECT_FACTOR = 3.0
+#: sure-ground markers smaller than this (m2) are the parallax test's noise on
+#: a uniform roof (a few pixels where the ground's re-projection happens to
+#: match better); each floods the undecided roof around it and bites the
+#: outline (Mitsuba canyon 304: specks of 5-6 px, bites 1-2 m deep).  Left
+#: undecided, the watershed settles them at the top view's colour edge
+MIN_MARKER_M2 = 1.0
+#: where the views cannot place part of a uniform roof (nothing to match
+#: there, or the other blocks hide it from them), NEAR_M and REJECT_FACTOR
+#: made it ground and the outline took a bite out of the roof (Mitsuba
+#: canyon 304, dark roofs 201: 3-5 m).  Pixels within ROOF_COLOUR_DE of the
+#: sure roof's colour, reached from it through such pixels and within
+#: ROOF_COLOUR_REACH_M of the confirmed roof, are left to the watershed
+#: instead, where the roof's colour stands out from the ground around it
+#: (the median over the ring NEAR_M-ROOF_RING_M outside the confirmed roof
+#: more than ROOF_RING_FACTOR times ROOF_COLOUR_DE away); pixels the
+#: parallax calls ground stay ground
+ROOF_COLOUR_DE = 6.0
+ROOF_COLOUR_REACH_M = 4.0
+ROOF_RING_M = 3.0
+ROOF_RING_FACTOR = 2.0
 #: The plane sweep's NCC needs texture the views share; a uniform roof under
 #: sensor or path-tracing noise has none (NCC 0.1-0.4 inside, below
 #: MIN_SCORE), so no region is proposed there at all.  Its colour still
@@ -455,14 +475,16 @@ def sharpen_mask(top: np.ndarray, top_cam: OrthoCamera, views, cams, mask: np.nd
     confirmed = _component_on(confirmed, core | near)
     allowed = near | (_disc(confirmed, int(round(NEAR_M / gsd))) > 0)
     sure_roof = cv2.erode(confirmed.astype(np.uint8), np.ones((k, k), np.uint8))
-    sure_ground = (d_ground < ROOF_RATIO * d_roof) | ~allowed | (d_roof > REJECT_FACTOR * floor)
+    if not sure_roof.any():
+        return out, 0.0
+    parallax_ground = d_ground < ROOF_RATIO * d_roof
+    unplaced = ~allowed | (d_roof > REJECT_FACTOR * floor)
+    unplaced &= ~_roof_coloured(tl, sure_roof > 0, confirmed, parallax_ground, gsd)
     # undecided pixels far darker than the roof are its shadow on the ground
     # (texture-poor, so the obliques cannot place them)
-    if sure_roof.any():
-        roof_l = np.median(tl[..., 0][sure_roof > 0])
-        sure_ground |= (tl[..., 0] < roof_l - SHADOW_DL) & (sure_roof == 0)
-    else:
-        return out, 0.0
+    roof_l = np.median(tl[..., 0][sure_roof > 0])
+    sure_ground = parallax_ground | unplaced | ((tl[..., 0] < roof_l - SHADOW_DL) & (sure_roof == 0))
+    sure_ground = _without_specks(sure_ground, MIN_MARKER_M2 / gsd ** 2)
     markers = np.zeros((h, w), np.int32)
     markers[sure_ground] = 1
     markers[sure_roof > 0] = 2
@@ -471,6 +493,30 @@ def sharpen_mask(top: np.ndarray, top_cam: OrthoCamera, views, cams, mask: np.nd
         return out, 0.0
     out[y0:y1, x0:x1] = big
     return out, _parallax(big, d_roof, d_ground, gsd)
+
+
+def _roof_coloured(tl: np.ndarray, sure_roof: np.ndarray, confirmed: np.ndarray,
+                   parallax_ground: np.ndarray, gsd: float) -> np.ndarray:
+    """Undecided pixels of the sure roof's colour that the views could not place
+    (bool; see ROOF_COLOUR_DE), or none where the ground around the roof has
+    its colour too.  tl: the window's Lab; masks on the same window."""
+    sm = cv2.GaussianBlur(tl, (0, 0), 1.0)
+    d_col = np.linalg.norm(sm - np.median(sm[sure_roof], axis=0), axis=2)
+    ring = (_disc(confirmed, int(round(ROOF_RING_M / gsd))) > 0) & \
+        ~(_disc(confirmed, int(round(NEAR_M / gsd))) > 0)
+    if not ring.any() or np.median(d_col[ring]) <= ROOF_RING_FACTOR * ROOF_COLOUR_DE:
+        return np.zeros(tl.shape[:2], bool)
+    like = (d_col < ROOF_COLOUR_DE) & ~parallax_ground & \
+        (_disc(confirmed, int(round(ROOF_COLOUR_REACH_M / gsd))) > 0)
+    return _component_on(like | sure_roof, sure_roof) & ~sure_roof
+
+
+def _without_specks(mask: np.ndarray, min_px: float) -> np.ndarray:
+    """mask (bool) without its 8-connected parts smaller than min_px pixels."""
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+    keep = stats[:, cv2.CC_STAT_AREA] >= min_px
+    keep[0] = False
+    return keep[lab]
 
 
 def _grown_on(top: np.ndarray, top_cam: OrthoCamera, views, cams, core: np.ndarray,
