@@ -95,3 +95,26 @@ def test_score_end_to_end_fields():
     summ = s.to_dict()["summary"]
     assert 0.0 < summ["los_agreement"] < 1.0
     assert s.end_to_end["los"]["samples"] <= 300
+
+
+def test_disagreement_is_put_down_to_the_building_and_the_error():
+    """``by_building``: a true building whose extracted outline falls 1.5 m short
+    on one side takes the disagreeing links, as "short" by about that much; a
+    roof 6 m too low as "height"; identical scenes have none."""
+    assert los_agreement(_scene(TRUTH), _scene(TRUTH), n=300)["by_building"] == []
+    shrunk = [(30, 30, 43.5, 45, 20.0), TRUTH[1]]
+    rows = los_agreement(_scene(TRUTH), _scene(shrunk), n=1500)["by_building"]
+    assert rows[0]["truth_id"] == "B1" and rows[0]["short"] > 0
+    assert rows[0]["beyond"] == 0 and rows[0]["height"] == 0
+    assert rows[0]["median_off_m"] == pytest.approx(1.5, abs=0.3)
+    assert sum(r["links"] for r in rows) == sum(r["short"] + r["beyond"] + r["height"] for r in rows)
+    low = [TRUTH[0], (55, 55, 70, 70, 19.0)]
+    a = los_agreement(_scene(TRUTH), _scene(low), n=1500)
+    rows = a["by_building"]
+    assert rows[0]["truth_id"] == "B2" and rows[0]["height"] == rows[0]["links"] > 0
+    # all but the links that graze the difference finer than the steps
+    assert sum(r["links"] for r in rows) >= 0.98 * (a["false_nlos"] + a["false_los"])
+    grown = [(30, 30, 46, 45, 20.0), TRUTH[1]]
+    rows = los_agreement(_scene(TRUTH), _scene(grown), n=1500)["by_building"]
+    assert rows[0]["truth_id"] == "B1" and rows[0]["beyond"] == rows[0]["links"]
+    assert rows[0]["median_off_m"] == pytest.approx(1.0, abs=0.3)

@@ -82,10 +82,104 @@ def los_agreement(truth: Mapping | str, extracted: Mapping | str, n: int = LOS_S
     a = line_of_sight(uav, ue, scene_triangles(tr))
     b = line_of_sight(uav, ue, scene_triangles(ex))
     links = a.size
+    i, j = np.nonzero(a != b)
     return {"agreement": float((a == b).mean()) if links else 1.0, "links": int(links),
             "false_nlos": int((a & ~b).sum()), "false_los": int((~a & b).sum()),
             "samples": int(len(uav)), "seed": seed,
-            "box": {k: [round(float(v), 3) for v in box[k]] for k in "xyz"}}
+            "box": {k: [round(float(v), 3) for v in box[k]] for k in "xyz"},
+            "by_building": disagreement_sources(tr, ex, ue[j], uav[i])}
+
+
+#: steps along a disagreeing link when its first crossing of the difference is sought
+SOURCE_STEPS = 400
+
+
+def _inside(pts: np.ndarray, buildings) -> np.ndarray:
+    """(n,) index of the building each 3-D point is inside of (-1: none)."""
+    from .geometry import points_in_polygon
+    out = np.full(len(pts), -1)
+    for k, b in enumerate(buildings):
+        m = (out < 0) & (pts[:, 2] <= b.height)
+        if m.any():
+            m[m] = points_in_polygon(pts[m, :2], b.footprint)
+            out[m] = k
+    return out
+
+
+def _outline_distance(p: np.ndarray, buildings) -> np.ndarray:
+    """(n,) distance (m) from each 2-D point to the nearest outline of buildings."""
+    from .geometry import point_polygon_distance
+    if not buildings:
+        return np.full(len(p), np.inf)
+    return np.min([point_polygon_distance(p, b.footprint) for b in buildings], axis=0)
+
+
+def disagreement_sources(truth, extracted, ue: np.ndarray, uav: np.ndarray) -> list[dict]:
+    """Where the disagreeing links go wrong, per true building, most links first.
+
+    A link's decision differs because, going up from the UE, it first
+    enters space that only one of the two scenes calls building: a part of
+    a true building the extraction lacks ("short") or extracted building
+    where there is none ("beyond"), or, over the other scene's footprint,
+    a roof of another height ("height"); the link is put down to the true
+    building nearest that point ("none": no true building), and for the
+    footprint errors the other outline's distance there (how far off the
+    extraction is: ``median_off_m``).  A link that grazes a difference
+    finer than even the second, finer pass's steps is left out.  truth,
+    extracted: loaded scenes; ue, uav: (n, 3) ends of the disagreeing links.
+    """
+    rows: dict[str, dict] = {}
+    missed = _put_down(truth, extracted, ue, uav, SOURCE_STEPS, rows)
+    # a link that only grazes the difference: once more, ten times finer
+    _put_down(truth, extracted, ue[missed], uav[missed], 10 * SOURCE_STEPS, rows)
+    total = len(ue)
+    out = []
+    for r in sorted(rows.values(), key=lambda r: -r["links"]):
+        off = np.array(r.pop("off"))
+        r["share"] = round(r["links"] / total, 4)
+        r["median_off_m"] = (round(float(np.median(off)), 2)
+                             if len(off) and np.isfinite(off).all() else None)
+        out.append(r)
+    return out
+
+
+def _put_down(truth, extracted, ue: np.ndarray, uav: np.ndarray, steps: int,
+              rows: dict) -> np.ndarray:
+    """``disagreement_sources``' count for the links it can place with this many
+    steps, into rows; returns the mask of the links it could not."""
+    t = np.linspace(0.0, 1.0, steps)
+    batch = max(1, 100_000 // steps)
+    unplaced = np.zeros(len(ue), bool)
+    for lo in range(0, len(ue), batch):
+        u, v = ue[lo:lo + batch], uav[lo:lo + batch]
+        pts = (u[:, None, :] + t[None, :, None] * (v - u)[:, None, :]).reshape(-1, 3)
+        it = _inside(pts, truth.buildings).reshape(len(u), -1)
+        ie = _inside(pts, extracted.buildings).reshape(len(u), -1)
+        differ = (it >= 0) != (ie >= 0)
+        has = differ.any(axis=1)
+        unplaced[lo:lo + batch] = ~has
+        first = np.argmax(differ, axis=1)
+        for n in np.nonzero(has)[0]:
+            k = first[n]
+            p = pts.reshape(len(u), -1, 3)[n, k]
+            short = it[n, k] >= 0
+            other = extracted.buildings if short else truth.buildings
+            # over the other scene's footprint (above its roof): the heights differ
+            height = _inside(np.array([[p[0], p[1], 0.0]]), other)[0] >= 0
+            if short:
+                b = truth.buildings[it[n, k]].id
+            else:
+                near = [_outline_distance(p[None, :2], [b])[0] for b in truth.buildings]
+                b = truth.buildings[int(np.argmin(near))].id if near else "none"
+            r = rows.setdefault(b, {"truth_id": b, "links": 0, "short": 0, "beyond": 0,
+                                    "height": 0, "off": []})
+            r["links"] += 1
+            if height:
+                r["height"] += 1
+            else:
+                r["short" if short else "beyond"] += 1
+                r["off"].append(float(_outline_distance(p[None, :2], other)[0]))
+    return unplaced
 
 
 def _model(scene) -> str:

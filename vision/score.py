@@ -224,6 +224,11 @@ def format_score(s: Score) -> str:
         lines.append(f"LoS agreement: {lo['agreement'] * 100:.2f} % of {lo['links']} UAV-UE links "
                      f"({lo['samples']} UAV positions; {lo['false_nlos']} blocked only by the "
                      f"extraction, {lo['false_los']} clear only in it)")
+        for r in lo.get("by_building", [])[:3]:
+            off = "-" if r["median_off_m"] is None else f"{r['median_off_m']:.2f} m"
+            lines.append(f"  {r['links']} of them ({r['share'] * 100:.0f} %) at {r['truth_id']}: "
+                         f"extraction short of it on {r['short']}, beyond it on {r['beyond']} "
+                         f"(the other outline a median {off} off), its height on {r['height']}")
         r = s.end_to_end.get("regret")
         if r:
             lines.append(f"placement regret ({r['model']} model, {r['demand_mbps']:g} Mbit/s per "
