@@ -113,7 +113,7 @@ def test_roof_coloured_pixels_stay_within_reach_and_off_parallax_ground():
     """``_roof_coloured``: the sure roof's colour, connected to it, within
     ROOF_COLOUR_REACH_M of the confirmed roof, never where the parallax
     calls ground."""
-    from vision.footprints import ROOF_COLOUR_REACH_M, _lab
+    from vision.footprints import NEAR_M, ROOF_COLOUR_REACH_M, _disc, _lab
     tl = _lab(_top())
     confirmed = np.zeros(SHAPE, bool)
     confirmed[100:200, 100:150] = True          # the views placed the left half
@@ -121,7 +121,8 @@ def test_roof_coloured_pixels_stay_within_reach_and_off_parallax_ground():
     sure[105:195, 105:145] = True
     parallax = np.zeros(SHAPE, bool)
     parallax[100:110, 150:200] = True           # the views see ground there
-    like = _roof_coloured(tl, sure, confirmed, parallax, GSD)
+    near = _disc(confirmed, int(round(NEAR_M / GSD))) > 0
+    like = _roof_coloured(tl, sure, confirmed, near, parallax, GSD)
     reach = int(ROOF_COLOUR_REACH_M / GSD)
     assert like[120:180, 150:150 + reach - 2].mean() > 0.95
     assert not like[:, 150 + reach + 2:].any()

@@ -159,16 +159,16 @@ def _put_down(truth, extracted, ue: np.ndarray, uav: np.ndarray, steps: int,
         has = differ.any(axis=1)
         unplaced[lo:lo + batch] = ~has
         first = np.argmax(differ, axis=1)
+        at = pts.reshape(len(u), -1, 3)[np.arange(len(u)), first]   # the first differing point
         for n in np.nonzero(has)[0]:
-            k = first[n]
-            p = pts.reshape(len(u), -1, 3)[n, k]
+            p, k = at[n], first[n]
             short = it[n, k] >= 0
             other = extracted.buildings if short else truth.buildings
             # over the other scene's footprint (above its roof): the heights differ
             height = _inside(np.array([[p[0], p[1], 0.0]]), other)[0] >= 0
             if short:
                 b = truth.buildings[it[n, k]].id
-            else:
+            else:                             # the true outlines' distances, reused below
                 near = [_outline_distance(p[None, :2], [b])[0] for b in truth.buildings]
                 b = truth.buildings[int(np.argmin(near))].id if near else "none"
             r = rows.setdefault(b, {"truth_id": b, "links": 0, "short": 0, "beyond": 0,
@@ -178,7 +178,8 @@ def _put_down(truth, extracted, ue: np.ndarray, uav: np.ndarray, steps: int,
                 r["height"] += 1
             else:
                 r["short" if short else "beyond"] += 1
-                r["off"].append(float(_outline_distance(p[None, :2], other)[0]))
+                r["off"].append(float(_outline_distance(p[None, :2], other)[0] if short
+                                      else min(near, default=np.inf)))
     return unplaced
 
 

@@ -473,13 +473,14 @@ def sharpen_mask(top: np.ndarray, top_cam: OrthoCamera, views, cams, mask: np.nd
     confirmed = (roofish & (d_roof < CONFIRM_FACTOR * floor)).astype(np.uint8)
     confirmed = cv2.morphologyEx(confirmed, cv2.MORPH_OPEN, np.ones((5, 5), np.uint8)) > 0
     confirmed = _component_on(confirmed, core | near)
-    allowed = near | (_disc(confirmed, int(round(NEAR_M / gsd))) > 0)
+    near_confirmed = _disc(confirmed, int(round(NEAR_M / gsd))) > 0
+    allowed = near | near_confirmed
     sure_roof = cv2.erode(confirmed.astype(np.uint8), np.ones((k, k), np.uint8))
     if not sure_roof.any():
         return out, 0.0
     parallax_ground = d_ground < ROOF_RATIO * d_roof
     unplaced = ~allowed | (d_roof > REJECT_FACTOR * floor)
-    unplaced &= ~_roof_coloured(tl, sure_roof > 0, confirmed, parallax_ground, gsd)
+    unplaced &= ~_roof_coloured(tl, sure_roof > 0, confirmed, near_confirmed, parallax_ground, gsd)
     # undecided pixels far darker than the roof are its shadow on the ground
     # (texture-poor, so the obliques cannot place them)
     roof_l = np.median(tl[..., 0][sure_roof > 0])
@@ -496,14 +497,15 @@ def sharpen_mask(top: np.ndarray, top_cam: OrthoCamera, views, cams, mask: np.nd
 
 
 def _roof_coloured(tl: np.ndarray, sure_roof: np.ndarray, confirmed: np.ndarray,
-                   parallax_ground: np.ndarray, gsd: float) -> np.ndarray:
+                   near_confirmed: np.ndarray, parallax_ground: np.ndarray, gsd: float
+                   ) -> np.ndarray:
     """Undecided pixels of the sure roof's colour that the views could not place
     (bool; see ROOF_COLOUR_DE), or none where the ground around the roof has
-    its colour too.  tl: the window's Lab; masks on the same window."""
+    its colour too.  tl: the window's Lab; masks on the same window
+    (near_confirmed: within NEAR_M of the confirmed roof)."""
     sm = cv2.GaussianBlur(tl, (0, 0), 1.0)
     d_col = np.linalg.norm(sm - np.median(sm[sure_roof], axis=0), axis=2)
-    ring = (_disc(confirmed, int(round(ROOF_RING_M / gsd))) > 0) & \
-        ~(_disc(confirmed, int(round(NEAR_M / gsd))) > 0)
+    ring = (_disc(confirmed, int(round(ROOF_RING_M / gsd))) > 0) & ~near_confirmed
     if not ring.any() or np.median(d_col[ring]) <= ROOF_RING_FACTOR * ROOF_COLOUR_DE:
         return np.zeros(tl.shape[:2], bool)
     like = (d_col < ROOF_COLOUR_DE) & ~parallax_ground & \
