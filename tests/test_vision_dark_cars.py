@@ -56,3 +56,24 @@ def test_ground_not_darker_than_its_surroundings_is_no_dark_patch(ratio):
     img = np.full((120, 120, 3), 130, np.uint8)
     img[40:49, 40:62] = int(130 * ratio)
     assert not dark_blobs(img, None, 0.2).any()
+
+
+def test_a_dark_car_at_a_wall_is_a_dark_patch_but_the_walls_shadow_is_not():
+    """A car 0.4 m from a wall touches the footprint mask once blurred; a
+    piece of the building's shadow against the same wall, as small, does
+    too, but lies in the large shadow (``deshadow``'s mask)."""
+    img = np.full((200, 200, 3), 130, np.uint8)
+    buildings = np.zeros((200, 200), np.uint8)
+    buildings[20:180, 20:60] = 1
+    img[20:180, 20:60] = 160                   # a light roof
+    img[60:82, 62:71] = 80                     # a grey car 0.4 m from its wall
+    img[120:180, 60:100] = 70                  # the building's shadow, 8 m x 12 m ...
+    img[120:128, 100:150] = 70                 # ... and a tree's, joined to it
+    dark = dark_blobs(img, buildings, 0.2)
+    assert dark[62:80, 63:70].mean() > 0.9
+    # the shadow's pieces at the wall are out (its far corners, where the
+    # ground median is sunlit, are left to the views as before)
+    assert not dark[120:180, 60:66].any()
+    # without the large shadows' mask, the piece at the wall would be kept
+    no_shadows = dark_blobs(img, buildings, 0.2, np.zeros((200, 200), bool))
+    assert no_shadows[120:180, 60:66].any()

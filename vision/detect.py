@@ -85,6 +85,13 @@ MAX_VEHICLE_M = 2.5           # a blob whose plane-sweep height is above this is
 #: no larger than a car with its own shadow (m2)
 DARK_MAX_RATIO = 0.85
 DARK_MAX_AREA_M2 = 40.0
+#: ... and, touching a building, no larger than this and mostly out of the
+#: large shadows: a car parked 0.3-0.5 m from a wall (blur and its own shadow
+#: join it to the footprint mask), not a piece of the building's shadow (on 102
+#: development sets: 3 more cars of 621, no false one; with the shadow pieces
+#: a raster building's shadow at its wall was taken for a black car)
+DARK_AT_WALL_MAX_M2 = 20.0
+DARK_AT_WALL_MAX_SHADOW = 0.5
 #: a box no oblique view judges stands on the top view alone: its object
 #: blob must fill this share of its own minimum-area rectangle (a car is a
 #: solid rectangle; a shadow's corner on a kerb or a sunlit patch's edge,
@@ -249,7 +256,8 @@ def deshadow(img: np.ndarray, buildings: np.ndarray | None, px: float
     return out, big.astype(bool), factor
 
 
-def dark_blobs(smooth: np.ndarray, buildings: np.ndarray | None, px: float) -> np.ndarray:
+def dark_blobs(smooth: np.ndarray, buildings: np.ndarray | None, px: float,
+               shadows: np.ndarray | None = None) -> np.ndarray:
     """Compact patches darker than the ground around them, apart from the buildings (bool).
 
     A black car whose paint mirrors the sky, or a grey one, can be as dark
@@ -257,10 +265,12 @@ def dark_blobs(smooth: np.ndarray, buildings: np.ndarray | None, px: float) -> n
     shadow beside it, it is wide enough to pass for a cast shadow, so the
     object pixels (``_both_lightings``) call it shadow or ground.  Patches
     darker than DARK_MAX_RATIO of the wide ground median, no larger than a
-    car and its shadow (DARK_MAX_AREA_M2) and touching no building (a
-    building's or a tree's shadow is larger, or lies against its wall), are
-    candidates that only the oblique views can confirm (``_match_boxes``'
-    ``standing``): a shadow lies on the ground, which every view agrees on.
+    car and its shadow (DARK_MAX_AREA_M2) and, touching a building, smaller
+    still and out of the large shadows (``shadows``, ``deshadow``'s mask,
+    computed if not given; a building's or a tree's shadow is larger, or
+    lies against its wall), are candidates that only the oblique views can
+    confirm (``_match_boxes``' ``standing``): a shadow lies on the ground,
+    which every view agrees on.
     """
     bg = ground_estimate(smooth, buildings, int(round(BACKGROUND_M * 1.2 / px)))
     g = cv2.cvtColor(smooth, cv2.COLOR_RGB2GRAY).astype(np.float32) + 1
@@ -274,7 +284,14 @@ def dark_blobs(smooth: np.ndarray, buildings: np.ndarray | None, px: float) -> n
     keep[0] = False
     if buildings is not None and buildings.any():
         near = cv2.dilate(buildings.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
-        keep[np.unique(lab[near & (dark > 0)])] = False
+        if shadows is None:
+            _, shadows, _ = deshadow(smooth, buildings, px)
+        area = stats[:, cv2.CC_STAT_AREA]
+        shaded = np.bincount(lab.ravel(), weights=shadows.ravel().astype(np.float64),
+                             minlength=n) / np.maximum(area, 1)
+        touching = np.unique(lab[near & (dark > 0)])
+        keep[touching] &= ((area[touching] * px * px <= DARK_AT_WALL_MAX_M2)
+                           & (shaded[touching] < DARK_AT_WALL_MAX_SHADOW))
     return keep[lab]
 
 
@@ -324,7 +341,7 @@ def classical(top: np.ndarray, gsd_m: float | None, buildings: np.ndarray | None
     """
     px = gsd_m if gsd_m else 0.2          # until the scale is known, assume a common GSD
     smooth = cv2.GaussianBlur(top, (0, 0), 0.8)
-    cand, strict, diff = _both_lightings(smooth, buildings, px)
+    cand, strict, diff, shadows = _both_lightings(smooth, buildings, px)
     if not gsd_m:
         return _blob_boxes(cand, strict, diff, gsd_m, debug)
     veg = vegetation(top, gsd_m)
@@ -338,7 +355,7 @@ def classical(top: np.ndarray, gsd_m: float | None, buildings: np.ndarray | None
         ev = base & off_roofs
     standing = None
     if views is not None and getattr(verify, "takes_standing", False):
-        standing = dark_blobs(smooth, buildings, gsd_m) & (views.seen > 0) & ~veg
+        standing = dark_blobs(smooth, buildings, gsd_m, shadows) & (views.seen > 0) & ~veg
         if off_roofs is not None:
             standing &= off_roofs
     if debug is not None:
@@ -348,9 +365,10 @@ def classical(top: np.ndarray, gsd_m: float | None, buildings: np.ndarray | None
 
 
 def _both_lightings(smooth: np.ndarray, buildings: np.ndarray | None, px: float
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Object pixels (cand, strict) found both with the large shadows divided out
-    and without, and the colour distance from the ground (divided image).
+    and without, the colour distance from the ground (divided image), and
+    the large shadows (``deshadow``'s mask).
 
     A vehicle differs from the ground around it either way; where the
     shadow mask is patchy (deep inside a large shadow, away from any sunlit
@@ -358,14 +376,14 @@ def _both_lightings(smooth: np.ndarray, buildings: np.ndarray | None, px: float
     divided image calls objects, and a shadow's edge is an object only in
     the undivided one.
     """
-    lit, _, _ = deshadow(smooth, buildings, px)
+    lit, shadows, _ = deshadow(smooth, buildings, px)
     walls = _wall_sides(buildings, px) if buildings is not None and buildings.any() else None
     cand, strict, diff = _object_pixels(lit, buildings, px, walls)
     cand_raw, strict_raw, _ = _object_pixels(smooth, buildings, px, walls)
     k = np.ones((3, 3), np.uint8)
     cand &= cv2.dilate(cand_raw.astype(np.uint8), k) > 0
     strict &= cv2.dilate(strict_raw.astype(np.uint8), k) > 0
-    return cand, strict, diff
+    return cand, strict, diff, shadows
 
 
 def _object_pixels(smooth: np.ndarray, buildings: np.ndarray | None, px: float,

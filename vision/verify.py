@@ -110,8 +110,10 @@ def _car_height_fits(top, top_cam, views, cams, m) -> bool:
 #: two shares) at least this much ...
 STANDS_MIN = 0.53
 #: ... and the ground just past the hidden band is seen (taller things, a
-#: wall or a roof the footprints missed, hide it too) at least this much
-BEYOND_MIN = 0.35
+#: wall or a roof the footprints missed, hide it too) at least this much (on
+#: 90 development sets: cars 0.66 and up; boxes on the sidewalk strip beside
+#: a wall, in the strip's shadow or at a roof's corner, 0.36-0.45)
+BEYOND_MIN = 0.55
 #: where no view sees the band behind the box (a car against a wall is seen
 #: only from the street), its top must agree, and either the top view see
 #: an object there, or the box match better at car height than at the
