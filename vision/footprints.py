@@ -37,6 +37,12 @@ MIN_EDGE_M = 1.5          # shorter edges of the rough polygon are merged away
 SNAP_RANGE_M = 1.2        # how far an edge may move when snapped
 MERGE_ANGLE_DEG = 6.0
 MIN_CORNER_M2 = 0.6       # corners cutting off less area than this are noise
+#: a snapped outline stands if its area is within this of the rough polygon's;
+#: the second snap (at the height refined on the first) replaces the first
+#: only within it too, else a second snap that overshot threw away a first
+#: that fitted (Mitsuba low sun 903: rough 105 m2, first snap 133, second
+#: 141 against a true 126, so the rough stayed, IoU 0.84 instead of 0.94)
+SNAPPED_AREA_RATIO = (0.75, 1.33)
 SURE_ROOF_RATIO = 0.75     # ... and surely roof when this much better
 SHADOW_DL = 25.0          # Lab lightness below the roof's that marks its shadow
 NEAR_M = 1.5              # unconfirmed roof pixels stay this close to the coarse region
@@ -1177,18 +1183,22 @@ def extract_footprints(top: np.ndarray, top_cam: OrthoCamera, views: list[np.nda
         rough = _rough_polygon(mask, gsd)
         if len(rough) < 3:
             continue
+        def fits(p: np.ndarray | None) -> bool:
+            """A simple polygon of about the rough one's area (SNAPPED_AREA_RATIO)."""
+            if p is None or len(p) < 3 or not is_simple(p):
+                return False
+            ratio = abs(polygon_area(p)) / max(abs(polygon_area(rough)), 1e-9)
+            return SNAPPED_AREA_RATIO[0] < ratio < SNAPPED_AREA_RATIO[1]
         snapped = snap_polygon(rough, top, top_cam, views, cams, z)
         if snapped is not None and len(snapped) >= 3 and is_simple(snapped):
             m2 = np.zeros_like(mask)
             cv2.fillPoly(m2, [np.round((snapped - 0.5) * 16).astype(np.int32)], 1, shift=4)
             z, score = refine_height(top, top_cam, views, cams, m2, z, rim=True)
             again = snap_polygon(snapped, top, top_cam, views, cams, z)
-            if again is not None and len(again) >= 3 and is_simple(again):
-                snapped = again
-        ok = snapped is not None and len(snapped) >= 3 and is_simple(snapped)
-        if ok:
-            ratio = abs(polygon_area(snapped)) / max(abs(polygon_area(rough)), 1e-9)
-            ok = 0.75 < ratio < 1.33
+            if fits(again) or (again is not None and len(again) >= 3 and is_simple(again)
+                               and not fits(snapped)):
+                snapped = again           # else the first snap, if it fits
+        ok = fits(snapped)
         poly = snapped if ok else rough
         simpler = [cv2.approxPolyDP(max(cv2.findContours(mask, cv2.RETR_EXTERNAL,
                                                          cv2.CHAIN_APPROX_NONE)[0],
