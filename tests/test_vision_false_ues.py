@@ -116,3 +116,22 @@ def test_a_roof_part_outside_the_outline_is_no_car():
     lab, b, d = _roof_scene(roof)
     b[:] = 0
     assert not _roof_continues(lab, b, d, 0.2)
+
+
+def test_a_box_on_the_sidewalk_strip_along_a_wall_does_not_stand():
+    # the second renderer's false boxes on the light sidewalk strip along a
+    # wall or at a roof's corner (development sets Mitsuba low sun 902, 903):
+    # the wall hides the ground past the band behind them, or the views see
+    # the roof at car height on little more than half of them and the top
+    # view sees an object on under half
+    strip = {"top": 0.59, "hidden": 0.59, "side": 0.93, "ground": 1.0, "beyond": 0.45,
+             "raised": 0.25}
+    assert not stands(strip, appearance=0.67)                    # beyond 0.45 < 0.55
+    assert stands(strip | {"top": 0.75, "beyond": 0.66}, appearance=0.67)
+    corner = {"top": 0.54, "hidden": 1.0, "side": 0.33, "ground": 0.83, "raised": 0.39}
+    assert not stands(corner, appearance=0.42)                   # appearance < 0.5
+    assert stands(corner, appearance=0.58)
+    shaded = {"top": 0.68, "hidden": 0.78, "side": 0.53, "ground": 1.0, "raised": 0.22}
+    assert not stands(shaded, appearance=0.26)                   # top < 0.73
+    # the grey cars the top view hardly sees have their roof seen on 0.75 and up
+    assert stands(shaded | {"top": 0.75}, appearance=0.05)

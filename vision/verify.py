@@ -128,10 +128,14 @@ LIFT_ALONE_MIN = 0.3
 #: disagrees along the band too.  The views must also see the roof at a
 #: car's height on at least this share of the box ...
 TOP_MIN = 0.5
-#: ... and, unless they see it on TOP_ALONE_MIN of it (the second
-#: renderer's grey cars hardly differ from the asphalt in the top view),
-#: the top view must see an object on at least this share of it
-APPEARANCE_MIN = 0.4
+#: ... and, unless they see it on TOP_UNSEEN_MIN of it (the second
+#: renderer's grey cars hardly differ from the asphalt in the top view:
+#: on 90 development sets such cars 0.75 and up, boxes on the sidewalk
+#: strip along a wall or at a roof's corner 0.66-0.71), the top view must
+#: see an object on at least this share of it (cars below TOP_UNSEEN_MIN
+#: 0.58 and up, mostly over 0.9; those boxes 0.42-0.43)
+TOP_UNSEEN_MIN = 0.73
+APPEARANCE_MIN = 0.5
 
 
 def stands(shares: dict[str, float], appearance: float,
@@ -146,7 +150,7 @@ def stands(shares: dict[str, float], appearance: float,
         # a highlight left out of ``top`` excuses the roof, not the standing
         standing = 0.5 * (shares.get("top_all", top) + shares["hidden"])
         return (standing >= STANDS_MIN and top >= TOP_MIN
-                and (top >= TOP_ALONE_MIN or appearance >= APPEARANCE_MIN))
+                and (top >= TOP_UNSEEN_MIN or appearance >= APPEARANCE_MIN))
     lift = shares.get("raised", 0.0) - (1.0 - top)
     return top >= TOP_ALONE_MIN and (appearance >= APPEARANCE_ALONE_MIN
                                      or lift >= LIFT_ALONE_MIN
