@@ -1110,12 +1110,25 @@ def _merge_collinear(p: np.ndarray) -> np.ndarray:
     return p
 
 
+def _simple(poly: np.ndarray | None) -> bool:
+    """A simple polygon of at least three vertices."""
+    from .geometry import is_simple
+    return poly is not None and len(poly) >= 3 and is_simple(poly)
+
+
+def _fits(poly: np.ndarray | None, rough: np.ndarray) -> bool:
+    """A simple polygon whose area is within SNAPPED_AREA_RATIO of the rough one's."""
+    if not _simple(poly):
+        return False
+    ratio = abs(polygon_area(poly)) / max(abs(polygon_area(rough)), 1e-9)
+    return SNAPPED_AREA_RATIO[0] < ratio < SNAPPED_AREA_RATIO[1]
+
+
 def extract_footprints(top: np.ndarray, top_cam: OrthoCamera, views: list[np.ndarray],
                        cams: list[OrthoCamera], em: ElevationMap,
                        view_lines: list | None = None) -> list[Footprint]:
     """All roofs of the top view as polygons (pixels and metres); ``view_lines``:
     the obliques' ``heights.vertical_lines`` if already known."""
-    from .geometry import is_simple
     gsd = top_cam.gsd_m
     out = []
     masks = []
@@ -1183,22 +1196,15 @@ def extract_footprints(top: np.ndarray, top_cam: OrthoCamera, views: list[np.nda
         rough = _rough_polygon(mask, gsd)
         if len(rough) < 3:
             continue
-        def fits(p: np.ndarray | None) -> bool:
-            """A simple polygon of about the rough one's area (SNAPPED_AREA_RATIO)."""
-            if p is None or len(p) < 3 or not is_simple(p):
-                return False
-            ratio = abs(polygon_area(p)) / max(abs(polygon_area(rough)), 1e-9)
-            return SNAPPED_AREA_RATIO[0] < ratio < SNAPPED_AREA_RATIO[1]
         snapped = snap_polygon(rough, top, top_cam, views, cams, z)
-        if snapped is not None and len(snapped) >= 3 and is_simple(snapped):
+        if _simple(snapped):
             m2 = np.zeros_like(mask)
             cv2.fillPoly(m2, [np.round((snapped - 0.5) * 16).astype(np.int32)], 1, shift=4)
             z, score = refine_height(top, top_cam, views, cams, m2, z, rim=True)
             again = snap_polygon(snapped, top, top_cam, views, cams, z)
-            if fits(again) or (again is not None and len(again) >= 3 and is_simple(again)
-                               and not fits(snapped)):
+            if _fits(again, rough) or (_simple(again) and not _fits(snapped, rough)):
                 snapped = again           # else the first snap, if it fits
-        ok = fits(snapped)
+        ok = _fits(snapped, rough)
         poly = snapped if ok else rough
         simpler = [cv2.approxPolyDP(max(cv2.findContours(mask, cv2.RETR_EXTERNAL,
                                                          cv2.CHAIN_APPROX_NONE)[0],
@@ -1245,9 +1251,7 @@ def _resnapped(f: Footprint, poly: np.ndarray | None, top_cam: OrthoCamera,
                area_ratio: tuple[float, float], snapped: bool) -> Footprint:
     """Footprint f with its outline snapped again to poly (top-view pixels), if that is a
     valid simple polygon whose area stays within area_ratio of f's; else f as it was."""
-    from .geometry import is_simple
-    world = _valid_world_polygon(top_cam, [poly]) \
-        if poly is not None and len(poly) >= 3 and is_simple(poly) else None
+    world = _valid_world_polygon(top_cam, [poly]) if _simple(poly) else None
     if world is None or not area_ratio[0] < abs(polygon_area(world)) / f.area_m2 < area_ratio[1]:
         return f
     return Footprint(top_cam.project(np.column_stack([world, np.zeros(len(world))])),
