@@ -106,14 +106,6 @@ def _inside(pts: np.ndarray, buildings) -> np.ndarray:
     return out
 
 
-def _outline_distance(p: np.ndarray, buildings) -> np.ndarray:
-    """(n,) distance (m) from each 2-D point to the nearest outline of buildings."""
-    from .geometry import point_polygon_distance
-    if not buildings:
-        return np.full(len(p), np.inf)
-    return np.min([point_polygon_distance(p, b.footprint) for b in buildings], axis=0)
-
-
 def disagreement_sources(truth, extracted, ue: np.ndarray, uav: np.ndarray) -> list[dict]:
     """Where the disagreeing links go wrong, per true building, most links first.
 
@@ -147,6 +139,7 @@ def _put_down(truth, extracted, ue: np.ndarray, uav: np.ndarray, steps: int,
               rows: dict) -> np.ndarray:
     """``disagreement_sources``' count for the links it can place with this many
     steps, into rows; returns the mask of the links it could not."""
+    from .geometry import nearest_outline_distance, point_polygon_distance
     t = np.linspace(0.0, 1.0, steps)
     batch = max(1, 100_000 // steps)
     unplaced = np.zeros(len(ue), bool)
@@ -169,7 +162,8 @@ def _put_down(truth, extracted, ue: np.ndarray, uav: np.ndarray, steps: int,
             if short:
                 b = truth.buildings[it[n, k]].id
             else:                             # the true outlines' distances, reused below
-                near = [_outline_distance(p[None, :2], [b])[0] for b in truth.buildings]
+                near = [point_polygon_distance(p[None, :2], b.footprint)[0]
+                        for b in truth.buildings]
                 b = truth.buildings[int(np.argmin(near))].id if near else "none"
             r = rows.setdefault(b, {"truth_id": b, "links": 0, "short": 0, "beyond": 0,
                                     "height": 0, "off": []})
@@ -178,8 +172,9 @@ def _put_down(truth, extracted, ue: np.ndarray, uav: np.ndarray, steps: int,
                 r["height"] += 1
             else:
                 r["short" if short else "beyond"] += 1
-                r["off"].append(float(_outline_distance(p[None, :2], other)[0] if short
-                                      else min(near, default=np.inf)))
+                r["off"].append(float(nearest_outline_distance(
+                    p[None, :2], [o.footprint for o in other])[0] if short
+                    else min(near, default=np.inf)))
     return unplaced
 
 

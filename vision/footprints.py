@@ -22,7 +22,7 @@ import cv2
 import numpy as np
 
 from .camera import OrthoCamera, view_to_view
-from .geometry import area as polygon_area, line_intersection
+from .geometry import area as polygon_area, is_simple, line_intersection
 from .stereo import WINDOW_M, ElevationMap, _index_affine
 
 MIN_HEIGHT_M = 2.5        # lower than this is a car, a hedge or noise
@@ -1112,7 +1112,6 @@ def _merge_collinear(p: np.ndarray) -> np.ndarray:
 
 def _simple(poly: np.ndarray | None) -> bool:
     """A simple polygon of at least three vertices."""
-    from .geometry import is_simple
     return poly is not None and len(poly) >= 3 and is_simple(poly)
 
 
@@ -1320,7 +1319,6 @@ def rectify_footprints(top_cam: OrthoCamera, fps: list[Footprint]) -> list[Footp
 def _valid_world_polygon(top_cam: OrthoCamera, candidates) -> np.ndarray | None:
     """The first candidate that is a simple polygon in metres (vertices 5 cm apart);
     a mask candidate falls back to its convex hull."""
-    from .geometry import is_simple
     for c in candidates:
         if c.ndim == 2 and c.shape[1] == 2 and c.dtype != np.uint8:
             w = top_cam.to_plane(c, 0.0)[:, :2]

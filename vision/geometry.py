@@ -61,6 +61,14 @@ def point_polygon_distance(pts: np.ndarray, poly: np.ndarray) -> np.ndarray:
     return np.min(np.linalg.norm(pts - proj, axis=-1), axis=1)
 
 
+def nearest_outline_distance(pts: np.ndarray, polys) -> np.ndarray:
+    """(n,) distance from points to the nearest boundary of any of polys (inf if none)."""
+    pts = np.asarray(pts, float)
+    if not len(polys):
+        return np.full(len(pts), np.inf)
+    return np.min([point_polygon_distance(pts, p) for p in polys], axis=0)
+
+
 def segments_intersect(p1, p2, q1, q2, eps: float = 1e-9) -> bool:
     """Segments p1p2 and q1q2 cross or touch (collinear overlap included)."""
     def orient(a, b, c):

@@ -20,7 +20,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from .geometry import area, iou, point_polygon_distance, points_in_polygon
+from .geometry import area, iou, nearest_outline_distance, points_in_polygon
 from .scene_io import SimpleScene, load_truth
 
 FORMAT = "vtopa-vision-score/1"
@@ -163,8 +163,7 @@ def _unpaired_ues(tr: SimpleScene, ex: SimpleScene, tp: np.ndarray, ep: np.ndarr
     from a wall is a car parked against it), and, for a missed UE, the nearest
     reported one (within a few metres: found, but placed too far)."""
     fps = [b.footprint for b in tr.buildings]
-    wall = lambda p: (round(float(min(point_polygon_distance(p[None], f)[0] for f in fps)), 2)
-                      if fps else None)
+    wall = lambda p: round(float(nearest_outline_distance(p[None], fps)[0]), 2) if fps else None
     got = {p["extracted"] for p in pairs}
     found = {p["truth"] for p in pairs}
     false = [{"id": u.id, "position": [round(float(v), 2) for v in p],
