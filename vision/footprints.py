@@ -113,6 +113,11 @@ SHADOW_TOL_M = 1.0
 #: ground has no valid witness and is dropped (on the development sets: such
 #: phantoms 0.80-1.00, true roofs at most 0.17)
 HIDDEN_COVER = 0.5
+#: ... unless the views see it at its own height (the other roofs hide less
+#: than HIDDEN_COVER of it there) and its colour parallax is this strong: a
+#: roof lower than its neighbours across narrow streets (Mitsuba canyon 501's
+#: 24 m block between 28 and 29 m ones: parallax 9.7; the phantoms 2.2-3.2)
+HIDDEN_ROOF_PARALLAX = 5.0
 BAND_M = 2.5
 VEHICLE_NEAR_M = 1.0      # a car's corner this close to an edge's line parks beside it
 VEHICLE_CLEAR_M = 0.4     # ... and the samples this close to the car are left out
@@ -695,22 +700,36 @@ def wall_shadows(top: np.ndarray, top_cam: OrthoCamera, views, cams, fps: list[F
     return out
 
 
-def hidden_ground(top_cam: OrthoCamera, cams, shape: tuple[int, int], fps: list[Footprint],
-                  masks: list[np.ndarray]) -> set[int]:
-    """Indices of the footprints that lie (HIDDEN_COVER) in ground the other
-    footprints hide from more than half the views (see HIDDEN_COVER)."""
+def _hidden_cover(top_cam: OrthoCamera, cams, shape: tuple[int, int],
+                  casters: list[tuple[np.ndarray, float]], mask: np.ndarray) -> float:
+    """Share of mask's pixels that the casters hide from more than half the views."""
     from .sun import shadow_mask
+    casters = [(p, h) for p, h in casters if h > 0]
+    if not casters:
+        return 0.0
+    hidden = sum(shadow_mask(top_cam, shape, casters,
+                             c.horizontal / np.tan(np.radians(c.elevation_deg))).astype(int)
+                 for c in cams)
+    mi = mask > 0
+    return float((mi & (hidden > len(cams) / 2)).sum() / max(int(mi.sum()), 1))
+
+
+def hidden_ground(top_cam: OrthoCamera, cams, shape: tuple[int, int], fps: list[Footprint],
+                  masks: list[np.ndarray], parallax: list[float] | None = None) -> set[int]:
+    """Indices of the footprints that lie (HIDDEN_COVER) in ground the other
+    footprints hide from more than half the views (see HIDDEN_COVER), unless
+    (``parallax``: each one's colour parallax) the views see it at its own
+    height and its parallax is a roof's beyond doubt (HIDDEN_ROOF_PARALLAX)."""
     out = set()
     for i, m in enumerate(masks):
         others = [(f.polygon_m, f.stereo_height_m) for j, f in enumerate(fps) if j != i]
-        if not others:
+        if _hidden_cover(top_cam, cams, shape, others, m) <= HIDDEN_COVER:
             continue
-        hidden = sum(shadow_mask(top_cam, shape, others,
-                                 c.horizontal / np.tan(np.radians(c.elevation_deg))).astype(int)
-                     for c in cams)
-        mi = m > 0
-        if (mi & (hidden > len(cams) / 2)).sum() > HIDDEN_COVER * mi.sum():
-            out.add(i)
+        z = fps[i].stereo_height_m
+        if parallax is not None and parallax[i] >= HIDDEN_ROOF_PARALLAX and _hidden_cover(
+                top_cam, cams, shape, [(p, h - z) for p, h in others], m) <= HIDDEN_COVER:
+            continue
+        out.add(i)
     return out
 
 
@@ -1131,6 +1150,7 @@ def extract_footprints(top: np.ndarray, top_cam: OrthoCamera, views: list[np.nda
     gsd = top_cam.gsd_m
     out = []
     masks = []
+    parallaxes = []                    # each footprint's colour parallax (hidden_ground)
     taken = np.zeros(top.shape[:2], bool)          # roofs found so far
     colour = colour_elevation(top, top_cam, views, cams, float(em.height.max()), em.scale)
     # the NCC's regions first, largest first; the colour sweep's and the
@@ -1215,12 +1235,13 @@ def extract_footprints(top: np.ndarray, top_cam: OrthoCamera, views: list[np.nda
             continue
         poly = top_cam.project(np.column_stack([world, np.zeros(len(world))]))
         if joins is not None:             # joined: the first find goes only now
-            del out[joins], masks[joins]
+            del out[joins], masks[joins], parallaxes[joins]
         taken |= mask > 0                 # a union holds the roof it joined
         out.append(Footprint(poly, world, z, score, abs(polygon_area(world)), ok))
         masks.append(mask)
+        parallaxes.append(parallax)
     drop = wall_shadows(top, top_cam, views, cams, out, masks, lines)
-    drop |= hidden_ground(top_cam, cams, top.shape[:2], out, masks)
+    drop |= hidden_ground(top_cam, cams, top.shape[:2], out, masks, parallaxes)
     out = [f for i, f in enumerate(out) if i not in drop]
     return resnap_shaded(top, top_cam, views, cams, out)
 
