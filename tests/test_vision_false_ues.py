@@ -135,3 +135,51 @@ def test_a_box_on_the_sidewalk_strip_along_a_wall_does_not_stand():
     assert not stands(shaded, appearance=0.26)                   # top < 0.73
     # the grey cars the top view hardly sees have their roof seen on 0.75 and up
     assert stands(shaded | {"top": 0.75}, appearance=0.05)
+
+
+def test_canyon_paving_strip_at_a_wall_is_no_car(tmp_path):
+    """Raster canyon 504: the sunlit paving strip at a block's wall gave two
+    false UEs, one no view sees (a thin blob of the strip's edge, 1.2 m
+    wide) and one that a single view judged flat (raised share 0.0).  The
+    two cars still missed there are black cars at walls, as before."""
+    false_d, miss_d = _ue_errors("canyon", 504, tmp_path / "set")
+    assert all(e <= UE_TOL_M for e in false_d), f"false UEs: {false_d}"
+    assert sum(e > UE_TOL_M for e in miss_d) <= 2, f"missed UEs: {miss_d}"
+
+
+def test_a_box_the_views_see_as_flat_as_the_ground_is_no_car():
+    # raster canyon 504's box on the paving strip: one view, its top agrees
+    # at car height on 0.74 and the top view calls 0.65 of it object, but
+    # nothing about it is raised (the strip matches at every height)
+    flat = {"top": 0.74, "side": 0.94, "ground": 1.0, "raised": 0.0}
+    assert not stands(flat, appearance=0.65)
+    # true cars with the least lift on 55 development sets stand
+    for top, raised, app in ((0.852, 0.079, 0.818), (0.918, 0.028, 0.783),
+                             (0.944, 0.004, 0.801), (0.841, 0.113, 0.824)):
+        assert stands({"top": top, "side": 0.9, "ground": 0.95, "raised": raised},
+                      appearance=app)
+
+
+def test_a_blob_narrower_than_any_car_fills_nothing():
+    """``detect._refine``: a car-long blob narrower than any car (a kerb, the
+    edge of a wall's paving strip, with gaps or not) has fill 0, so a box no
+    view judges cannot stand on it; a car-shaped blob, and a short piece of
+    a car, keep theirs."""
+    from vision.detect import _corners, _refine
+    gsd = 0.2
+    L, W = 4.4 / gsd, 1.8 / gsd
+
+    def fill_of(length_m, width_m, gap_at=None):
+        e = np.zeros((100, 100), np.uint8)
+        x0, y0 = 50 - int(length_m / gsd / 2), 50 - int(width_m / gsd / 2)
+        e[y0:y0 + int(width_m / gsd), x0:x0 + int(length_m / gsd)] = 1
+        if gap_at is not None:            # a break gap_at metres in from one end
+            e[:, x0 + int(gap_at / gsd)] = 0
+        c = np.array([50.0, 50.0])
+        d = Detection(c, _corners(c, 0.0, L, W), L, W, 1.0)
+        return _refine(d, e, gsd).fill
+
+    # the strip through the box and past it, and broken 1 m from its end
+    # (its largest piece 5 m long: the old test, longer than any car, missed it)
+    assert fill_of(8.0, 1.2) == 0.0 and fill_of(6.0, 1.2, gap_at=1.0) == 0.0
+    assert fill_of(4.4, 1.8) > 0.58 and fill_of(1.8, 1.6) > 0.58

@@ -78,7 +78,11 @@ def test_black_paint_stands_only_where_no_view_sees_past_the_box():
     assert not stands(car, 0.42) and not stands(car, 0.42, lambda: False)
     assert stands(car, 0.42, black) and asked
     asked.clear()
-    assert stands(car, 0.6, black) and not asked          # asked only where it decides
+    # asked only where it decides: not for a box the top view calls object
+    # that the views see raised; flat as the ground (this car: black paint
+    # has no texture), the object share alone does not make it stand
+    assert stands(car | {"raised": 0.3}, 0.6, black) and not asked
+    assert stands(car, 0.6, black) and asked
     assert not stands(car | {"beyond": 0.2}, 0.42, black)
     assert not stands(car | {"top": 0.6}, 0.42, black)
     assert not stands(car | {"hidden": 0.2}, 0.42, black)

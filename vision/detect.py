@@ -711,9 +711,11 @@ def _refine(d: Detection, e: np.ndarray, gsd_m: float) -> Detection:
     car's size and stays within REFINE_MAX_SHIFT_M of it.  Either way the
     returned box carries the blob's ``fill`` of that rectangle: what a box
     no oblique view can judge is held to (TOP_ALONE_FILL).  A blob longer
-    than a car and narrower than one fills nothing: it is a strip that runs
-    on past both ends of the box (a sunlit strip at a wall's foot between
-    the street's shadow and the wall, a kerb), not a car.
+    as long as a car and narrower than any fills nothing: it is a strip (a
+    sunlit strip at a wall's foot between the street's shadow and the wall,
+    a kerb), not a car, whether it runs on past the box or has gaps (on 55
+    development sets the cars no view sees: 1.6 m wide and up; raster
+    canyon 504's false UE on a wall's paving strip, 1.2 m).
     """
     grow = _corners(d.centre, np.arctan2(*(d.corners[1] - d.corners[0])[::-1]),
                     d.length_px + 2 * REFINE_GROW_M / gsd_m, d.width_px + 2 * 0.25 / gsd_m)
@@ -728,8 +730,8 @@ def _refine(d: Detection, e: np.ndarray, gsd_m: float) -> Detection:
     (cx, cy), (w, h), ang = cv2.minAreaRect(np.column_stack([xs, ys]).astype(np.float32))
     length, width = max(w, h) + 1, min(w, h) + 1
     fill = float(len(xs) / (length * width))
-    if length * gsd_m > LENGTH_RANGE_M[1] and width * gsd_m < WIDTH_RANGE_M[0]:
-        fill = 0.0                # a strip running on past the box: a sunlit kerb or wall foot
+    if length * gsd_m >= LENGTH_RANGE_M[0] and width * gsd_m < WIDTH_RANGE_M[0]:
+        fill = 0.0                # as long as a car, narrower than any: a kerb, a wall's foot
     keep = Detection(d.centre, d.corners, d.length_px, d.width_px, d.confidence, fill=fill)
     if not (LENGTH_RANGE_M[0] <= length * gsd_m <= LENGTH_RANGE_M[1]
             and WIDTH_RANGE_M[0] <= width * gsd_m <= WIDTH_RANGE_M[1]):

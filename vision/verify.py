@@ -122,6 +122,13 @@ BEYOND_MIN = 0.55
 TOP_ALONE_MIN = 0.65
 APPEARANCE_ALONE_MIN = 0.55
 LIFT_ALONE_MIN = 0.3
+#: ... and, when it stands on the top view's object share, the views must not
+#: see it as flat as the ground: its raised share at most this much short of
+#: its top's disagreement (on 55 development sets: cars -0.07 and up; a box
+#: on a wall's paving strip, which matches at every height, -0.26).  Black
+#: paint has no texture to lift either (canyon 805's car: -0.31): it stands
+#: on ``black_paint``
+FLAT_LIFT_MIN = -0.15
 #: where the band behind the box is seen, its hiding that ground is not
 #: enough: anything taller hides more (a roof part the footprints missed,
 #: whose top disagrees at car height), and a shadow's or a kerb's edge
@@ -152,7 +159,8 @@ def stands(shares: dict[str, float], appearance: float,
         return (standing >= STANDS_MIN and top >= TOP_MIN
                 and (top >= TOP_UNSEEN_MIN or appearance >= APPEARANCE_MIN))
     lift = shares.get("raised", 0.0) - (1.0 - top)
-    return top >= TOP_ALONE_MIN and (appearance >= APPEARANCE_ALONE_MIN
+    return top >= TOP_ALONE_MIN and ((appearance >= APPEARANCE_ALONE_MIN
+                                      and lift >= FLAT_LIFT_MIN)
                                      or lift >= LIFT_ALONE_MIN
                                      or (black_paint is not None and black_paint()))
 
