@@ -95,6 +95,40 @@ def test_specks_of_ground_on_an_undecided_roof_do_not_bite(monkeypatch):
     assert _iou(out) > 0.95                    # (0.96: the watershed line round it)
 
 
+def test_a_roof_interior_the_ground_matches_as_well_is_no_bite(monkeypatch):
+    """A uniform roof wider than its height: in the views on the far side
+    the ground's re-projection of its interior lands on the same roof, so
+    the better half agrees at the ground a little better than at the roof
+    (which matches at its noise floor).  That half of the roof was made
+    ground by parallax and bitten out (Mitsuba canyon 102: 9 m deep); of
+    the roof's colour and matched at roof height, it stays roof.  The
+    ground beside the roof, with the same maps, stays ground."""
+    inner = np.zeros(SHAPE, bool)
+    inner[100:150, 120:180] = True               # the far half's interior
+    outside = np.zeros(SHAPE, bool)
+    outside[60:95, 120:180] = True               # ground of another colour
+    d_roof, d_ground = _maps(np.zeros(SHAPE, bool), [])
+    for m in (inner, outside):
+        d_roof[m], d_ground[m] = 2.0, 1.4
+    coarse = np.zeros(SHAPE, bool)
+    coarse[ROOF] = True                          # the sweep's region: the whole roof
+    out = _sharpened(monkeypatch, _top(), coarse, d_roof, d_ground)
+    assert out[100:150, 120:180].mean() > 0.95
+    assert not out[60:95, 120:180].any()
+    assert _iou(out) > 0.95
+
+
+def test_mitsuba_canyon_102_roof_keeps_its_interior(tmp_path):
+    """Mitsuba canyon 102: the 21 m block's interior bitten out 9 m deep
+    (IoU 0.84) and a false UE in the street beside the gap."""
+    pytest.importorskip("mitsuba", reason="Mitsuba 3 not installed (./setup.sh --with-mitsuba)")
+    from visionkit import extracted_family
+    scene, ex, s = extracted_family(tmp_path / "views", "canyon", 102, "mitsuba")
+    assert s.phantom_buildings == [] and s.missed_buildings == []
+    assert s.min_iou > 0.95
+    assert s.false_ues == []
+
+
 def test_roof_coloured_ground_is_left_to_the_views(monkeypatch):
     """Where the ground around the roof has the roof's colour, the colour says
     nothing: the part the views cannot place stays out (no roof grows over

@@ -489,9 +489,18 @@ def sharpen_mask(top: np.ndarray, top_cam: OrthoCamera, views, cams, mask: np.nd
     sure_roof = cv2.erode(confirmed.astype(np.uint8), np.ones((k, k), np.uint8))
     if not sure_roof.any():
         return out, 0.0
-    parallax_ground = d_ground < ROOF_RATIO * d_roof
+    d_col = _roof_colour_distance(tl, sure_roof > 0)
+    # on a uniform roof wider than its height the ground's re-projection
+    # lands, in the views on the far side, on the same roof: the better half
+    # agrees at the ground as well as at the roof's height.  A pixel of the
+    # roof's colour matching at roof height as well as the roof does is
+    # therefore no ground by parallax; the watershed places it (Mitsuba
+    # canyon 102: a 9 m bite of the interior, IoU 0.84 -> 0.97)
+    parallax_ground = (d_ground < ROOF_RATIO * d_roof) & ~(
+        (d_col < ROOF_COLOUR_DE) & (d_roof < CONFIRM_FACTOR * floor))
     unplaced = ~allowed | (d_roof > REJECT_FACTOR * floor)
-    unplaced &= ~_roof_coloured(tl, sure_roof > 0, confirmed, near_confirmed, parallax_ground, gsd)
+    unplaced &= ~_roof_coloured(tl, sure_roof > 0, confirmed, near_confirmed, parallax_ground, gsd,
+                                d_col)
     # undecided pixels far darker than the roof are its shadow on the ground
     # (texture-poor, so the obliques cannot place them)
     roof_l = np.median(tl[..., 0][sure_roof > 0])
@@ -507,15 +516,23 @@ def sharpen_mask(top: np.ndarray, top_cam: OrthoCamera, views, cams, mask: np.nd
     return out, _parallax(big, d_roof, d_ground, gsd)
 
 
+def _roof_colour_distance(tl: np.ndarray, sure_roof: np.ndarray) -> np.ndarray:
+    """Delta E of each pixel of the window (Lab tl, lightly smoothed) from the
+    sure roof's median colour."""
+    sm = cv2.GaussianBlur(tl, (0, 0), 1.0)
+    return np.linalg.norm(sm - np.median(sm[sure_roof], axis=0), axis=2)
+
+
 def _roof_coloured(tl: np.ndarray, sure_roof: np.ndarray, confirmed: np.ndarray,
-                   near_confirmed: np.ndarray, parallax_ground: np.ndarray, gsd: float
-                   ) -> np.ndarray:
+                   near_confirmed: np.ndarray, parallax_ground: np.ndarray, gsd: float,
+                   d_col: np.ndarray | None = None) -> np.ndarray:
     """Undecided pixels of the sure roof's colour that the views could not place
     (bool; see ROOF_COLOUR_DE), or none where the ground around the roof has
     its colour too.  tl: the window's Lab; masks on the same window
-    (near_confirmed: within NEAR_M of the confirmed roof)."""
-    sm = cv2.GaussianBlur(tl, (0, 0), 1.0)
-    d_col = np.linalg.norm(sm - np.median(sm[sure_roof], axis=0), axis=2)
+    (near_confirmed: within NEAR_M of the confirmed roof); d_col:
+    ``_roof_colour_distance`` if already known."""
+    if d_col is None:
+        d_col = _roof_colour_distance(tl, sure_roof)
     ring = (_disc(confirmed, int(round(ROOF_RING_M / gsd))) > 0) & ~near_confirmed
     if not ring.any() or np.median(d_col[ring]) <= ROOF_RING_FACTOR * ROOF_COLOUR_DE:
         return np.zeros(tl.shape[:2], bool)
