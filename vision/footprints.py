@@ -697,10 +697,8 @@ def wall_shadows(top: np.ndarray, top_cam: OrthoCamera, views, cams, fps: list[F
         # than half the views (a camera is a sun for what it cannot see): the
         # colour parallax takes the better half of the views, so there it
         # reads a roof's
-        hidden = sum(shadow_mask(top_cam, shape, prisms,
-                                 c.horizontal / np.tan(np.radians(c.elevation_deg))).astype(int)
-                     for c in cams)
-        sh = shadow_mask(top_cam, shape, prisms, sun.step) | (hidden > len(cams) / 2)
+        sh = shadow_mask(top_cam, shape, prisms, sun.step) | hidden_from_most(
+            top_cam, cams, shape, prisms)
         sh = (_disc(sh, tol) > 0) & ~np.any([masks[j] > 0 for j in near_c], axis=0)
         if not (mi & sh).any():
             continue
@@ -717,18 +715,32 @@ def wall_shadows(top: np.ndarray, top_cam: OrthoCamera, views, cams, fps: list[F
     return out
 
 
+def hidden_per_view(top_cam: OrthoCamera, cams, shape: tuple[int, int],
+                    casters: list[tuple[np.ndarray, float]]) -> list[np.ndarray]:
+    """Per view, (H, W) bool: the top-view ground that the casters (world
+    polygon, height) hide from it, their footprints included (a camera is a
+    sun for what it cannot see)."""
+    from .sun import shadow_mask
+    return [shadow_mask(top_cam, shape, casters,
+                        c.horizontal / np.tan(np.radians(c.elevation_deg))) for c in cams]
+
+
+def hidden_from_most(top_cam: OrthoCamera, cams, shape: tuple[int, int],
+                     casters: list[tuple[np.ndarray, float]]) -> np.ndarray:
+    """(H, W) bool: the ground the casters hide from more than half the views."""
+    hidden = sum(m.astype(int) for m in hidden_per_view(top_cam, cams, shape, casters))
+    return hidden > len(cams) / 2
+
+
 def _hidden_cover(top_cam: OrthoCamera, cams, shape: tuple[int, int],
                   casters: list[tuple[np.ndarray, float]], mask: np.ndarray) -> float:
     """Share of mask's pixels that the casters hide from more than half the views."""
-    from .sun import shadow_mask
     casters = [(p, h) for p, h in casters if h > 0]
     if not casters:
         return 0.0
-    hidden = sum(shadow_mask(top_cam, shape, casters,
-                             c.horizontal / np.tan(np.radians(c.elevation_deg))).astype(int)
-                 for c in cams)
     mi = mask > 0
-    return float((mi & (hidden > len(cams) / 2)).sum() / max(int(mi.sum()), 1))
+    return float((mi & hidden_from_most(top_cam, cams, shape, casters)).sum()
+                 / max(int(mi.sum()), 1))
 
 
 def hidden_ground(top_cam: OrthoCamera, cams, shape: tuple[int, int], fps: list[Footprint],
@@ -1268,7 +1280,7 @@ def resnap_shaded(top: np.ndarray, top_cam: OrthoCamera, views, cams,
     """The edges turned from the measured sun snapped again with the ground
     step at their wall's foot (see SHADED_COS); a footprint stays as it was
     where no sun is measured or the result is not a valid polygon."""
-    from .sun import estimate_sun, shadow_mask
+    from .sun import estimate_sun
     if not fps:
         return fps
     sun = estimate_sun(top, top_cam, [(f.polygon_m, f.stereo_height_m) for f in fps],
@@ -1277,8 +1289,7 @@ def resnap_shaded(top: np.ndarray, top_cam: OrthoCamera, views, cams,
         return fps
     sun_dir = -sun.step / np.linalg.norm(sun.step)
     prisms = [(f.polygon_m, f.stereo_height_m) for f in fps]
-    hidden = [shadow_mask(top_cam, top.shape[:2], prisms,
-                          c.horizontal / np.tan(np.radians(c.elevation_deg))) for c in cams]
+    hidden = hidden_per_view(top_cam, cams, top.shape[:2], prisms)
     return [_resnapped(f, snap_polygon(f.polygon_px, top, top_cam, views, cams,
                                        f.stereo_height_m, sun_dir, hidden),
                        top_cam, (0.85, 1.01), True) for f in fps]
