@@ -56,6 +56,11 @@ MATCH_ANGLE_DEG = 7.5
 SIDE_BAND_M = 1.2             # bands beside a car checked for open ground
 SIDE_MAX = 0.3
 MAX_VEG_FRAC = 0.2             # share of a box that may lie near vegetation
+VEG_GROW_M = 1.2               # ... that is, within this of a green area
+#: ... unless the views judged it a car (it stands at a car's height, not a
+#: crown's) and at most this share of the box itself is green: a car parked
+#: on or beside a lawn (the second renderer's lawns; Mitsuba low sun 500)
+OWN_GREEN_MAX = 0.2
 REFINE_MAX_SHIFT_M = 0.6
 REFINE_GROW_M = 0.8           # the fixed-size match is refitted within this margin
 LIT_MAX_OVER_MEDIAN = 1.9     # brighter than the local median by more: not sunlit ground
@@ -314,8 +319,8 @@ def _disc(size_m: float, px: float) -> np.ndarray:
 
 
 def vegetation(img: np.ndarray, px: float) -> np.ndarray:
-    """Green areas grown by 1.2 m: a box this much on them is a crown, not a car."""
-    return cv2.dilate(green_areas(img, px), _disc(2.4, px)) > 0
+    """Green areas grown by VEG_GROW_M: a box this much on them is a crown, not a car."""
+    return cv2.dilate(green_areas(img, px), _disc(VEG_GROW_M * 2, px)) > 0
 
 
 def _note(debug: list | None, d: Detection, why: str) -> None:
@@ -344,7 +349,8 @@ def classical(top: np.ndarray, gsd_m: float | None, buildings: np.ndarray | None
     cand, strict, diff, shadows = _both_lightings(smooth, buildings, px)
     if not gsd_m:
         return _blob_boxes(cand, strict, diff, gsd_m, debug)
-    veg = vegetation(top, gsd_m)
+    green = green_areas(top, gsd_m)
+    veg = cv2.dilate(green, _disc(VEG_GROW_M * 2, gsd_m)) > 0
     base = strict
     if views is not None:
         base = strict | ((views.seen > 0) & (views.off_ground() > OFF_GROUND_DE))
@@ -361,7 +367,7 @@ def classical(top: np.ndarray, gsd_m: float | None, buildings: np.ndarray | None
     if debug is not None:
         debug.append(("maps", {"strict": strict, "evidence": ev, "standing": standing}))
     return _match_boxes(ev, gsd_m, buildings, elevation, debug, verify, veg, standing,
-                        None if buildings is None else _lab(smooth))
+                        None if buildings is None else _lab(smooth), green > 0)
 
 
 def _both_lightings(smooth: np.ndarray, buildings: np.ndarray | None, px: float
@@ -574,7 +580,7 @@ def _candidates(evidence: np.ndarray, gsd_m: float, buildings: np.ndarray | None
 
 
 def _match_boxes(evidence, gsd_m, buildings, elevation, debug, verify=None,
-                 vegetation_mask=None, standing=None, lab=None) -> list[Detection]:
+                 vegetation_mask=None, standing=None, lab=None, green=None) -> list[Detection]:
     """Vehicles among the matched-filter candidates (``_candidates``) of the
     object-pixel map, each checked by ``verify`` before it may suppress its
     weaker neighbours.
@@ -627,7 +633,9 @@ def _match_boxes(evidence, gsd_m, buildings, elevation, debug, verify=None,
             if buildings is not None and _share(buildings, d.corners) > MAX_ROOF_SHARE:
                 _note(debug, d, "on a roof")
                 continue
-        if vegetation_mask is not None and _share(vegetation_mask, d.corners) > MAX_VEG_FRAC:
+        if vegetation_mask is not None and _share(vegetation_mask, d.corners) > MAX_VEG_FRAC \
+                and not (d.views and green is not None
+                         and _share(green, d.corners) <= OWN_GREEN_MAX):
             _note(debug, d, "under or beside a tree crown")
             continue
         if lab is not None and buildings is not None and _roof_continues(lab, buildings, d, gsd_m):
