@@ -20,7 +20,8 @@ import pytest
 
 from vision import footprints
 from vision.camera import OrthoCamera
-from vision.footprints import _roof_coloured, _without_specks, sharpen_mask
+from vision.footprints import (_roof_colour_distance, _roof_coloured, _without_specks,
+                               sharpen_mask)
 
 GSD = 0.2
 SHAPE = (300, 300)
@@ -156,7 +157,7 @@ def test_roof_coloured_pixels_stay_within_reach_and_off_parallax_ground():
     parallax = np.zeros(SHAPE, bool)
     parallax[100:110, 150:200] = True           # the views see ground there
     near = _disc(confirmed, int(round(NEAR_M / GSD))) > 0
-    like = _roof_coloured(tl, sure, confirmed, near, parallax, GSD)
+    like = _roof_coloured(_roof_colour_distance(tl, sure), sure, confirmed, near, parallax, GSD)
     reach = int(ROOF_COLOUR_REACH_M / GSD)
     assert like[120:180, 150:150 + reach - 2].mean() > 0.95
     assert not like[:, 150 + reach + 2:].any()

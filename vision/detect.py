@@ -318,9 +318,10 @@ def _disc(size_m: float, px: float) -> np.ndarray:
     return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (int(size_m / px) | 1,) * 2)
 
 
-def vegetation(img: np.ndarray, px: float) -> np.ndarray:
-    """Green areas grown by VEG_GROW_M: a box this much on them is a crown, not a car."""
-    return cv2.dilate(green_areas(img, px), _disc(VEG_GROW_M * 2, px)) > 0
+def vegetation(green: np.ndarray, px: float) -> np.ndarray:
+    """The green areas (``green_areas``) grown by VEG_GROW_M: a box this much on
+    them is a crown, not a car."""
+    return cv2.dilate(green, _disc(VEG_GROW_M * 2, px)) > 0
 
 
 def _note(debug: list | None, d: Detection, why: str) -> None:
@@ -350,7 +351,7 @@ def classical(top: np.ndarray, gsd_m: float | None, buildings: np.ndarray | None
     if not gsd_m:
         return _blob_boxes(cand, strict, diff, gsd_m, debug)
     green = green_areas(top, gsd_m)
-    veg = cv2.dilate(green, _disc(VEG_GROW_M * 2, gsd_m)) > 0
+    veg = vegetation(green, gsd_m)
     base = strict
     if views is not None:
         base = strict | ((views.seen > 0) & (views.off_ground() > OFF_GROUND_DE))

@@ -499,8 +499,8 @@ def sharpen_mask(top: np.ndarray, top_cam: OrthoCamera, views, cams, mask: np.nd
     parallax_ground = (d_ground < ROOF_RATIO * d_roof) & ~(
         (d_col < ROOF_COLOUR_DE) & (d_roof < CONFIRM_FACTOR * floor))
     unplaced = ~allowed | (d_roof > REJECT_FACTOR * floor)
-    unplaced &= ~_roof_coloured(tl, sure_roof > 0, confirmed, near_confirmed, parallax_ground, gsd,
-                                d_col)
+    unplaced &= ~_roof_coloured(d_col, sure_roof > 0, confirmed, near_confirmed, parallax_ground,
+                                gsd)
     # undecided pixels far darker than the roof are its shadow on the ground
     # (texture-poor, so the obliques cannot place them)
     roof_l = np.median(tl[..., 0][sure_roof > 0])
@@ -523,19 +523,16 @@ def _roof_colour_distance(tl: np.ndarray, sure_roof: np.ndarray) -> np.ndarray:
     return np.linalg.norm(sm - np.median(sm[sure_roof], axis=0), axis=2)
 
 
-def _roof_coloured(tl: np.ndarray, sure_roof: np.ndarray, confirmed: np.ndarray,
-                   near_confirmed: np.ndarray, parallax_ground: np.ndarray, gsd: float,
-                   d_col: np.ndarray | None = None) -> np.ndarray:
+def _roof_coloured(d_col: np.ndarray, sure_roof: np.ndarray, confirmed: np.ndarray,
+                   near_confirmed: np.ndarray, parallax_ground: np.ndarray, gsd: float
+                   ) -> np.ndarray:
     """Undecided pixels of the sure roof's colour that the views could not place
     (bool; see ROOF_COLOUR_DE), or none where the ground around the roof has
-    its colour too.  tl: the window's Lab; masks on the same window
-    (near_confirmed: within NEAR_M of the confirmed roof); d_col:
-    ``_roof_colour_distance`` if already known."""
-    if d_col is None:
-        d_col = _roof_colour_distance(tl, sure_roof)
+    its colour too.  d_col: the window's ``_roof_colour_distance``; masks on
+    the same window (near_confirmed: within NEAR_M of the confirmed roof)."""
     ring = (_disc(confirmed, int(round(ROOF_RING_M / gsd))) > 0) & ~near_confirmed
     if not ring.any() or np.median(d_col[ring]) <= ROOF_RING_FACTOR * ROOF_COLOUR_DE:
-        return np.zeros(tl.shape[:2], bool)
+        return np.zeros(d_col.shape, bool)
     like = (d_col < ROOF_COLOUR_DE) & ~parallax_ground & \
         (_disc(confirmed, int(round(ROOF_COLOUR_REACH_M / gsd))) > 0)
     return _component_on(like | sure_roof, sure_roof) & ~sure_roof
