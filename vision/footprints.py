@@ -45,6 +45,8 @@ MIN_CORNER_M2 = 0.6       # corners cutting off less area than this are noise
 SNAPPED_AREA_RATIO = (0.75, 1.33)
 SURE_ROOF_RATIO = 0.75     # ... and surely roof when this much better
 SHADOW_DL = 25.0          # Lab lightness below the roof's that marks its shadow
+SHADE_PERCENTILE = 5      # the darkest share of the ground around a roof: its shade ...
+SHADE_GROUND_DL = 10.0    # ... and what lies within this lightness of it looks like it
 NEAR_M = 1.5              # unconfirmed roof pixels stay this close to the coarse region
 GROW_M = 12.0            # parallax-confirmed roof pixels may reach this far beyond it
 GROW_PASSES = 3          # ... and a mask that reaches that limit grows on from itself
@@ -484,6 +486,12 @@ def sharpen_mask(top: np.ndarray, top_cam: OrthoCamera, views, cams, mask: np.nd
     confirmed = (roofish & (d_roof < CONFIRM_FACTOR * floor)).astype(np.uint8)
     confirmed = cv2.morphologyEx(confirmed, cv2.MORPH_OPEN, np.ones((5, 5), np.uint8)) > 0
     confirmed = _component_on(confirmed, core | near)
+    # dark uniform ground matches dark anything at roof height (a street in
+    # the shade of its own canyon: Mitsuba canyon 602, a 3 m bulge over it);
+    # confirmed pixels far darker than the roof and as dark as the shade on
+    # the ground around are that ground, and the watershed places them
+    confirmed = _component_on(confirmed & ~_shade_like(tl[..., 0], confirmed & core, reach),
+                              core | near)
     near_confirmed = _disc(confirmed, int(round(NEAR_M / gsd))) > 0
     allowed = near | near_confirmed
     sure_roof = cv2.erode(confirmed.astype(np.uint8), np.ones((k, k), np.uint8))
@@ -514,6 +522,20 @@ def sharpen_mask(top: np.ndarray, top_cam: OrthoCamera, views, cams, mask: np.nd
         return out, 0.0
     out[y0:y1, x0:x1] = big
     return out, _parallax(big, d_roof, d_ground, gsd)
+
+
+def _shade_like(lightness: np.ndarray, inner: np.ndarray, reach: np.ndarray) -> np.ndarray:
+    """Pixels of the window (bool) darker than the roof's interior ``inner`` by
+    SHADOW_DL and within SHADE_GROUND_DL of the shade on the ground beyond
+    ``reach`` (its darkest SHADE_PERCENTILE); none when the interior is too
+    small to judge.  A taller building's shadow on a roof is lighter than the
+    one on the street (the roof's albedo is kept: raster low sun 501's shaded
+    roof part L* 39, the street's shadow 12), so a shaded roof stays."""
+    if inner.sum() < 50:
+        return np.zeros(lightness.shape, bool)
+    beyond = lightness[~reach] if (~reach).sum() > 100 else lightness.ravel()
+    shade = float(np.percentile(beyond, SHADE_PERCENTILE))
+    return lightness < min(np.median(lightness[inner]) - SHADOW_DL, shade + SHADE_GROUND_DL)
 
 
 def _roof_colour_distance(tl: np.ndarray, sure_roof: np.ndarray) -> np.ndarray:
