@@ -12,9 +12,7 @@ def write_report(name: str, lines: list[str], command: str, path: Path | None = 
     atomically, and print it."""
     text = "\n".join([*lines, "", f"Command: `{command}`", ""])
     path = Path(path) if path is not None else RESULTS / f"{name}.md"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
+    from harness.store import write_text_atomic
+    write_text_atomic(path, text)
     print(text)
     return path

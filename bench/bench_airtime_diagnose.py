@@ -40,6 +40,8 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
+
+from harness.store import write_text_atomic  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from _report import RESULTS, write_report  # noqa: E402
@@ -150,9 +152,7 @@ def _cached(path: Path, spec: dict, make):
         if doc.get("spec") == spec:
             return doc["value"]
     value = make()
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps({"spec": spec, "value": value}))
-    tmp.replace(path)
+    write_text_atomic(path, json.dumps({"spec": spec, "value": value}))
     return value
 
 

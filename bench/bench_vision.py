@@ -29,6 +29,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from harness.store import write_text_atomic  # noqa: E402
 from vision.extract import extract  # noqa: E402
 from vision.randomscene import FAMILIES, family_case  # noqa: E402
 from vision.render import RenderOptions, render_scene  # noqa: E402
@@ -90,7 +91,7 @@ def render_once(renderer: str, scene: dict, folder: Path, kw: dict) -> float:
     t = time.perf_counter()
     _render(renderer, scene, folder, RenderOptions(**kw))
     seconds = time.perf_counter() - t
-    _write(stamp, json.dumps({"key": key, "render_s": seconds}))
+    write_text_atomic(stamp, json.dumps({"key": key, "render_s": seconds}))
     return seconds
 
 
@@ -313,17 +314,14 @@ def plot(groups: dict, path: Path) -> None:
         ax.legend(fontsize=8, loc="lower left", framealpha=0.9)
     fig.suptitle("Vision end to end, per scene family and renderer (dashed: the target)")
     fig.tight_layout()
-    tmp = path.with_suffix(".tmp.png")
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    os.replace(tmp, path)
-
-
-def _write(path: Path, text: str) -> None:
-    """Write atomically: a reader sees the old file or the new one, never half."""
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    fd, tmp = tempfile.mkstemp(prefix=path.stem + ".", suffix=".png", dir=path.parent)
+    os.close(fd)
+    try:
+        fig.savefig(tmp, dpi=110)
+        os.replace(tmp, path)
+    finally:
+        plt.close(fig)
+        Path(tmp).unlink(missing_ok=True)
 
 
 def _margin_list(text: str) -> list[float | str]:
@@ -402,8 +400,8 @@ def main(argv: list[str] | None = None) -> int:
     cmd = "./vtopa bench vision " + " ".join(argv if argv is not None else sys.argv[1:])
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    _write(out, markdown(rows, groups, cmd.strip(), args.height_method))
-    _write(out.with_suffix(".json"), json.dumps(
+    write_text_atomic(out, markdown(rows, groups, cmd.strip(), args.height_method))
+    write_text_atomic(out.with_suffix(".json"), json.dumps(
         {"groups": [{"family": f, "renderer": r, **g} for (f, r), g in groups.items()],
          "los_margins": {ren: margin_summary([r for r in rows if r["renderer"] == ren])
                          for ren in renderers},

@@ -569,10 +569,9 @@ def ensure_ns3(user_source: str | None = None, jobs: int | None = None, rebuild:
     prefix, built = install_once(prefix, lambda: build_ns3(source, options, jobs or os.cpu_count() or 1), rebuild)
     if not built and not quiet:
         print(f"ns-3 {source.version}: found in cache {prefix}", flush=True)
-    POINTER_FILE.parent.mkdir(parents=True, exist_ok=True)
-    tmp = POINTER_FILE.with_suffix(".tmp")
-    tmp.write_text(json.dumps({"prefix": str(prefix), **(read_marker(prefix) or {})}, indent=2) + "\n")
-    tmp.replace(POINTER_FILE)
+    from .store import write_text_atomic
+    write_text_atomic(POINTER_FILE,
+                      json.dumps({"prefix": str(prefix), **(read_marker(prefix) or {})}, indent=2) + "\n")
     return prefix
 
 

@@ -106,6 +106,24 @@ def write_json_atomic(path: Path, data: Any, root: Path | None = None) -> None:
         raise
 
 
+def write_text_atomic(path: Path, text: str) -> None:
+    """``text`` into ``path`` via a uniquely named temporary file in the same
+    directory: a reader sees the old file or the new one, never half, and
+    two writers at once (two ``./vtopa`` commands) never share a temporary
+    file (a fixed ``.tmp`` name made the second one's rename fail)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
+    try:
+        os.fchmod(fd, FILE_MODE)
+        with os.fdopen(fd, "w", newline="") as out:
+            out.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
 def _canonical(obj: Any) -> str:
     return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False)
 

@@ -13,26 +13,12 @@ from typing import Any
 
 import numpy as np
 
-from harness.store import FILE_MODE, write_json_atomic
+from harness.store import write_json_atomic, write_text_atomic
 
 from .loop import COLUMNS
 from .spec import CosimSpec
 
 SUMMARY_FORMAT = "vtopa-cosim-summary/1"
-
-
-def write_text_atomic(path: Path, text: str) -> None:
-    """``text`` into ``path`` via a temporary file in the same directory."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        os.fchmod(fd, FILE_MODE)
-        with os.fdopen(fd, "w", newline="") as out:
-            out.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _cell(v: Any) -> str:
