@@ -32,7 +32,7 @@ def test_a_second_find_with_a_part_of_its_own_joins_the_first():
     first, m1 = _found(20, 120, 21.4)
     _, again = _found(60, 200, 21.5)          # 60 of its 140 columns its own
     union, joins = _merged_with(again, 21.5, _taken([m1]), [first], [m1], GSD)
-    assert joins == [0]
+    assert joins == 0
     assert union.sum() == 100 * 180 and union[100, 25] and union[100, 190]
 
 
@@ -56,35 +56,3 @@ def test_a_find_across_two_blocks_of_one_height_joins_neither():
     south, m2 = _found(160, 290, 30.2)
     _, across = _found(60, 230, 30.1)
     assert _merged_with(across, 30.1, _taken([m1, m2]), [north, south], [m1, m2], GSD) is None
-
-
-def test_a_rim_joins_every_piece_of_its_roof_at_its_height():
-    """Mitsuba dark roofs 600: a T-shaped uniform roof found as its bar and the
-    foot of its stem; the rim region round the whole T has the rest of the
-    stem of its own.  A rim (matched at one height all round) joins both
-    pieces; a mask of another kind across two finds still joins neither."""
-    bar, m1 = _found(20, 120, 8.7)
-    foot, m2 = _found(220, 280, 8.6)
-    _, rim = _found(20, 280, 8.9)                 # columns 120-220 its own
-    union, joins = _merged_with(rim, 8.9, _taken([m1, m2]), [bar, foot], [m1, m2], GSD,
-                                several=True)
-    assert joins == [0, 1]
-    assert union[50:150, 20:280].all() and union.sum() == 100 * 260
-    assert _merged_with(rim, 8.9, _taken([m1, m2]), [bar, foot], [m1, m2], GSD) is None
-    # a rim over one roof found is that roof and the ground beside it
-    assert _merged_with(rim, 8.9, _taken([m1]), [bar], [m1], GSD, several=True) is None
-    # one piece at another height: not one roof
-    tall, m3 = _found(220, 280, 21.0)
-    assert _merged_with(rim, 8.9, _taken([m1, m3]), [bar, tall], [m1, m3], GSD,
-                        several=True) is None
-
-
-def test_mitsuba_dark_roofs_600_t_shaped_roof_is_one_building(tmp_path):
-    """End to end: the T's stem foot was a 42 m2 phantom and the bar's
-    footprint had IoU 0.53 with the T; now one footprint."""
-    import pytest
-    pytest.importorskip("mitsuba", reason="Mitsuba 3 not installed (./setup.sh --with-mitsuba)")
-    from visionkit import extracted_family
-    scene, ex, s = extracted_family(tmp_path / "views", "dark_roofs", 600, "mitsuba")
-    assert s.phantom_buildings == [] and s.missed_buildings == []
-    assert s.min_iou > 0.93

@@ -596,45 +596,27 @@ def _grown_on(top: np.ndarray, top_cam: OrthoCamera, views, cams, core: np.ndarr
     return out.astype(sharp.dtype)
 
 
-def _has_own_part(mask: np.ndarray, taken: np.ndarray, gsd: float) -> bool:
-    """Whether a roof mask overlapping the roofs taken has a part of its own
-    (MERGE_OWN_SHARE of it, at least MIN_AREA_M2)."""
-    m = mask > 0
-    return int((m & ~taken).sum()) >= max(MERGE_OWN_SHARE * m.sum(), MIN_AREA_M2 / gsd ** 2)
-
-
 def _merged_with(mask: np.ndarray, z: float, taken: np.ndarray, fps: list[Footprint],
-                 masks: list[np.ndarray], gsd: float, several: bool = False
-                 ) -> tuple[np.ndarray, list[int]] | None:
-    """(union mask, indices of the footprints it joins) for a confirmed roof mask
-    that overlaps roofs already taken but has a part of its own
-    (``_has_own_part``), if the roof it touches is at its height (within
-    FLAT_TOL_M) and the only one it touches; else None.  ``several``: the two
-    or more roofs it touches, if all are at its height (a rim: see below).
+                 masks: list[np.ndarray], gsd: float) -> tuple[np.ndarray, int] | None:
+    """(union mask, index of the footprint it joins) for a confirmed roof mask that
+    overlaps a roof already taken but has a part of its own (MERGE_OWN_SHARE of it, at
+    least MIN_AREA_M2), if that roof is at its height (within FLAT_TOL_M) and the only
+    one it touches; else None.
 
     The same roof found twice, each time in part (its textured end by the
     plane sweep, the rest by the colour sweep), is one roof: the second find
     used to be dropped with the part only it had (Mitsuba dark roofs 303: a
-    third of a roof).  A mask across two roofs of one height may hold the
-    street between them, so it joins neither.  A rim region cannot (its ring
-    is matched at one roof height all round, ``rim_regions``), so the pieces
-    of one uniform roof the sweeps found apart join through it (Mitsuba dark
-    roofs 600: a T-shaped roof found as its bar and the foot of its stem, the
-    stem's foot a phantom, the rest of the stem lost).  A rim over one roof
-    found is that roof and the ground beside it (joined, 67 development sets
-    lost 0.5 points of LoS agreement), so it joins nothing.
+    third of a roof).
     """
-    if not _has_own_part(mask, taken, gsd):
-        return None
     m = mask > 0
+    own = int((m & ~taken).sum())
+    if own < max(MERGE_OWN_SHARE * m.sum(), MIN_AREA_M2 / gsd ** 2):
+        return None
     touched = [i for i, k in enumerate(masks) if (m & (k > 0)).any()]
-    if not touched or (len(touched) > 1) != several or any(
-            abs(fps[i].stereo_height_m - z) > FLAT_TOL_M for i in touched):
+    if len(touched) != 1 or abs(fps[touched[0]].stereo_height_m - z) > FLAT_TOL_M:
         return None                       # two roofs (and the street between), or another height
-    union = m.copy()
-    for i in touched:
-        union |= masks[i] > 0
-    return _fill_holes(union.astype(np.uint8)), touched
+    i = touched[0]
+    return _fill_holes((m | (masks[i] > 0)).astype(np.uint8)), i
 
 
 def texture_gain(top: np.ndarray, top_cam: OrthoCamera, views, cams, mask: np.ndarray,
@@ -1235,9 +1217,8 @@ def extract_footprints(top: np.ndarray, top_cam: OrthoCamera, views: list[np.nda
             cache.append([vertical_lines(v, c) for v, c in zip(views, cams)])
         return cache[0]
     for mask, zm, found_by in regions:
-        if (taken & (mask > 0)).sum() > 0.5 * mask.sum() and not (
-                found_by == "rim" and _has_own_part(mask, taken, gsd)):
-            continue                      # a piece of a roof already grown whole (a rim may join pieces)
+        if (taken & (mask > 0)).sum() > 0.5 * mask.sum():
+            continue                      # a piece of a roof already grown whole
         z, score = refine_height(top, top_cam, views, cams, mask, zm)
         if found_by == "rim":
             # inside the rim the colours are the ground's at any height, so
@@ -1268,12 +1249,11 @@ def extract_footprints(top: np.ndarray, top_cam: OrthoCamera, views: list[np.nda
         elif not _confirmed(top, top_cam, views, cams, sharp, z, parallax, lines):
             continue                      # not confirmed by the views: on the ground
         mask = sharp
-        joins: list[int] = []             # the roofs this one joins, once it is built
+        joins = None                      # the roof this one joins, once it is built
         if (taken & (mask > 0)).sum() > 0.5 * mask.sum():
-            # (a rim more than half on one roof found is that roof's, and what
-            # it has of its own the ground beside it; one over two or more
-            # pieces at its height joins them, ``_merged_with``)
-            merged = _merged_with(mask, z, taken, out, masks, gsd, several=found_by == "rim")
+            # (a rim more than half on a roof found is that roof's, and what it
+            # has of its own the ground beside it)
+            merged = None if found_by == "rim" else _merged_with(mask, z, taken, out, masks, gsd)
             if merged is None:
                 continue                  # nothing of its own: that roof again
             mask, joins = merged
@@ -1302,8 +1282,8 @@ def extract_footprints(top: np.ndarray, top_cam: OrthoCamera, views: list[np.nda
         if world is None:
             continue
         poly = top_cam.project(np.column_stack([world, np.zeros(len(world))]))
-        for i in sorted(joins, reverse=True):     # joined: the first finds go only now
-            del out[i], masks[i], parallaxes[i]
+        if joins is not None:             # joined: the first find goes only now
+            del out[joins], masks[joins], parallaxes[joins]
         taken |= mask > 0                 # a union holds the roof it joined
         out.append(Footprint(poly, world, z, score, abs(polygon_area(world)), ok))
         masks.append(mask)
