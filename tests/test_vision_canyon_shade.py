@@ -20,9 +20,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vision import footprints
-from vision.camera import OrthoCamera
-from vision.footprints import SHADE_GROUND_DL, SHADOW_DL, _lab, _shade_like, sharpen_mask
+from vision.footprints import SHADE_GROUND_DL, SHADOW_DL, _shade_like
+from visionkit import sharpened_with_maps
 
 GSD = 0.2
 SHAPE = (300, 300)
@@ -43,12 +42,7 @@ def _top(regions: list[tuple[tuple[slice, slice], tuple[int, int, int]]], seed: 
 
 
 def _sharpened(monkeypatch, top, coarse, d_roof, d_ground) -> np.ndarray:
-    monkeypatch.setattr(footprints, "roof_disagreement",
-                        lambda top, top_cam, views, cams, z, x0, y0, w, h:
-                        (d_roof[y0:y0 + h, x0:x0 + w], d_ground[y0:y0 + h, x0:x0 + w]))
-    cam = OrthoCamera(-90.0, 90.0, GSD, (30.0, 30.0, 0.0), SHAPE[1], SHAPE[0])
-    out, _ = sharpen_mask(top, cam, [], [], coarse.astype(np.uint8), 24.0)
-    return out > 0
+    return sharpened_with_maps(monkeypatch, top, coarse, d_roof, d_ground, GSD, 24.0)
 
 
 def _maps(roof_like: np.ndarray, hidden: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -18,10 +18,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vision import footprints
-from vision.camera import OrthoCamera
-from vision.footprints import (_roof_colour_distance, _roof_coloured, _without_specks,
-                               sharpen_mask)
+from vision.footprints import _roof_colour_distance, _roof_coloured, _without_specks
+from visionkit import sharpened_with_maps
 
 GSD = 0.2
 SHAPE = (300, 300)
@@ -54,12 +52,7 @@ def _maps(ambiguous: np.ndarray, specks: list[tuple[int, int]]) -> tuple[np.ndar
 
 
 def _sharpened(monkeypatch, top, coarse, d_roof, d_ground) -> np.ndarray:
-    monkeypatch.setattr(footprints, "roof_disagreement",
-                        lambda top, top_cam, views, cams, z, x0, y0, w, h:
-                        (d_roof[y0:y0 + h, x0:x0 + w], d_ground[y0:y0 + h, x0:x0 + w]))
-    cam = OrthoCamera(-90.0, 90.0, GSD, (30.0, 30.0, 0.0), SHAPE[1], SHAPE[0])
-    out, _ = sharpen_mask(top, cam, [], [], coarse.astype(np.uint8), 12.0)
-    return out > 0
+    return sharpened_with_maps(monkeypatch, top, coarse, d_roof, d_ground, GSD, 12.0)
 
 
 def _iou(mask: np.ndarray) -> float:

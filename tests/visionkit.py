@@ -46,3 +46,19 @@ def footprint_mask(top_cam: OrthoCamera, poly_m) -> np.ndarray:
     m = np.zeros((top_cam.height, top_cam.width), np.uint8)
     cv2.fillPoly(m, [np.round((px - 0.5) * 16).astype(np.int32)], 1, shift=4)
     return m
+
+
+def sharpened_with_maps(monkeypatch, top: np.ndarray, coarse: np.ndarray, d_roof: np.ndarray,
+                        d_ground: np.ndarray, gsd: float, z: float) -> np.ndarray:
+    """``footprints.sharpen_mask`` of a coarse region on a straight-down top view,
+    with the views' disagreement maps given (``roof_disagreement`` replaced by
+    d_roof and d_ground over the whole image): the marker logic and the
+    watershed run on a real top view with the ambiguity placed exactly."""
+    from vision import footprints
+    monkeypatch.setattr(footprints, "roof_disagreement",
+                        lambda top, top_cam, views, cams, z, x0, y0, w, h:
+                        (d_roof[y0:y0 + h, x0:x0 + w], d_ground[y0:y0 + h, x0:x0 + w]))
+    h, w = top.shape[:2]
+    cam = OrthoCamera(-90.0, 90.0, gsd, (w * gsd / 2, h * gsd / 2, 0.0), w, h)
+    out, _ = footprints.sharpen_mask(top, cam, [], [], coarse.astype(np.uint8), z)
+    return out > 0
