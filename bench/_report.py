@@ -12,7 +12,7 @@ def write_report(name: str, lines: list[str], command: str, path: Path | None = 
     atomically, and print it."""
     text = "\n".join([*lines, "", f"Command: `{command}`", ""])
     path = Path(path) if path is not None else RESULTS / f"{name}.md"
-    from harness.store import write_text_atomic
+    from harness.atomic import write_text_atomic
     write_text_atomic(path, text)
     print(text)
     return path

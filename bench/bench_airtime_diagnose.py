@@ -41,7 +41,7 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from harness.store import write_text_atomic  # noqa: E402
+from harness.atomic import write_text_atomic  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from _report import RESULTS, write_report  # noqa: E402

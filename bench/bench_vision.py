@@ -29,7 +29,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from harness.store import write_text_atomic  # noqa: E402
+from harness.atomic import write_text_atomic  # noqa: E402
 from vision.extract import extract  # noqa: E402
 from vision.randomscene import FAMILIES, family_case  # noqa: E402
 from vision.render import RenderOptions, render_scene  # noqa: E402

@@ -34,6 +34,8 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .atomic import write_text_atomic
+
 #: Modules the project needs; ns-3 adds what they depend on (antenna, bridge,
 #: energy, spectrum, stats, traffic-control).  The scenario (ns3-scripts/)
 #: includes headers of exactly these; flow-monitor is no longer used (the
@@ -569,7 +571,6 @@ def ensure_ns3(user_source: str | None = None, jobs: int | None = None, rebuild:
     prefix, built = install_once(prefix, lambda: build_ns3(source, options, jobs or os.cpu_count() or 1), rebuild)
     if not built and not quiet:
         print(f"ns-3 {source.version}: found in cache {prefix}", flush=True)
-    from .store import write_text_atomic
     write_text_atomic(POINTER_FILE,
                       json.dumps({"prefix": str(prefix), **(read_marker(prefix) or {})}, indent=2) + "\n")
     return prefix

@@ -27,6 +27,7 @@ import tempfile
 from pathlib import Path
 from typing import Any, Callable, TextIO
 
+from .atomic import FILE_MODE, current_umask, write_text_atomic  # noqa: F401 - re-exported
 from .campaign import CampaignError
 
 RESULT_FORMAT = "vtopa-result/1"
@@ -39,16 +40,6 @@ class StoreError(CampaignError):
     that would leave it); the message names the path and the fix."""
 
 
-def current_umask() -> int:
-    """The process umask (read without changing it for long: set and restore)."""
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
-
-
-#: Mode of files the store creates: what open() would give under the umask
-#: (mkstemp alone gives 0600, which hides results from the group).
-FILE_MODE = 0o666 & ~current_umask()
 
 
 def _oserror(path: Path, exc: OSError, doing: str) -> StoreError:
@@ -101,24 +92,6 @@ def write_json_atomic(path: Path, data: Any, root: Path | None = None) -> None:
     except OSError as exc:
         Path(tmp).unlink(missing_ok=True)
         raise _oserror(path, exc, "write") from exc
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def write_text_atomic(path: Path, text: str) -> None:
-    """``text`` into ``path`` via a uniquely named temporary file in the same
-    directory: a reader sees the old file or the new one, never half, and
-    two writers at once (two ``./vtopa`` commands) never share a temporary
-    file (a fixed ``.tmp`` name made the second one's rename fail)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        os.fchmod(fd, FILE_MODE)
-        with os.fdopen(fd, "w", newline="") as out:
-            out.write(text)
-        os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise

@@ -1,4 +1,4 @@
-"""Two commands writing one file at once (``harness.store.write_text_atomic``).
+"""Two commands writing one file at once (``harness.atomic.write_text_atomic``).
 
 Two ``./vtopa`` commands started together both record the ns-3 install in
 ``build/ns3.json``; each wrote it through the same fixed ``ns3.tmp`` and
@@ -12,7 +12,7 @@ import json
 import multiprocessing as mp
 from pathlib import Path
 
-from harness.store import write_text_atomic
+from harness.atomic import write_text_atomic
 
 
 def _write_many(path: str, tag: int, n: int) -> None:
@@ -49,3 +49,18 @@ def test_a_failed_write_leaves_the_old_file(tmp_path, monkeypatch):
     monkeypatch.undo()
     assert target.read_text() == "old\n"
     assert [f.name for f in tmp_path.iterdir()] == ["out.md"]
+
+
+def test_the_ns3_installer_imports_with_the_standard_library_alone():
+    """``setup.sh`` starts ``python -m harness.ns3_install`` while pip is still
+    installing the requirements beside it: the writer it records the install
+    with came from ``harness.store`` (which needs PyYAML) and a fresh clone's
+    set-up died with ModuleNotFoundError: yaml.  Run without site-packages."""
+    import subprocess
+    import sys
+    root = Path(__file__).resolve().parents[1]
+    code = ("import sys; sys.path.insert(0, sys.argv[1]); import harness.ns3_install as m; "
+            "assert m.write_text_atomic.__module__ == 'harness.atomic'")
+    r = subprocess.run([sys.executable, "-S", "-c", code, str(root)], capture_output=True,
+                       text=True, timeout=60)
+    assert r.returncode == 0, r.stderr

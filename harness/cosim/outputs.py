@@ -13,7 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from harness.store import write_json_atomic, write_text_atomic
+from harness.atomic import write_text_atomic
+from harness.store import write_json_atomic
 
 from .loop import COLUMNS
 from .spec import CosimSpec
