@@ -40,8 +40,6 @@ class StoreError(CampaignError):
     that would leave it); the message names the path and the fix."""
 
 
-
-
 def _oserror(path: Path, exc: OSError, doing: str) -> StoreError:
     """A clear message for a failed write: read-only and full disks named as such."""
     if exc.errno in (errno.EACCES, errno.EPERM, errno.EROFS):
