@@ -40,14 +40,13 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
-
-from harness.atomic import write_text_atomic  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from _report import RESULTS, write_report  # noqa: E402
 from bench_airtime import scene_docs  # noqa: E402
 from harness import calibrate as cal_runs  # noqa: E402
 from harness.aggregate import to_markdown  # noqa: E402
+from harness.atomic import write_text_atomic  # noqa: E402
 from harness.executors import execute_spec  # noqa: E402
 from optimizer import evaluate_at  # noqa: E402
 from optimizer.airtime import AirtimeModel, Queues  # noqa: E402

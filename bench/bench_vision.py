@@ -399,7 +399,6 @@ def main(argv: list[str] | None = None) -> int:
               for f in families for r in renderers}
     cmd = "./vtopa bench vision " + " ".join(argv if argv is not None else sys.argv[1:])
     out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
     write_text_atomic(out, markdown(rows, groups, cmd.strip(), args.height_method))
     write_text_atomic(out.with_suffix(".json"), json.dumps(
         {"groups": [{"family": f, "renderer": r, **g} for (f, r), g in groups.items()],

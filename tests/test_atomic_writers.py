@@ -36,16 +36,16 @@ def test_concurrent_writers_all_succeed_and_leave_one_whole_file(tmp_path):
 
 def test_a_failed_write_leaves_the_old_file(tmp_path, monkeypatch):
     import os
+
+    import pytest
     target = tmp_path / "out.md"
     write_text_atomic(target, "old\n")
 
     def broken(src, dst):
         raise OSError("disk full")
     monkeypatch.setattr(os, "replace", broken)
-    try:
+    with pytest.raises(OSError, match="disk full"):
         write_text_atomic(target, "new\n")
-    except OSError:
-        pass
     monkeypatch.undo()
     assert target.read_text() == "old\n"
     assert [f.name for f in tmp_path.iterdir()] == ["out.md"]
