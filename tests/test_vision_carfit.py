@@ -266,3 +266,25 @@ def test_in_shade_a_dark_cars_small_contrast_hides_the_ground():
     assert plain["hidden"] < 0.2 and lit["hidden"] == pytest.approx(plain["hidden"])
     assert dark["hidden"] > 0.4
     assert min(dark["ground"], plain["ground"]) > 0.95
+
+
+def test_the_views_only_score_map_peaks_on_the_cars(scene):
+    """``CarFitter.score_map``: the matched-filter form of the fit's model (as
+    its local starts use it) for a typical box centred on each pixel, from
+    the views alone: on a car it is the fit's score there, and it peaks on
+    the cars, not deep in the shadow."""
+    images, cam, cams, maps, truth, world = scene
+    fitter = CarFitter(maps, cam.gsd_m)
+    heads = np.radians(np.arange(0.0, 180.0, 22.5))
+    best, arg = fitter.score_map(heads)
+    assert best.shape == maps.seen.shape and arg.shape == best.shape
+    L, W = fitter.typical
+    x, y = _deep_shadow_pixel(cam, truth, world, maps)
+    r = int(1.0 / cam.gsd_m)
+    for car in _cars(world):
+        c, t, *_ = _car_px(cam, car)
+        k = int(np.argmin(np.abs((heads - t + np.pi / 2) % np.pi - np.pi / 2)))
+        dense = fitter.score_map(heads[k:k + 1])[0][int(c[1]), int(c[0])]
+        assert abs(dense - fitter.score(c, heads[k], L, W)[0]) < 0.06
+        iy, ix = int(c[1]), int(c[0])
+        assert best[iy - r:iy + r + 1, ix - r:ix + r + 1].max() > best[y, x] + 0.15

@@ -28,6 +28,7 @@ from the shares whether the fitted box is a car.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import cv2
@@ -329,26 +330,48 @@ class CarFitter:
         inner = (slice(pad, pad + 2 * reach + 1),) * 2
         yy, xx = np.mgrid[-reach:reach + 1, -reach:reach + 1]
         near = np.hypot(xx, yy) <= reach
-        filt = lambda a, k: cv2.filter2D(a, -1, k, borderType=cv2.BORDER_REPLICATE)
+        filt = lambda a, k: cv2.filter2D(a, -1, k, borderType=cv2.BORDER_REPLICATE)[inner]
         best = []
         for t in np.radians(np.arange(0.0, 180.0, START_STEP_DEG)):
-            num = np.zeros(near.shape, np.float32)
-            den = np.zeros_like(num)
-            for k, vis, qt, qg in maps:
-                k_box, k_band, k_front, k_ring = self._kernel(k, t)
-                v = filt(vis, k_box)[inner]
-                num += v * (2.0 + filt(qt, k_front - k_box)[inner]
-                            + filt(qg, k_band - k_ring)[inner]) / 4.0
-                den += v
-            sc = np.where(den > 1e-3, num / np.maximum(den, 1e-3), 0.0)
+            sc = self._model_score(t, maps, filt)
             if ev is not None:
-                sc += APPEARANCE_WEIGHT * filt(ev, self._kernel(views[0], t)[0])[inner]
+                sc += APPEARANCE_WEIGHT * filt(ev, self._kernel(views[0], t)[0])
             sc = np.where(near, sc, -np.inf)
             iy, ix = np.unravel_index(int(np.argmax(sc)), sc.shape)
             centre = np.array([x0 + pad + ix + 0.5, y0 + pad + iy + 0.5])
             best.append((float(sc[iy, ix]), centre, float(t)))
         best.sort(key=lambda b: -b[0])
         return [(c, t) for _, c, t in best[:START_HEADINGS]]
+
+    def _model_score(self, t: float, maps: list[tuple], filt: Callable,
+                     min_seen: float = 0.0) -> np.ndarray:
+        """The model's mean share (``score`` without ``raised``) of a typical box
+        at heading t centred on each pixel, from the correlations ``filt`` of
+        the maps [(view, vis_top, q_top_seen, q_ground_seen)] with the box,
+        band, front and ring shapes; each view weighted by how much of the
+        box it sees (a view seeing less than min_seen of it left out)."""
+        num = den = 0.0
+        for k, vis, qt, qg in maps:
+            k_box, k_band, k_front, k_ring = self._kernel(k, t)
+            v = filt(vis, k_box)
+            if min_seen:
+                v = np.where(v >= min_seen, v, 0.0)
+            num = num + v * (2.0 + filt(qt, k_front - k_box) + filt(qg, k_band - k_ring)) / 4.0
+            den = den + v
+        return np.where(den > 1e-3, num / np.maximum(den, 1e-3), 0.0).astype(np.float32)
+
+    def score_map(self, headings: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(best score, its heading (rad)) of a typical box centred on each
+        top-view pixel, over the headings, from the views alone: where the
+        top view cannot tell a car from the ground or a shadow, the views may
+        still see one standing there (every view that sees at least
+        MIN_VISIBLE of the box judges it)."""
+        maps = [(k, self.vis_top[k].astype(np.float32), self.q_top_seen[k], self.q_ground_seen[k])
+                for k in range(len(self.maps.sweep_px))]
+        filt = lambda a, k: cv2.filter2D(a, -1, k, borderType=cv2.BORDER_REPLICATE)
+        scores = np.stack([self._model_score(t, maps, filt, MIN_VISIBLE) for t in headings])
+        arg = scores.argmax(axis=0)
+        return np.take_along_axis(scores, arg[None], 0)[0], np.asarray(headings)[arg]
 
     def _kernel(self, k: int, t: float) -> tuple[np.ndarray, ...]:
         key = (k, round(float(t), 6))

@@ -360,15 +360,20 @@ def classical(top: np.ndarray, gsd_m: float | None, buildings: np.ndarray | None
     ev = base & ~veg
     if off_roofs is not None:
         ev = base & off_roofs
-    standing = None
+    standing, by_views = None, []
     if views is not None and getattr(verify, "takes_standing", False):
         standing = dark_blobs(smooth, buildings, gsd_m, shadows) & (views.seen > 0) & ~veg
         if off_roofs is not None:
             standing &= off_roofs
+        if buildings is not None and hasattr(verify, "views_candidates"):
+            # beside a wall, where a car's colour may match the wall's shadow or the
+            # shaded asphalt relit, the views alone offer candidates too
+            near_wall = _along_walls(buildings, gsd_m)[1]
+            by_views = verify.views_candidates(near_wall & (views.seen > 0) & ~veg & off_roofs)
     if debug is not None:
         debug.append(("maps", {"strict": strict, "evidence": ev, "standing": standing}))
     return _match_boxes(ev, gsd_m, buildings, elevation, debug, verify, veg, standing,
-                        None if buildings is None else _lab(smooth), green > 0)
+                        None if buildings is None else _lab(smooth), green > 0, by_views)
 
 
 def _both_lightings(smooth: np.ndarray, buildings: np.ndarray | None, px: float
@@ -581,7 +586,8 @@ def _candidates(evidence: np.ndarray, gsd_m: float, buildings: np.ndarray | None
 
 
 def _match_boxes(evidence, gsd_m, buildings, elevation, debug, verify=None,
-                 vegetation_mask=None, standing=None, lab=None, green=None) -> list[Detection]:
+                 vegetation_mask=None, standing=None, lab=None, green=None,
+                 by_views=()) -> list[Detection]:
     """Vehicles among the matched-filter candidates (``_candidates``) of the
     object-pixel map, each checked by ``verify`` before it may suppress its
     weaker neighbours.
@@ -590,12 +596,17 @@ def _match_boxes(evidence, gsd_m, buildings, elevation, debug, verify=None,
     of object pixels (dark compact blobs, ``dark_blobs``) whose candidates
     come after the first map's and stand only on the views: ``verify`` is
     called with ``standing=True`` and must return a box the views judged.
+    by_views (optional, with such a verify): candidates (box, centre,
+    heading) from the views alone, after the second map's, judged like them
+    with ``by_views=True`` too.
     """
     L, W = VEHICLE_LENGTH_M / gsd_m, VEHICLE_WIDTH_M / gsd_m
     cands, e = _candidates(evidence, gsd_m, buildings, debug)
-    tiers = [(*x, False) for x in cands]
+    tiers = [(*x, None) for x in cands]       # (box, centre, heading, views-only tier)
     if standing is not None and verify is not None and standing.any():
-        tiers += [(*x, True) for x in _candidates(standing, gsd_m, buildings)[0]]
+        tiers += [(*x, "dark") for x in _candidates(standing, gsd_m, buildings)[0]]
+    if verify is not None:
+        tiers += [(*x, "views") for x in by_views]
     elev = elevation
     if elevation is not None and buildings is not None and buildings.any():
         # the plane sweep blurs a roof's height over the ground next to its walls
@@ -604,7 +615,7 @@ def _match_boxes(evidence, gsd_m, buildings, elevation, debug, verify=None,
         elev = np.where(near, 0.0, elevation)
     out: list[Detection] = []
     rejected: list[np.ndarray] = []
-    for d, c, t, views_only in tiers:
+    for d, c, t, tier in tiers:
         if any(np.linalg.norm(d.centre - o.centre) < 0.7 * L for o in out):
             continue
         # a template box may lean over the wall its car is parked against;
@@ -619,7 +630,9 @@ def _match_boxes(evidence, gsd_m, buildings, elevation, debug, verify=None,
                 continue
             if any(np.linalg.norm(d.centre - r) < REJECTED_RADIUS_M / gsd_m for r in rejected):
                 continue                      # a neighbour's check already looked here
-            if views_only:
+            if tier == "views":
+                r = verify(d, e, standing=True, by_views=True)
+            elif tier == "dark":
                 r = verify(d, e, standing=True)
             else:
                 r = verify(d, e) if getattr(verify, "takes_evidence", False) else verify(d)

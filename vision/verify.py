@@ -17,7 +17,7 @@ import cv2
 import numpy as np
 
 from .camera import OrthoCamera
-from .carfit import CarFitter
+from .carfit import CarFitter, box_corners
 from .detect import Detection
 from .offground import ViewMaps
 from .stereo import patch_height
@@ -165,6 +165,25 @@ def stands(shares: dict[str, float], appearance: float,
                                      or (black_paint is not None and black_paint()))
 
 
+#: a views-only candidate (``VehicleCheck.views_candidates``) whose band no
+#: view sees (a car against a wall, seen only from the street) stands if its
+#: top agrees at car height and its lift (``stands``) is at least this (on
+#: 78 development sets: such cars 0.06-0.35, other such peaks along the
+#: walls 0.03 and below, mostly under 0)
+VIEWS_LIFT_MIN = 0.08
+
+
+def stands_by_views(shares: dict[str, float]) -> bool:
+    """Does a box with nothing in the top view to stand on, and no hidden band
+    any view sees, stand like a car?  The obliques must see its top at car
+    height and its box off the ground: the lift that ``stands`` asks of a
+    box the top view alone judges, without the top view's object share."""
+    if "hidden" in shares or shares.get("beyond", 1.0) < BEYOND_MIN:
+        return False
+    top = shares.get("top", 0.0)
+    return top >= TOP_ALONE_MIN and shares.get("raised", 0.0) - (1.0 - top) >= VIEWS_LIFT_MIN
+
+
 def heading(d: Detection) -> float:
     """The direction (rad) of a box's long side.
 
@@ -187,6 +206,21 @@ STANDING_SCREEN = 0.15
 #: car the top view cannot see stands in open ground (0.95-0.99), a roof part
 #: the footprints missed shows walls around it in the obliques (0.6-0.83)
 STANDING_GROUND_MIN = 0.9
+
+
+#: where the top view sees nothing, a peak of the views-only car model
+#: (``carfit.CarFitter.score_map``) at least this high beside a wall is a
+#: candidate (on 61 Mitsuba development sets: 23 of the 32 cars parked
+#: against a wall that neither object map saw score 0.72 or more, against
+#: 1.7 peaks per set elsewhere along the walls, which the check rejects)
+VIEWS_PEAK_MIN = 0.72
+#: ... and kept only if the views see its box off the ground (its ``raised``
+#: share) at least this much: with nothing in the top view to stand on, the
+#: band it hides is not enough (a raster paving strip along a wall in the
+#: shade: 0.02-0.04, its edge passing for the band; the cars the views alone
+#: found: 0.14 and up; every car the other tiers keep, 0.07 and up)
+VIEWS_RAISED_MIN = 0.1
+VIEWS_HEADINGS = np.radians(np.arange(0.0, 180.0, 22.5))
 
 
 class VehicleCheck:
@@ -212,7 +246,7 @@ class VehicleCheck:
         self.dark_fitter = CarFitter(maps, top_cam.gsd_m, top)
 
     def __call__(self, d: Detection, evidence: np.ndarray | None = None,
-                 standing: bool = False) -> Detection | None:
+                 standing: bool = False, by_views: bool = False) -> Detection | None:
         """The fitted box if the candidate is a car, else None.
 
         standing: the candidate has nothing but the views to stand on (a
@@ -224,6 +258,8 @@ class VehicleCheck:
         differs from the shaded asphalt it hides by 3-5 Delta E only.  Its
         open-ground gate keeps the dark roof parts the footprints missed out,
         which the first tier, judged without it, has no gate for.
+        by_views (with standing): the candidate came from the views alone
+        (``views_candidates``) and must also show VIEWS_RAISED_MIN.
         """
         if standing and not self.screened(d):
             return None
@@ -236,13 +272,39 @@ class VehicleCheck:
             return d if ok else None
         shares = fitter.shares(f.centre, f.angle, f.length_px, f.width_px, f.used)
         black = lambda: _very_dark(self.top, _car_top(self.top.shape[:2], f.centre, f.corners))
-        if not stands(shares, f.appearance, black):
+        if not (stands(shares, f.appearance, black) or (by_views and stands_by_views(shares))):
             return None
         if standing and shares.get("ground", 0.0) < STANDING_GROUND_MIN:
+            return None
+        if by_views and shares.get("raised", 0.0) < VIEWS_RAISED_MIN:
             return None
         shares["appearance"] = f.appearance
         return Detection(f.centre, f.corners, f.length_px, f.width_px, f.score, d.label,
                          f.views, shares)
+
+    def views_candidates(self, zone: np.ndarray) -> list[tuple[Detection, np.ndarray, float]]:
+        """Candidates from the views alone, in the zone (bool, top-view pixels),
+        best first, as the detector's (box, centre, heading): peaks of the
+        views-only car model (``carfit.CarFitter.score_map``, judged with the
+        shade's contrast like a dark patch) of at least VIEWS_PEAK_MIN.  A
+        grey car in a building's shadow beside its wall can match the shaded
+        asphalt relit, or the wall's shadow, in the top view; the views that
+        see it still see it stand.  They are judged like the dark patches
+        (``standing=True``)."""
+        if not zone.any():
+            return []
+        best, heads = self.dark_fitter.score_map(VIEWS_HEADINGS)
+        k = int(round(2.0 / self.top_cam.gsd_m)) | 1
+        peak = (best >= cv2.dilate(best, np.ones((k, k), np.uint8))) & zone \
+            & (best >= VIEWS_PEAK_MIN)
+        ys, xs = np.nonzero(peak)
+        L, W = self.dark_fitter.typical
+        out = []
+        for i in np.argsort(-best[ys, xs]):
+            y, x = int(ys[i]), int(xs[i])
+            c, t = np.array([x + 0.5, y + 0.5]), float(heads[y, x])
+            out.append((Detection(c, box_corners(c, t, L, W), L, W, float(best[y, x])), c, t))
+        return out
 
     def screened(self, d: Detection) -> bool:
         """A cheap look before the fit (a few ms, the fit takes 0.1-0.2 s): does
