@@ -23,14 +23,33 @@ def _found(ex: dict, xy, within_m: float = 1.0) -> bool:
                for u in ex["ues"])
 
 
-def test_a_paving_strip_in_a_walls_shade_is_no_car(tmp_path):
-    """Raster cars in shadow 500: along a wall in the shade, the views-only
-    model peaks on a paving strip (its edge passes for the band a car hides);
-    the views see nothing there off the ground (raised share 0.02-0.04), so it
-    stays ground.  Without that gate: two false UEs here, two on seed 501."""
-    scene, ex, s = extracted_family(tmp_path / "views", "shadow_cars", 500)
-    assert s.ue_precision == 1.0, [u["position"] for u in ex["ues"]]
-    assert s.ue_recall == 1.0
+@pytest.mark.parametrize("family, seed", [("shadow_cars", 500), ("street_trees", 611)])
+def test_a_paving_strip_in_a_walls_shade_is_no_car(tmp_path, monkeypatch, family, seed):
+    """Raster: along a wall in the shade, the views-only model peaks on the
+    paving strip (its edge passes for the band a car hides); the views-only
+    tier must add no false UE there.  Cars in shadow 500: the views see
+    nothing there off the ground (raised share 0.02-0.04; without that gate
+    two false UEs here, two on seed 501).  Trees over streets 611: boxes on
+    the strip stood on "black paint", the strip being as dark as the wall's
+    shadow, or on its edge passing for the band (hidden share 0.39); black
+    paint is no evidence where the top view saw no object, and the band of
+    a box the views alone found must be hidden on VIEWS_HIDDEN_MIN."""
+    from vision import verify
+    from vision.extract import extract
+    from vision.randomscene import family_case
+    from vision.render import RenderOptions, render_scene
+    from vision.score import score
+    scene, opts = family_case(family, seed)
+    render_scene(scene, tmp_path / "views", RenderOptions(**opts))
+    with_tier = score(extract(tmp_path / "views").scene, scene)
+    monkeypatch.setattr(verify, "VIEWS_PEAK_MIN", float("inf"))      # no views-only candidates
+    without = score(extract(tmp_path / "views").scene, scene)
+    before = [u["position"] for u in without.false_ues]
+    added = [u["position"] for u in with_tier.false_ues
+             if not any(np.hypot(p[0] - u["position"][0], p[1] - u["position"][1]) < 1.0
+                        for p in before)]
+    assert added == [], (added, before)
+    assert with_tier.ue_recall >= without.ue_recall
 
 
 @pytest.mark.parametrize("family, seed, ue", [

@@ -220,6 +220,11 @@ VIEWS_PEAK_MIN = 0.72
 #: shade: 0.02-0.04, its edge passing for the band; the cars the views alone
 #: found: 0.14 and up; every car the other tiers keep, 0.07 and up)
 VIEWS_RAISED_MIN = 0.1
+#: ... and, where a view sees the band behind it, the views must see that
+#: ground hidden on this share of it (the cars the views alone found: 0.86
+#: and up; boxes on a paving strip along a wall in the shade, its edge
+#: passing for the band: 0.24-0.40)
+VIEWS_HIDDEN_MIN = 0.6
 VIEWS_HEADINGS = np.radians(np.arange(0.0, 180.0, 22.5))
 
 
@@ -259,7 +264,9 @@ class VehicleCheck:
         open-ground gate keeps the dark roof parts the footprints missed out,
         which the first tier, judged without it, has no gate for.
         by_views (with standing): the candidate came from the views alone
-        (``views_candidates``) and must also show VIEWS_RAISED_MIN.
+        (``views_candidates``): it must also show VIEWS_RAISED_MIN and
+        VIEWS_HIDDEN_MIN, stands on its lift where no view sees its band
+        (``stands_by_views``), and never on black paint.
         """
         if standing and not self.screened(d):
             return None
@@ -271,12 +278,16 @@ class VehicleCheck:
             ok = stands_like_a_car(d, self.top, self.top_cam, self.views, self.cams, self.prisms)
             return d if ok else None
         shares = fitter.shares(f.centre, f.angle, f.length_px, f.width_px, f.used)
-        black = lambda: _very_dark(self.top, _car_top(self.top.shape[:2], f.centre, f.corners))
+        # black paint is no evidence where the top view saw no object: a wall's
+        # shadow is as dark (a paving strip in it passed for a row of cars)
+        black = None if by_views else \
+            lambda: _very_dark(self.top, _car_top(self.top.shape[:2], f.centre, f.corners))
         if not (stands(shares, f.appearance, black) or (by_views and stands_by_views(shares))):
             return None
         if standing and shares.get("ground", 0.0) < STANDING_GROUND_MIN:
             return None
-        if by_views and shares.get("raised", 0.0) < VIEWS_RAISED_MIN:
+        if by_views and (shares.get("raised", 0.0) < VIEWS_RAISED_MIN
+                         or shares.get("hidden", 1.0) < VIEWS_HIDDEN_MIN):
             return None
         shares["appearance"] = f.appearance
         return Detection(f.centre, f.corners, f.length_px, f.width_px, f.score, d.label,
