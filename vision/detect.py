@@ -366,10 +366,9 @@ def classical(top: np.ndarray, gsd_m: float | None, buildings: np.ndarray | None
         if off_roofs is not None:
             standing &= off_roofs
         if buildings is not None and hasattr(verify, "views_candidates"):
-            # beside a wall, where a car's colour may match the wall's shadow or the
-            # shaded asphalt relit, the views alone offer candidates too
-            near_wall = _along_walls(buildings, gsd_m)[1]
-            by_views = verify.views_candidates(near_wall & (views.seen > 0) & ~veg & off_roofs)
+            # where a car's colour may match the wall's shadow or the shaded
+            # asphalt relit, the views alone offer candidates too
+            by_views = verify.views_candidates((views.seen > 0) & ~veg & off_roofs)
     if debug is not None:
         debug.append(("maps", {"strict": strict, "evidence": ev, "standing": standing}))
     return _match_boxes(ev, gsd_m, buildings, elevation, debug, verify, veg, standing,

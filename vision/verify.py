@@ -209,10 +209,11 @@ STANDING_GROUND_MIN = 0.9
 
 
 #: where the top view sees nothing, a peak of the views-only car model
-#: (``carfit.CarFitter.score_map``) at least this high beside a wall is a
-#: candidate (on 61 Mitsuba development sets: 23 of the 32 cars parked
-#: against a wall that neither object map saw score 0.72 or more, against
-#: 1.7 peaks per set elsewhere along the walls, which the check rejects)
+#: (``carfit.CarFitter.score_map``) at least this high on the ground the
+#: views see is a candidate (on 61 Mitsuba development sets: 23 of the 32
+#: cars parked against a wall that neither object map saw score 0.72 or
+#: more, against 1.7 peaks per set elsewhere along the walls, which the
+#: check rejects; on the open ground too, 3 more cars on 135 sets, none false)
 VIEWS_PEAK_MIN = 0.72
 #: ... and kept only if the views see its box off the ground (its ``raised``
 #: share) at least this much: with nothing in the top view to stand on, the
