@@ -3,7 +3,7 @@
 Beside a wall in a building's shadow, a grey car's colour can match the
 shaded asphalt once the shadow is divided out, and a black car's patch
 joins the wall's shadow, so neither object map of the top view holds it
-(on 61 Mitsuba development sets, 32 of the 51 missed UEs).  The views that
+(on 61 Mitsuba development sets, 32 of the 58 missed UEs).  The views that
 see it still see it stand, so the detector also offers the peaks of the
 views-only car model on the ground (``VehicleCheck.views_candidates``),
 judged like dark patches and kept only if the views see the box off the
