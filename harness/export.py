@@ -18,7 +18,7 @@ from pathlib import Path
 import pandas as pd
 
 from .api import ResultsError, load, to_xarray
-from .store import current_umask
+from .atomic import current_umask
 
 FORMATS = {"csv": ".csv", "parquet": ".parquet", "netcdf": ".nc"}
 #: What each format needs beyond pandas, and how to get it.

@@ -33,10 +33,11 @@ from urllib.parse import quote
 from scenes.names import slug
 
 from .aggregate import PAPER_BY_REFERENCE
+from .atomic import current_umask
 from .campaign import CampaignError
 from .ns3_install import REPO_ROOT
 from .plotstyle import LABELS, plural
-from .store import CHECKSUM_FIELD, current_umask, result_problem
+from .store import CHECKSUM_FIELD, result_problem
 from .topview import top_view_svg
 
 REPORT_DIR = "report"

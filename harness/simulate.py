@@ -154,7 +154,7 @@ def _with_fault_hint(message: str, returncode: int, label: str) -> str:
 
 def _install(data: dict, result: Path) -> None:
     """Write the finished result into place atomically, with the umask's mode."""
-    from .store import FILE_MODE
+    from .atomic import FILE_MODE
 
     result.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=result.name + ".", suffix=".part", dir=result.parent)

@@ -27,7 +27,7 @@ import tempfile
 from pathlib import Path
 from typing import Any, Callable, TextIO
 
-from .atomic import FILE_MODE, current_umask  # noqa: F401 - re-exported
+from .atomic import FILE_MODE
 from .campaign import CampaignError
 
 RESULT_FORMAT = "vtopa-result/1"

@@ -561,14 +561,8 @@ def _candidates(evidence: np.ndarray, gsd_m: float, buildings: np.ndarray | None
     arg = scores.argmax(axis=0)
     if debug is not None:
         debug.append(("scores", best))
-    k = int(round(2.0 / gsd_m)) | 1
-    peak = (best >= cv2.dilate(best, np.ones((k, k), np.uint8))) & (best >= MATCH_SCORE)
-    if buildings is not None:
-        peak &= buildings == 0
-    ys, xs = np.nonzero(peak)
     out = []
-    for i in np.argsort(-best[ys, xs]):
-        y, x = int(ys[i]), int(xs[i])
+    for y, x in local_peaks(best, gsd_m, MATCH_SCORE, None if buildings is None else buildings == 0):
         t = angles[arg[y, x]]
         c = np.array([x + 0.5, y + 0.5])
         # sub-pixel centre from the score's local quadratic shape
@@ -582,6 +576,18 @@ def _candidates(evidence: np.ndarray, gsd_m: float, buildings: np.ndarray | None
         d = _refine(Detection(c, _corners(c, t, L, W), L, W, float(best[y, x])), e, gsd_m)
         out.append((d, c, t))
     return out, e
+
+
+def local_peaks(score: np.ndarray, gsd_m: float, floor: float,
+                where: np.ndarray | None = None) -> list[tuple[int, int]]:
+    """(y, x) of the pixels that are the highest within 2 m and at least floor
+    (and in where, if given), best first: one candidate per car-sized peak."""
+    k = int(round(2.0 / gsd_m)) | 1
+    peak = (score >= cv2.dilate(score, np.ones((k, k), np.uint8))) & (score >= floor)
+    if where is not None:
+        peak &= where
+    ys, xs = np.nonzero(peak)
+    return [(int(ys[i]), int(xs[i])) for i in np.argsort(-score[ys, xs])]
 
 
 def _match_boxes(evidence, gsd_m, buildings, elevation, debug, verify=None,

@@ -18,7 +18,7 @@ import numpy as np
 
 from .camera import OrthoCamera
 from .carfit import CarFitter, box_corners
-from .detect import Detection
+from .detect import Detection, local_peaks
 from .offground import ViewMaps
 from .stereo import patch_height
 
@@ -306,14 +306,9 @@ class VehicleCheck:
         if not zone.any():
             return []
         best, heads = self.dark_fitter.score_map(VIEWS_HEADINGS)
-        k = int(round(2.0 / self.top_cam.gsd_m)) | 1
-        peak = (best >= cv2.dilate(best, np.ones((k, k), np.uint8))) & zone \
-            & (best >= VIEWS_PEAK_MIN)
-        ys, xs = np.nonzero(peak)
         L, W = self.dark_fitter.typical
         out = []
-        for i in np.argsort(-best[ys, xs]):
-            y, x = int(ys[i]), int(xs[i])
+        for y, x in local_peaks(best, self.top_cam.gsd_m, VIEWS_PEAK_MIN, zone):
             c, t = np.array([x + 0.5, y + 0.5]), float(heads[y, x])
             out.append((Detection(c, box_corners(c, t, L, W), L, W, float(best[y, x])), c, t))
         return out
