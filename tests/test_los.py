@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from optimizer.geometry import prism_triangles, scene_triangles, triangulate_polygon
@@ -129,6 +129,7 @@ def ref_blocked(a, b, prisms) -> bool:
     dl = math.sqrt(float(d @ d))
     for fp, h in prisms:
         k = len(fp)
+        hits = []                 # where the segment meets a wall's line on or beside the wall
         for i in range(k):
             p, q = fp[i], fp[(i + 1) % k]
             e = q - p
@@ -143,6 +144,16 @@ def ref_blocked(a, b, prisms) -> bool:
             x = a + t * d
             s = float((x[:2] - p) @ e) / el
             if EDGE_TOL <= s <= el - EDGE_TOL and EDGE_TOL <= x[2] <= h - EDGE_TOL:
+                return True
+            if -EDGE_TOL <= s <= el + EDGE_TOL:
+                hits.append(t)
+        # in through one corner and out through another: no wall crossed inside
+        # its face, yet the segment runs through the building between them
+        hits.sort()
+        for t0, t1 in zip(hits, hits[1:]):
+            x = a + 0.5 * (t0 + t1) * d
+            if (EDGE_TOL <= x[2] <= h - EDGE_TOL and points_in_polygon(x[None, :2], fp)[0]
+                    and distance_to_boundary(x[None, :2], fp)[0] >= EDGE_TOL):
                 return True
         if abs(d[2]) > PARALLEL_TOL * dl:
             t = (h - a[2]) / d[2]
@@ -187,8 +198,19 @@ def ends(segs) -> tuple[np.ndarray, np.ndarray]:
     return np.array([s[0] for s in segs], float), np.array([s[1] for s in segs], float)
 
 
+#: found by a CI run: a ray along a star's diagonal, in through one corner
+#: and out through the opposite one (the reference used to call it clear)
+_CORNER_TO_CORNER = (
+    [(np.array([[31.0, 25.0], [25 + 1.5 * 2 ** 0.5, 25 + 1.5 * 2 ** 0.5], [25.0, 31.0],
+                [25 - 3 * 2 ** 0.5, 25 + 3 * 2 ** 0.5], [19.0, 25.0],
+                [25 - 3 * 2 ** 0.5, 25 - 3 * 2 ** 0.5], [25.0, 19.0],
+                [25 + 3 * 2 ** 0.5, 25 - 3 * 2 ** 0.5]]), 3.0)],
+    [((0.0, 0.0, 1.0), (28.0, 28.0, 1.0))])
+
+
 @settings(max_examples=60, deadline=None)
 @given(world(), st.lists(st.tuples(point, point), min_size=1, max_size=40))
+@example(*_CORNER_TO_CORNER)
 def test_vectorised_equals_scalar_reference(prisms, segs):
     t = tris(*prisms)
     a, b = ends(segs)
